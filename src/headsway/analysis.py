@@ -1,0 +1,167 @@
+"""One trial from its angles to fitted model variants.
+
+Glue between the angles table (:mod:`headsway.io`) and the science modules, shared by
+the command line and the workflow scripts.  Pure functions of arrays and settings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fitting import FitResult, FitSettings, TrialObjective, fit_trial
+from .frf import FRFPlan, FRFResult
+from .model import Anthropometrics, Variant
+from .simulation import TrialInputs, prepare_inputs
+from .stimulus import PiecewiseLinear, PRTSStimulus
+
+__all__ = ["PreparedTrial", "fit_variants", "prepare_trial", "variant_order"]
+
+
+@dataclass(frozen=True)
+class PreparedTrial:
+    """A trial ready for fitting: the data FRFs, the plan and the model inputs."""
+
+    stimulus: PRTSStimulus
+    onset_s: float
+    stimulus_fn: PiecewiseLinear
+    plan: FRFPlan
+    head: FRFResult
+    inputs: TrialInputs
+
+    def objective(
+        self, variant: Variant, anthro: Anthropometrics = Anthropometrics(), td_substeps: int = 1
+    ) -> TrialObjective:
+        return TrialObjective(self.inputs, self.plan, self.head.H, variant, anthro, td_substeps)
+
+
+def prepare_trial(
+    fs_hz: float,
+    amplitude_deg: float,
+    onset_s: float,
+    stimulus_deg: np.ndarray,
+    legs_deg: np.ndarray,
+    trunk_deg: np.ndarray,
+    head_deg: np.ndarray,
+    stimulus: PRTSStimulus,
+    *,
+    discard_cycles: int = 1,
+    lowpass_hz: float | None = 10.0,
+    source: str = "trial",
+    stimulus_tolerance_deg: float = 1e-4,
+) -> PreparedTrial:
+    """Check a trial's stimulus against the configured PRTS and prepare it for fitting.
+
+    Parameters
+    ----------
+    fs_hz, amplitude_deg, onset_s
+        Sampling rate, the stimulus' nominal peak-to-peak and its onset (s after the
+        first sample).
+    stimulus_deg, legs_deg, trunk_deg, head_deg
+        The angles table's columns.
+    stimulus
+        The configured PRTS (its amplitude is replaced by ``amplitude_deg``).
+    source
+        Name of the trial for messages.
+
+    Raises
+    ------
+    ValueError
+        If ``stimulus_deg`` is not the configured PRTS at that amplitude and onset.
+    """
+    st = stimulus.with_amplitude(amplitude_deg)
+    fn = st.as_function(onset_s)
+    t = np.arange(np.asarray(stimulus_deg).size) / fs_hz
+    ideal = fn(t)
+    diff = float(np.max(np.abs(ideal - np.asarray(stimulus_deg, dtype=float))))
+    if not diff <= stimulus_tolerance_deg * max(1.0, amplitude_deg):
+        raise ValueError(
+            f"{source}: stimulus_deg differs from the configured PRTS at amplitude "
+            f"{amplitude_deg} deg and onset {onset_s:.5f} s by up to {diff:.3g} deg; "
+            "check amplitude_deg, onset_s and the stimulus settings"
+        )
+    plan = FRFPlan.onset(stimulus_deg, fs_hz, onset_s, st, discard_cycles)
+    head = plan.frf(head_deg)
+    inputs = prepare_inputs(fs_hz, fn, legs_deg, trunk_deg, lowpass_hz)
+    return PreparedTrial(st, onset_s, fn, plan, head, inputs)
+
+
+def variant_order(variants: Mapping[str, Variant]) -> list[str]:
+    """Variant names ordered so that each nested variant comes before its nester.
+
+    Raises ``ValueError`` for a variant that nests an unknown variant or a cycle.
+    """
+    order: list[str] = []
+    seen: set[str] = set()
+
+    def visit(name: str, stack: tuple[str, ...]) -> None:
+        if name in seen:
+            return
+        if name in stack:
+            raise ValueError(f"variants nest each other in a cycle: {' -> '.join((*stack, name))}")
+        v = variants[name]
+        if v.nests is not None:
+            if v.nests not in variants:
+                raise ValueError(f"variant {name!r} nests unknown variant {v.nests!r}")
+            _check_nesting(v, variants[v.nests])
+            visit(v.nests, (*stack, name))
+        seen.add(name)
+        order.append(name)
+
+    for n in variants:
+        visit(n, ())
+    return order
+
+
+def _check_nesting(outer: Variant, inner: Variant) -> None:
+    """The inner variant's optima must be points of the outer variant."""
+    where = f"variant {outer.name!r} nests {inner.name!r}, but"
+    if outer.theta_fs_deg_s != inner.theta_fs_deg_s or outer.controlled != inner.controlled:
+        raise ValueError(f"{where} their theta_fs_deg_s or controlled variable differ")
+    missing = [k for k in inner.free if k not in outer.free]
+    if missing:
+        raise ValueError(f"{where} {missing} are free in {inner.name!r} only")
+    for k, val in outer.fixed.items():
+        if inner.fixed.get(k) != val:
+            raise ValueError(f"{where} {k} is fixed to {val} in {outer.name!r} only")
+
+
+def fit_variants(
+    trial: PreparedTrial,
+    variants: Mapping[str, Variant],
+    names: Sequence[str] | None = None,
+    settings: FitSettings = FitSettings(),
+    anthro: Anthropometrics = Anthropometrics(),
+) -> dict[str, FitResult]:
+    """Fit the named variants (default all), fitting nested variants first.
+
+    A variant that nests another is warm-started from that variant's optimum and never
+    ends with a larger error; the nested variant is fitted even if not requested.
+    """
+    wanted = list(variants) if names is None else list(names)
+    for n in wanted:
+        if n not in variants:
+            raise ValueError(f"unknown variant {n!r}; configured: {sorted(variants)}")
+    needed: list[str] = []
+    for n in wanted:
+        v = variants[n]
+        chain = [n]
+        while v.nests is not None:
+            chain.append(v.nests)
+            v = variants[v.nests]
+        needed.extend(chain)
+    out: dict[str, FitResult] = {}
+    for n in variant_order({k: variants[k] for k in dict.fromkeys(needed)}):
+        v = variants[n]
+        obj = trial.objective(v, anthro, settings.td_substeps)
+        if v.nests is not None:
+            base = out[v.nests]
+            out[n] = fit_trial(obj, settings, warm_start=base.params, warm_error=base.error)
+        else:
+            out[n] = fit_trial(obj, settings)
+        if not math.isfinite(out[n].error):
+            raise ValueError(f"fit of variant {n!r} gave a non-finite error")
+    return {n: out[n] for n in wanted}

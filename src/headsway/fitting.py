@@ -1,0 +1,529 @@
+"""Per-trial fit of a model variant to the head-in-space FRF (paper section 2.4).
+
+Objective (the paper's): ``E = || H_data - H_model ||_2`` over the complex band values of
+the head-in-space FRF, ``H_model`` computed from the simulated head by the same FRF
+windows as the data.  Search:
+
+1. Nelder-Mead (Lagarias et al. 1998, as ``fminsearch``) from several deterministic
+   starts: the variant's start values and seeded log-normal perturbations of them.
+   Parameters stay inside their bounds through the transforms of ``fminsearchbnd``:
+   ``x = lo + p**2`` (lower bound only) and ``x = lo + (hi - lo)(sin p + 1)/2``.
+2. Nelder-Mead restarts from the best point until they stop improving.
+3. A least-squares polish of the same objective (Levenberg-Marquardt on the 2 x bands
+   real residuals); the model is badly conditioned, and Nelder-Mead alone stalls long
+   before the optimum is pinned down (0.3% of FRF moves K_G by 30%).
+4. A nesting variant (``Variant.nests``) starts from the nested variant's optimum and
+   keeps that optimum whenever the search does not beat it, so its error is never
+   larger.
+
+Local identifiability at the optimum: the Jacobian of the model FRF with respect to the
+log-parameters, its singular values and directions, and the local relative standard
+errors ``sqrt(diag(s^2 (J^T J)^-1))``; a combination the data cannot determine is flagged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .frf import FRFPlan
+from .model import PARAM_NAMES, Anthropometrics, NeckParams, Variant
+from .simulation import FrequencyDomainModel, TrialInputs, is_stable, simulate_td
+
+__all__ = [
+    "UNSTABLE_COST",
+    "FitResult",
+    "FitSettings",
+    "Identifiability",
+    "TrialObjective",
+    "fit_trial",
+]
+
+#: Cost of a parameter set whose closed loop is unstable or whose simulation diverges.
+UNSTABLE_COST = 1.0e6
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Search settings.
+
+    Attributes
+    ----------
+    n_starts
+        Nelder-Mead starts (the variant's start values plus seeded perturbations).
+    seed
+        Seed of the perturbed starts.
+    start_spread
+        Log-normal sigma of the perturbed starts.
+    max_evals_start, max_evals_restart
+        Evaluation limits per Nelder-Mead run.
+    max_restarts
+        Nelder-Mead restarts from the best point (when ``polish`` is off).
+    n_polish
+        Number of best distinct Nelder-Mead results that are polished.
+    xatol, fatol
+        Nelder-Mead tolerances (transformed parameters, cost).
+    polish
+        Least-squares polish of the best point.
+    td_substeps
+        RK4 steps per sample of the time-domain simulator (variants with theta_G).
+    practical_rel_std
+        A parameter whose local relative standard error exceeds this is flagged as not
+        determined by the data.
+    structural_rel_sv
+        A singular value below this fraction of the largest marks a structurally
+        non-identifiable direction.
+    """
+
+    n_starts: int = 4
+    seed: int = 0
+    start_spread: float = 0.4
+    max_evals_start: int = 300
+    max_evals_restart: int = 600
+    max_restarts: int = 3
+    n_polish: int = 2
+    xatol: float = 1e-7
+    fatol: float = 1e-9
+    polish: bool = True
+    td_substeps: int = 1
+    practical_rel_std: float = 0.5
+    structural_rel_sv: float = 1e-6
+
+
+@dataclass(frozen=True)
+class Identifiability:
+    """Local identifiability of a fit (Jacobian of the model FRF in log-parameters).
+
+    Attributes
+    ----------
+    names
+        Free parameters, in column order.
+    log_scale
+        Per parameter: True if differentiated in log (value > 0), False in absolute units
+        (a parameter at a zero bound).
+    singular_values
+        Singular values of the Jacobian (2 x bands rows), descending.
+    directions
+        Right singular vectors as rows (same order as ``singular_values``).
+    rel_std
+        Local relative standard error per parameter (absolute, in edge units, for
+        parameters at a zero bound); ``inf`` where not determined at all.
+    structural
+        Parameters loading on a structurally degenerate direction.
+    practical
+        Parameters whose local relative standard error exceeds the threshold.
+    """
+
+    names: tuple[str, ...]
+    log_scale: tuple[bool, ...]
+    singular_values: np.ndarray
+    directions: np.ndarray
+    rel_std: dict[str, float]
+    structural: tuple[str, ...]
+    practical: tuple[str, ...]
+
+    def degenerate_combinations(self, rel_sv: float = 1e-6) -> list[dict[str, float]]:
+        """Directions with singular value below ``rel_sv`` of the largest, as
+        ``{parameter: loading}`` (loadings above 1e-3 in magnitude)."""
+        out = []
+        s0 = self.singular_values[0] if self.singular_values.size else 0.0
+        for sv, v in zip(self.singular_values, self.directions, strict=True):
+            if s0 > 0 and sv <= rel_sv * s0:
+                out.append({n: float(x) for n, x in zip(self.names, v, strict=True) if abs(x) > 1e-3})
+        return out
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Result of one trial x variant fit.
+
+    ``params`` holds all of :data:`PARAM_NAMES` in edge units (fixed ones included).
+    """
+
+    variant: str
+    params: dict[str, float]
+    error: float
+    n_evals: int
+    converged: bool
+    H_model: np.ndarray
+    H_data: np.ndarray
+    identifiability: Identifiability | None
+    message: str = ""
+    start_errors: tuple[float, ...] = field(default_factory=tuple)
+
+    def to_json_dict(self) -> dict:
+        ident = self.identifiability
+        d = {
+            "variant": self.variant,
+            "params": {k: float(self.params[k]) for k in PARAM_NAMES},
+            "error": float(self.error),
+            "n_evals": int(self.n_evals),
+            "converged": bool(self.converged),
+            "message": self.message,
+            "start_errors": [float(e) for e in self.start_errors],
+            "H_model": [[float(h.real), float(h.imag)] for h in self.H_model],
+            "H_data": [[float(h.real), float(h.imag)] for h in self.H_data],
+        }
+        if ident is not None:
+            d["identifiability"] = {
+                "names": list(ident.names),
+                "log_scale": list(ident.log_scale),
+                "singular_values": [float(s) for s in ident.singular_values],
+                "directions": [[float(x) for x in row] for row in ident.directions],
+                "rel_std": {k: (float(v) if math.isfinite(v) else None) for k, v in ident.rel_std.items()},
+                "structural": list(ident.structural),
+                "practical": list(ident.practical),
+            }
+        return d
+
+
+# ------------------------------------------------------------------ transforms
+class _Transform:
+    """Unconstrained coordinates ``p`` <-> bounded edge values ``x`` (fminsearchbnd)."""
+
+    def __init__(self, variant: Variant) -> None:
+        self.names = variant.free
+        self.lo = np.array([variant.bound(k)[0] for k in self.names])
+        self.hi = np.array([variant.bound(k)[1] for k in self.names])
+        self.two = np.isfinite(self.hi)
+
+    def to_x(self, p: np.ndarray) -> np.ndarray:
+        x = self.lo + p * p
+        two = self.two
+        x[two] = self.lo[two] + (self.hi[two] - self.lo[two]) * (np.sin(p[two]) + 1.0) / 2.0
+        return x
+
+    def to_p(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        p = np.sqrt(np.maximum(x - self.lo, 0.0))
+        two = self.two
+        r = np.clip(2.0 * (x[two] - self.lo[two]) / (self.hi[two] - self.lo[two]) - 1.0, -1, 1)
+        p[two] = np.arcsin(r)
+        return p
+
+
+# ------------------------------------------------------------------ objective
+class TrialObjective:
+    """The paper's fit objective for one trial and variant.
+
+    Parameters
+    ----------
+    inputs
+        The trial's model inputs.
+    plan
+        FRF plan of the data's stimulus.
+    H_data
+        Head-in-space FRF of the data (bands).
+    variant
+        The model variant.
+    anthro, td_substeps
+        Anthropometrics; RK4 steps per sample of the time-domain path.
+    """
+
+    def __init__(
+        self,
+        inputs: TrialInputs,
+        plan: FRFPlan,
+        H_data: np.ndarray,
+        variant: Variant,
+        anthro: Anthropometrics = Anthropometrics(),
+        td_substeps: int = 1,
+    ) -> None:
+        self.inputs, self.plan, self.variant, self.anthro = inputs, plan, variant, anthro
+        self.H_data = np.asarray(H_data, dtype=complex)
+        if not np.all(np.isfinite(self.H_data)):
+            raise ValueError("the data FRF has NaN or infinite values")
+        self.td_substeps = td_substeps
+        self._fd: FrequencyDomainModel | None = None
+        self.n_evals = 0
+
+    @property
+    def fd(self) -> FrequencyDomainModel:
+        if self._fd is None:
+            v = self.variant
+            self._fd = FrequencyDomainModel(
+                self.inputs, self.plan, v.theta_fs_rad_s, v.controlled, self.anthro
+            )
+        return self._fd
+
+    def model_H(self, edge: dict[str, float]) -> np.ndarray | None:
+        """Model FRF for full edge parameters, or None if unstable / diverged."""
+        return self._model_H(NeckParams.from_edge(edge))
+
+    def _model_H(self, p: NeckParams) -> np.ndarray | None:
+        self.n_evals += 1
+        v = self.variant
+        if p.theta_G_rad == 0.0:
+            if not is_stable(p, self.anthro):
+                return None
+            return self.fd.band_H(p)
+        y, diverged = simulate_td(
+            self.inputs, p, v.theta_fs_rad_s, v.controlled, self.anthro,
+            substeps=self.td_substeps, n_samples=self.plan.n_needed,
+        )
+        if diverged:
+            return None
+        return self.plan.band_H(y * (180.0 / math.pi))
+
+    def residuals(self, edge: dict[str, float]) -> np.ndarray | None:
+        H = self.model_H(edge)
+        if H is None:
+            return None
+        d = H - self.H_data
+        return np.concatenate([d.real, d.imag])
+
+    def cost(self, edge: dict[str, float]) -> float:
+        return self._cost(NeckParams.from_edge(edge))
+
+    def _cost(self, p: NeckParams) -> float:
+        H = self._model_H(p)
+        if H is None:
+            return UNSTABLE_COST
+        d = H - self.H_data
+        c = math.sqrt(float(np.vdot(d, d).real))
+        return c if math.isfinite(c) else UNSTABLE_COST
+
+    def params_builder(self):
+        """Fast map from a free-parameter vector (edge units) to :class:`NeckParams`."""
+        v = self.variant
+        full = np.array([v.fixed.get(k, 0.0) for k in PARAM_NAMES], dtype=float)
+        idx = np.array([PARAM_NAMES.index(k) for k in v.free])
+        d2r = math.pi / 180.0
+
+        def build(x: np.ndarray) -> NeckParams:
+            a = full.copy()
+            a[idx] = x
+            return NeckParams(a[0], a[1], a[2], a[3], a[4], a[5], a[6] * d2r)
+
+        return build
+
+
+# ------------------------------------------------------------------ search
+def _starts(variant: Variant, settings: FitSettings, rng: np.random.Generator) -> list[np.ndarray]:
+    base = np.array([variant.start_value(k) for k in variant.free])
+    out = [base]
+    for _ in range(max(settings.n_starts, 1) - 1):
+        x = base * np.exp(settings.start_spread * rng.standard_normal(base.size))
+        for i, k in enumerate(variant.free):
+            lo, hi = variant.bound(k)
+            if base[i] == 0.0:
+                x[i] = lo + rng.uniform(0.0, 2.0) * variant.zero_step(k)
+            x[i] = min(max(x[i], lo), hi - 1e-6 * (hi - lo) if math.isfinite(hi) else math.inf)
+        out.append(x)
+    return out
+
+
+def _simplex(p0: np.ndarray, x0: np.ndarray, tr: _Transform, variant: Variant) -> np.ndarray:
+    """Initial simplex: each vertex moves one parameter by ~10% (or its zero step)."""
+    sim = [p0.copy()]
+    for i, k in enumerate(tr.names):
+        x = x0.copy()
+        step = 0.1 * abs(x0[i]) if x0[i] != 0 else variant.zero_step(k)
+        lo, hi = variant.bound(k)
+        x[i] = x0[i] + step if (not math.isfinite(hi) or x0[i] + step < hi) else x0[i] - step
+        p = tr.to_p(x)
+        if abs(p[i] - p0[i]) < 1e-9:
+            p[i] = p0[i] + 0.1
+        sim.append(p)
+    return np.array(sim)
+
+
+def _nelder_mead(f, p0, simplex, settings: FitSettings, max_evals: int):
+    from scipy.optimize import minimize
+
+    r = minimize(
+        f, p0, method="Nelder-Mead",
+        options={"initial_simplex": simplex, "maxfev": max_evals, "xatol": settings.xatol,
+                 "fatol": settings.fatol, "adaptive": len(p0) > 6},
+    )
+    return r
+
+
+def fit_trial(
+    objective: TrialObjective,
+    settings: FitSettings = FitSettings(),
+    warm_start: dict[str, float] | None = None,
+    warm_error: float | None = None,
+) -> FitResult:
+    """Fit the objective's variant to its trial.
+
+    Parameters
+    ----------
+    objective
+        Objective of the trial and variant.
+    settings
+        Search settings.
+    warm_start
+        Edge parameters of the nested variant's optimum (for a variant with ``nests``);
+        missing free parameters take their start values, ``theta_G_deg`` 0.
+    warm_error
+        The nested variant's error at ``warm_start``; the result never exceeds it.
+
+    Returns
+    -------
+    FitResult
+    """
+    variant = objective.variant
+    tr = _Transform(variant)
+    rng = np.random.default_rng(settings.seed)
+
+    def edge_of(p: np.ndarray) -> dict[str, float]:
+        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
+
+    build = objective.params_builder()
+
+    def f(p: np.ndarray) -> float:
+        return objective._cost(build(tr.to_x(p)))
+
+    objective.n_evals = 0
+    starts = _starts(variant, settings, rng)
+    if warm_start is not None:
+        x_warm = np.array([
+            warm_start.get(k, 0.0 if k == "theta_G_deg" else variant.start_value(k))
+            for k in variant.free
+        ])
+        for i, k in enumerate(variant.free):
+            lo, hi = variant.bound(k)
+            x_warm[i] = min(max(x_warm[i], lo), hi)
+        starts = [x_warm] + starts[1:]
+    results = []  # (cost, p, nelder-mead converged)
+    for x0 in starts:
+        p0 = tr.to_p(x0)
+        r = _nelder_mead(f, p0, _simplex(p0, x0, tr, variant), settings, settings.max_evals_start)
+        results.append((float(r.fun), r.x, bool(r.success)))
+    start_errors = [c for c, _, _ in results]
+    results.sort(key=lambda t: t[0])
+    best_f, best_p, ok = results[0]
+    if settings.polish:
+        # Levenberg-Marquardt from the best few Nelder-Mead points: it pins the
+        # ill-conditioned directions (K_P, K_D, K_G) that Nelder-Mead crawls along
+        tried: list[np.ndarray] = []
+        for c, p, _ in results:
+            if len(tried) >= settings.n_polish or c >= UNSTABLE_COST:
+                break
+            if any(np.allclose(tr.to_x(p), tr.to_x(q), rtol=1e-3) for q in tried):
+                continue
+            tried.append(p)
+            p1, c1, ls_ok = _polish(objective, edge_of, p, c)
+            if c1 < best_f or (c1 == best_f and ls_ok):
+                best_p, best_f, ok = p1, c1, ls_ok
+    else:
+        # Nelder-Mead restarts from the best point until they stop improving
+        for _ in range(settings.max_restarts):
+            x0 = tr.to_x(best_p)
+            r = _nelder_mead(f, best_p, _simplex(best_p, x0, tr, variant), settings,
+                             settings.max_evals_restart)
+            improved = best_f - r.fun
+            if r.fun < best_f:
+                best_p, best_f = r.x, float(r.fun)
+            ok = bool(r.success)
+            if improved <= 10 * settings.fatol:
+                break
+    edge = edge_of(best_p)
+    message = ""
+    if warm_error is not None and warm_start is not None and best_f >= warm_error:
+        # the nested optimum (theta_G = 0 etc.) is a point of this variant: keep it
+        edge = variant.full({k: warm_start.get(k, 0.0) for k in variant.free})
+        best_f = float(warm_error)
+        message = "nested optimum kept: the search did not improve on it"
+    H = objective.model_H(edge)
+    if H is None:  # cannot happen for a finite best_f, but never report a silent NaN
+        H = np.full_like(objective.H_data, np.nan)
+        converged = False
+        message = "no stable parameter set found"
+    else:
+        converged = ok and best_f < UNSTABLE_COST
+    ident = identifiability(objective, edge, settings) if H is not None and converged else None
+    return FitResult(
+        variant=variant.name,
+        params=edge,
+        error=float(best_f),
+        n_evals=objective.n_evals,
+        converged=bool(converged),
+        H_model=H,
+        H_data=objective.H_data,
+        identifiability=ident,
+        message=message,
+        start_errors=tuple(start_errors),
+    )
+
+
+def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float):
+    """Levenberg-Marquardt on the residual vector, in the transformed coordinates."""
+    from scipy.optimize import least_squares
+
+    n_res = 2 * objective.H_data.size
+
+    def res(q: np.ndarray) -> np.ndarray:
+        r = objective.residuals(edge_of(q))
+        return np.full(n_res, UNSTABLE_COST / math.sqrt(n_res)) if r is None else r
+
+    try:
+        r = least_squares(res, p, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                          max_nfev=200 * (p.size + 1))
+    except (ValueError, np.linalg.LinAlgError):
+        return p, f0, False
+    f1 = float(np.sqrt(2.0 * r.cost))
+    if f1 < f0:
+        return r.x, f1, bool(r.success)
+    return p, f0, bool(r.success)
+
+
+def identifiability(
+    objective: TrialObjective, edge: dict[str, float], settings: FitSettings = FitSettings()
+) -> Identifiability:
+    """Jacobian of the model FRF in log-parameters at ``edge``, its SVD and flags."""
+    variant = objective.variant
+    names = variant.free
+    x = np.array([edge[k] for k in names])
+    log_scale = tuple(bool(v > 0) for v in x)
+    h = 1e-5
+    r0 = objective.residuals(edge)
+    cols = []
+    for i, k in enumerate(names):
+        hi = variant.bound(k)[1]
+        if log_scale[i]:  # d r / d log x by central differences (one-sided at a bound)
+            up, dn = x[i] * math.exp(h), x[i] * math.exp(-h)
+            span = 2 * h
+            if up > hi:
+                up, span = x[i], h
+        else:  # at a zero bound: forward difference in edge units
+            d = variant.zero_step(k) * 1e-3
+            up, dn, span = x[i] + d, x[i], d
+        e_up, e_dn = dict(edge), dict(edge)
+        e_up[k], e_dn[k] = up, dn
+        r_up, r_dn = objective.residuals(e_up), objective.residuals(e_dn)
+        if r_up is None or r_dn is None or r0 is None:
+            cols.append(np.full(2 * objective.H_data.size, np.nan))
+        else:
+            cols.append((r_up - r_dn) / span)
+    J = np.column_stack(cols)
+    if not np.all(np.isfinite(J)):
+        nan = np.full(len(names), np.nan)
+        return Identifiability(names, log_scale, nan, np.eye(len(names)),
+                               {k: math.inf for k in names}, tuple(names), tuple(names))
+    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    dof = max(J.shape[0] - J.shape[1], 1)
+    s2 = float(r0 @ r0) / dof  # residual variance per real FRF value
+    degenerate = s <= settings.structural_rel_sv * s[0]
+    structural = set()
+    for v in Vt[degenerate]:
+        structural.update(k for k, a in zip(names, v, strict=True) if abs(a) > 0.05)
+    ok = ~degenerate
+    var = (Vt[ok].T ** 2) @ (1.0 / s[ok] ** 2) * s2
+    rel = {
+        k: (math.inf if k in structural else float(math.sqrt(v)))
+        for k, v in zip(names, var, strict=True)
+    }
+    practical = tuple(k for k in names if not rel[k] <= settings.practical_rel_std)
+    return Identifiability(
+        names=tuple(names),
+        log_scale=log_scale,
+        singular_values=s,
+        directions=Vt,
+        rel_std=rel,
+        structural=tuple(k for k in names if k in structural),
+        practical=practical,
+    )

@@ -1,0 +1,373 @@
+"""Frequency response functions against a PRTS stimulus (paper eq. 8, Peterka 2002).
+
+Per cycle, the DFT of stimulus ``x`` and response ``y`` is taken at the harmonics
+``n = 1 .. 2 N_odd`` of ``1 / T_cycle`` and scaled by ``2 / N``; only the odd harmonics
+(where the PRTS has power) are kept.  Spectra are accumulated over cycles
+(``Gxy = sum conj(X) Y``, ``Gxx = sum |X|^2``, ``Gyy = sum |Y|^2``, the first cycle
+discarded), averaged over the stimulus' band groups and combined into
+
+    H = <Gxy> / <Gxx>,     coherence = |<Gxy>|^2 / (<Gxx> <Gyy>).
+
+Two ways of cutting cycles: ``onset`` (default: whole cycles from a given stimulus
+onset, as on any real recording) and ``lab`` (the lab's fixed sample indices for its
+commanded file, MODEL_NOTES section 5).  Any segment's FRF comes from :func:`frf`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .stimulus import PRTSStimulus
+
+try:  # scipy's pocketfft caches plans and is faster on repeated lengths
+    from scipy.fft import rfft as _rfft
+except ImportError:  # pragma: no cover
+    _rfft = np.fft.rfft
+
+__all__ = [
+    "FRFResult",
+    "LabWindows",
+    "band_matrix",
+    "cycle_windows_lab",
+    "cycle_windows_onset",
+    "frf",
+    "harmonic_spectra",
+]
+
+
+@dataclass(frozen=True)
+class LabWindows:
+    """The lab's fixed window positions (1-based sample indices in its code).
+
+    ``hop`` = 80 * 25 - 3 = 1997 samples between cycles, windows of ``length`` = 2000,
+    response windows start at ``start + (k-1) hop``, stimulus windows ``shift`` samples
+    earlier (the platform lags its command by 40 ms at 100 Hz).
+    """
+
+    hop: int = 1997
+    start: int = 200
+    shift: int = -4
+    length: int = 2000
+
+
+@dataclass(frozen=True)
+class FRFResult:
+    """Band-averaged FRF of one response against the stimulus.
+
+    Attributes
+    ----------
+    freq_hz
+        Band centres.
+    H
+        Complex FRF per band.
+    coherence
+        Coherence per band, in [0, 1].
+    gxx, gyy
+        Band-averaged auto spectra accumulated over the used cycles.
+    n_cycles
+        Number of cycles accumulated.
+    gain_bound, phase_bound_rad
+        95% confidence bounds of gain (``r``) and phase (``asin(r / |H|)``, pi/2 where
+        ``r >= |H|``: the phase is then undetermined).
+    harmonic_freq_hz, harmonic_H
+        The raw empirical transfer function ``Gxy / Gxx`` at every stimulated harmonic.
+    """
+
+    freq_hz: np.ndarray
+    H: np.ndarray
+    coherence: np.ndarray
+    gxx: np.ndarray
+    gyy: np.ndarray
+    n_cycles: int
+    gain_bound: np.ndarray
+    phase_bound_rad: np.ndarray
+    harmonic_freq_hz: np.ndarray
+    harmonic_H: np.ndarray
+
+    @property
+    def gain(self) -> np.ndarray:
+        return np.abs(self.H)
+
+    @property
+    def phase_rad(self) -> np.ndarray:
+        """Phase unwrapped from low to high frequency."""
+        return np.unwrap(np.angle(self.H))
+
+
+def _check_signal(name: str, x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {x.shape}")
+    bad = ~np.isfinite(x)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"{name} has {int(bad.sum())} NaN or infinite samples (first at index {i}); "
+            "fill or exclude them before computing an FRF"
+        )
+    return x
+
+
+def cycle_windows_onset(
+    n_samples: int, fs_hz: float, onset_s: float, stimulus: PRTSStimulus, discard: int = 1
+) -> np.ndarray:
+    """Start indices of whole cycles cut from the stimulus onset (``onset`` mode).
+
+    The first window starts at the first sample at or after ``onset_s``; stimulus and
+    response share the windows, so a sub-sample onset is carried by the stimulus
+    samples themselves.  At most ``stimulus.n_cycles`` cycles are used.
+
+    Raises
+    ------
+    ValueError
+        If the cycle is not a whole number of samples at ``fs_hz`` or fewer than two
+        whole cycles (``discard + 1``) follow the onset.
+    """
+    if not np.isfinite(fs_hz) or fs_hz <= 0:
+        raise ValueError(f"sampling rate must be positive, got fs_hz = {fs_hz}")
+    n_per = stimulus.period_s * fs_hz
+    if abs(n_per - round(n_per)) > 1e-6:
+        raise ValueError(
+            f"the stimulus cycle ({stimulus.period_s} s) is not a whole number of samples "
+            f"at fs_hz = {fs_hz}"
+        )
+    n_per = round(n_per)
+    i0 = int(np.ceil(onset_s * fs_hz - 1e-9))
+    if i0 < 0:
+        raise ValueError(f"onset_s = {onset_s} lies before the first sample")
+    n_avail = min(stimulus.n_cycles, (n_samples - i0) // n_per)
+    need = discard + 1
+    if n_avail < need:
+        raise ValueError(
+            f"only {max(n_avail, 0)} whole stimulus cycle(s) of {stimulus.period_s} s follow "
+            f"the onset at {onset_s:.4f} s in {n_samples} samples at {fs_hz} Hz; at least "
+            f"{need} are needed ({discard} discarded)"
+        )
+    return i0 + n_per * np.arange(discard, n_avail)
+
+
+def cycle_windows_lab(
+    n_stimulus: int, n_response: int, lab: LabWindows = LabWindows(), discard: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
+    """0-based start indices of the lab's stimulus and response windows (``lab`` mode).
+
+    Cycles ``k = discard + 1 .. floor(n_stimulus / hop)`` as in the lab's code.
+
+    Raises
+    ------
+    ValueError
+        If the stimulus gives fewer than ``discard + 1`` cycles or either signal is too
+        short for the windows.
+    """
+    n_cyc = n_stimulus // lab.hop
+    if n_cyc < discard + 1:
+        raise ValueError(
+            f"lab windows need at least {(discard + 1) * lab.hop} stimulus samples for "
+            f"{discard + 1} cycles of {lab.hop}, got {n_stimulus}"
+        )
+    k = np.arange(discard + 1, n_cyc + 1)
+    resp0 = lab.start + (k - 1) * lab.hop - 1
+    stim0 = resp0 + lab.shift
+    for name, starts, n in (("stimulus", stim0, n_stimulus), ("response", resp0, n_response)):
+        end = int(starts[-1]) + lab.length
+        if starts[0] < 0 or end > n:
+            raise ValueError(
+                f"{name} has {n} samples but the lab's windows for {n_cyc} cycles need "
+                f"samples {int(starts[0]) + 1}..{end} (1-based); the response is too short "
+                "for the lab's fixed windows: use method 'onset'"
+            )
+    return stim0, resp0
+
+
+def harmonic_spectra(
+    x: np.ndarray, starts: np.ndarray, n_per: int, harmonics: np.ndarray
+) -> np.ndarray:
+    """``X[c, j] = 2/N sum_t x[s_c + t] exp(-2 pi i h_j t / N)`` for each window ``c``."""
+    starts = np.asarray(starts)
+    if starts.size > 1 and np.all(np.diff(starts) == n_per):
+        # consecutive windows: a reshaped view, no copy
+        seg = x[starts[0] : starts[0] + starts.size * n_per].reshape(starts.size, n_per)
+    else:
+        seg = x[starts[:, None] + np.arange(n_per)[None, :]]
+    spec = _rfft(seg, axis=1)
+    return spec[:, harmonics] * (2.0 / n_per)
+
+
+def band_matrix(stimulus: PRTSStimulus) -> np.ndarray:
+    """Averaging matrix (bands x odd harmonics): row ``b`` is the mean over group ``b``."""
+    m = np.zeros((len(stimulus.band_groups), stimulus.n_odd_harmonics))
+    for b, (lo, hi) in enumerate(stimulus.band_groups):
+        m[b, lo - 1 : hi] = 1.0 / (hi - lo + 1)
+    return m
+
+
+def _confidence(
+    coh: np.ndarray, gxx: np.ndarray, gyy: np.ndarray, H: np.ndarray, dof: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.special import fdtri
+
+    f95 = fdtri(2.0, dof - 2.0, 0.95)
+    r = np.sqrt(2.0 * np.clip(1.0 - coh, 0.0, None) * f95 / (dof - 2.0) * gyy / gxx)
+    ratio = np.divide(r, np.abs(H), out=np.full_like(r, np.inf), where=np.abs(H) > 0)
+    phase = np.where(ratio < 1.0, np.arcsin(np.minimum(ratio, 1.0)), np.pi / 2)
+    return r, phase
+
+
+def frf_from_spectra(X: np.ndarray, Y: np.ndarray, stimulus: PRTSStimulus) -> FRFResult:
+    """Band-averaged FRF from per-cycle harmonic spectra ``X``, ``Y`` (cycles x harmonics)."""
+    gxy = np.sum(np.conj(X) * Y, axis=0)
+    gxx = np.sum(np.abs(X) ** 2, axis=0)
+    gyy = np.sum(np.abs(Y) ** 2, axis=0)
+    if np.any(gxx <= 0):
+        raise ValueError(
+            "the stimulus has no power at some stimulated harmonics: is it the configured PRTS?"
+        )
+    B = band_matrix(stimulus)
+    bxy, bxx, byy = B @ gxy, B @ gxx, B @ gyy
+    H = bxy / bxx
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coh = np.where(byy > 0, np.abs(bxy) ** 2 / (bxx * byy), 0.0)
+    sizes = np.array([hi - lo + 1 for lo, hi in stimulus.band_groups], dtype=float)
+    n_cyc = X.shape[0]
+    dof = n_cyc * 2.0 * sizes
+    r, ph = _confidence(coh, bxx, byy, H, dof)
+    return FRFResult(
+        freq_hz=stimulus.band_centres_hz(),
+        H=H,
+        coherence=coh,
+        gxx=bxx,
+        gyy=byy,
+        n_cycles=n_cyc,
+        gain_bound=r,
+        phase_bound_rad=ph,
+        harmonic_freq_hz=stimulus.harmonic_freqs_hz(),
+        harmonic_H=gxy / gxx,
+    )
+
+
+def frf(
+    stimulus_deg: np.ndarray,
+    response_deg: np.ndarray,
+    fs_hz: float,
+    stimulus: PRTSStimulus,
+    *,
+    method: str = "onset",
+    onset_s: float | None = None,
+    discard_cycles: int = 1,
+    lab: LabWindows = LabWindows(),
+) -> FRFResult:
+    """FRF of ``response_deg`` against ``stimulus_deg`` at the stimulus' bands.
+
+    Parameters
+    ----------
+    stimulus_deg, response_deg
+        Samples on one time base (``onset``) or the lab's commanded profile and
+        recording (``lab``); any unit, the FRF is their ratio.
+    fs_hz
+        Sampling rate of both signals.
+    stimulus
+        The configured PRTS; gives the cycle length, harmonics and band groups.
+    method
+        ``"onset"`` (cycles cut from ``onset_s``) or ``"lab"`` (fixed lab windows).
+    onset_s
+        Time of the stimulus profile's first sample, relative to the first sample
+        (required for ``onset``).
+    discard_cycles
+        Leading cycles not accumulated (default 1, the transient).
+
+    Returns
+    -------
+    FRFResult
+    """
+    x = _check_signal("stimulus", stimulus_deg)
+    y = _check_signal("response", response_deg)
+    if not np.isfinite(fs_hz) or fs_hz <= 0:
+        raise ValueError(f"sampling rate must be positive, got fs_hz = {fs_hz}")
+    if discard_cycles < 0:
+        raise ValueError(f"discard_cycles must be >= 0, got {discard_cycles}")
+    harmonics = stimulus.odd_harmonics()
+    if method == "onset":
+        if onset_s is None:
+            raise ValueError("method 'onset' needs the stimulus onset time onset_s")
+        if x.size != y.size:
+            raise ValueError(
+                f"stimulus ({x.size} samples) and response ({y.size} samples) are not on one "
+                "time base; resample them to the same length and rate"
+            )
+        starts = cycle_windows_onset(x.size, fs_hz, onset_s, stimulus, discard_cycles)
+        n_per = round(stimulus.period_s * fs_hz)
+        if harmonics[-1] >= n_per // 2:
+            raise ValueError(
+                f"fs_hz = {fs_hz} is too low for harmonic {harmonics[-1]} of the stimulus"
+            )
+        X = harmonic_spectra(x, starts, n_per, harmonics)
+        Y = harmonic_spectra(y, starts, n_per, harmonics)
+    elif method == "lab":
+        stim0, resp0 = cycle_windows_lab(x.size, y.size, lab, discard_cycles)
+        X = harmonic_spectra(x, stim0, lab.length, harmonics)
+        Y = harmonic_spectra(y, resp0, lab.length, harmonics)
+    else:
+        raise ValueError(f"unknown FRF method {method!r}; expected 'onset' or 'lab'")
+    return frf_from_spectra(X, Y, stimulus)
+
+
+@dataclass(frozen=True)
+class FRFPlan:
+    """Precomputed windows and stimulus spectra for many FRFs against one stimulus.
+
+    The model-fitting loop computes the FRF of thousands of simulated responses against
+    the same stimulus; the plan computes the stimulus part once.  ``plan.frf(y)`` equals
+    ``frf(stimulus_samples, y, ...)`` with the same settings.
+    """
+
+    stimulus: PRTSStimulus
+    starts: np.ndarray
+    n_per: int
+    X: np.ndarray
+    n_samples: int
+
+    def __post_init__(self) -> None:
+        B = band_matrix(self.stimulus)
+        # H_band = B (sum_c conj(X_c) Y_c) / (B sum_c |X_c|^2): fold B and the
+        # denominator into one (bands x cycles x harmonics) weight array.
+        den = B @ np.sum(np.abs(self.X) ** 2, axis=0)
+        w = B[:, None, :] * np.conj(self.X)[None, :, :] / den[:, None, None]
+        object.__setattr__(self, "_weights", w.reshape(B.shape[0], -1))
+        object.__setattr__(self, "_harmonics", self.stimulus.odd_harmonics())
+
+    @classmethod
+    def onset(
+        cls,
+        stimulus_samples: np.ndarray,
+        fs_hz: float,
+        onset_s: float,
+        stimulus: PRTSStimulus,
+        discard_cycles: int = 1,
+    ) -> FRFPlan:
+        x = _check_signal("stimulus", stimulus_samples)
+        starts = cycle_windows_onset(x.size, fs_hz, onset_s, stimulus, discard_cycles)
+        n_per = round(stimulus.period_s * fs_hz)
+        X = harmonic_spectra(x, starts, n_per, stimulus.odd_harmonics())
+        return cls(stimulus, starts, n_per, X, x.size)
+
+    @property
+    def n_needed(self) -> int:
+        """Samples of a response that the windows read (the last window's end)."""
+        return int(self.starts[-1]) + self.n_per
+
+    def band_H(self, y: np.ndarray) -> np.ndarray:
+        """Band-averaged complex FRF of response ``y`` (no checks, for inner loops)."""
+        Y = harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
+        return self._weights @ Y.ravel()
+
+    def frf(self, y: np.ndarray) -> FRFResult:
+        """Full FRF result of response ``y`` against the plan's stimulus."""
+        y = _check_signal("response", y)
+        if y.size < self.n_needed:
+            raise ValueError(
+                f"response has {y.size} samples; the stimulus windows need {self.n_needed}"
+            )
+        Y = harmonic_spectra(y, self.starts, self.n_per, self.stimulus.odd_harmonics())
+        return frf_from_spectra(self.X, Y, self.stimulus)

@@ -1,0 +1,277 @@
+"""Readers and writers of the interchange formats (no science here).
+
+* Two-column CSV (``time, value``), as the lab's ``prtsShort_1.csv``: fields may be
+  padded with spaces; an optional non-numeric header line.
+* The **angles table**, the interchange between the data stage and the model stage:
+  TSV (optionally gzipped), leading comment lines ``# key: value`` (at least ``fs_hz``
+  and ``amplitude_deg``; optionally ``subject``, ``cohort``, ``vision``, ``trial``,
+  ``onset_s`` and others), a header row, then the columns ``time_s, stimulus_deg,
+  legs_deg, trunk_deg, head_deg`` and optionally ``platform_deg``.
+
+Every writer writes to a temporary file in the target directory and renames it, so a
+failure never leaves a partial output behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gzip
+import io
+import math
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "ANGLE_COLUMNS",
+    "AnglesTable",
+    "atomic_write",
+    "read_angles_table",
+    "read_two_column_csv",
+    "write_angles_table",
+    "write_two_column_csv",
+]
+
+#: Required columns of the angles table, in order; ``platform_deg`` is optional.
+ANGLE_COLUMNS: tuple[str, ...] = ("time_s", "stimulus_deg", "legs_deg", "trunk_deg", "head_deg")
+_OPTIONAL_COLUMNS = ("platform_deg",)
+_REQUIRED_KEYS = ("fs_hz", "amplitude_deg")
+_FLOAT_KEYS = ("fs_hz", "amplitude_deg", "onset_s")
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.IOBase]:
+    """Open a temporary sibling of ``path`` for writing; rename it onto ``path`` on success.
+
+    A ``.gz`` path is written gzip-compressed (deterministically: no time stamp).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        if path.suffix == ".gz":
+            raw = open(tmp, "wb")  # noqa: SIM115
+            gz = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0)
+            f = io.TextIOWrapper(gz, encoding="utf-8", newline="") if "b" not in mode else gz
+            try:
+                yield f
+            finally:
+                f.close()
+                if f is not gz:
+                    gz.close()
+                raw.close()
+        else:
+            enc = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+            with open(tmp, mode, **enc, **kw) as f:
+                yield f
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def _open_text(path: Path):
+    if path.suffix == ".gz":
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8")
+    return open(path, encoding="utf-8")
+
+
+def read_two_column_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a ``time, value`` CSV (fields may be space-padded; optional header line).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and line for a malformed row or a non-finite value.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    t, v = [], []
+    with _open_text(path) as f:
+        for lineno, line in enumerate(f, 1):
+            s = line.strip()
+            if not s or s.startswith("#"):
+                continue
+            parts = [p.strip() for p in s.split(",")]
+            if len(parts) != 2:
+                raise ValueError(f"{path}:{lineno}: expected 2 comma-separated fields, got {len(parts)}")
+            try:
+                a, b = float(parts[0]), float(parts[1])
+            except ValueError:
+                if not t and lineno == 1:
+                    continue  # header
+                raise ValueError(f"{path}:{lineno}: non-numeric field in {s!r}") from None
+            if not (math.isfinite(a) and math.isfinite(b)):
+                raise ValueError(f"{path}:{lineno}: non-finite value in {s!r}")
+            t.append(a)
+            v.append(b)
+    if len(t) < 2:
+        raise ValueError(f"{path}: fewer than 2 data rows")
+    return np.array(t), np.array(v)
+
+
+def write_two_column_csv(path: str | os.PathLike, t: np.ndarray, v: np.ndarray) -> None:
+    """Write ``time, value`` in the layout of the lab's ``prtsShort_1.csv``."""
+    with atomic_write(path) as f:
+        for a, b in zip(t, v, strict=True):
+            f.write(f"{a:12.3f} , {b + 0.0:12.5f} \n")
+
+
+@dataclass(frozen=True)
+class AnglesTable:
+    """Segment angles of one trial on a uniform time base (deg), with header keys.
+
+    Attributes
+    ----------
+    meta
+        Header keys (``fs_hz`` and ``amplitude_deg`` as floats, ``onset_s`` as float when
+        present, the others as strings).
+    columns
+        Column name -> array.
+    source
+        Where the table was read from (for messages).
+    """
+
+    meta: dict
+    columns: dict[str, np.ndarray]
+    source: str = ""
+
+    @property
+    def fs_hz(self) -> float:
+        return float(self.meta["fs_hz"])
+
+    @property
+    def amplitude_deg(self) -> float:
+        return float(self.meta["amplitude_deg"])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def n(self) -> int:
+        return self.columns["time_s"].size
+
+    def onset_s(self) -> float:
+        """Stimulus onset relative to the first sample (header ``onset_s`` is absolute).
+
+        A table without ``onset_s`` gets the sample just before the first non-zero
+        stimulus sample.
+        """
+        t = self.columns["time_s"]
+        if "onset_s" in self.meta:
+            return float(self.meta["onset_s"]) - float(t[0])
+        nz = np.flatnonzero(self.columns["stimulus_deg"] != 0)
+        if nz.size == 0:
+            raise ValueError(f"{self.source}: stimulus_deg is zero everywhere; no onset")
+        return float(t[max(nz[0] - 1, 0)] - t[0])
+
+
+def read_angles_table(path: str | os.PathLike) -> AnglesTable:
+    """Read and validate an angles table.
+
+    Raises
+    ------
+    ValueError
+        Naming the file (and line where it applies) for missing keys or columns,
+        non-numeric or non-finite values, or a time column that is not uniform at
+        ``fs_hz``.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    meta: dict = {}
+    try:
+        with _open_text(path) as f:
+            lines = f.read().splitlines()
+    except (OSError, UnicodeDecodeError, EOFError) as exc:
+        raise ValueError(f"{path}: cannot be read as UTF-8 text ({exc})") from exc
+    i = 0
+    while i < len(lines) and lines[i].startswith("#"):
+        body = lines[i][1:].strip()
+        if ":" in body:
+            k, v = body.split(":", 1)
+            meta[k.strip()] = v.strip()
+        i += 1
+    for k in _REQUIRED_KEYS:
+        if k not in meta:
+            raise ValueError(f"{path}: header key '# {k}: ...' is missing")
+    for k in _FLOAT_KEYS:
+        if k in meta:
+            try:
+                meta[k] = float(meta[k])
+            except ValueError:
+                raise ValueError(f"{path}: header key {k} = {meta[k]!r} is not a number") from None
+    if not (math.isfinite(meta["fs_hz"]) and meta["fs_hz"] > 0):
+        raise ValueError(f"{path}: fs_hz must be positive, got {meta['fs_hz']}")
+    if i >= len(lines):
+        raise ValueError(f"{path}: no header row after the comment lines")
+    header = lines[i].split("\t")
+    missing = [c for c in ANGLE_COLUMNS if c not in header]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {missing}; found {header}")
+    rows = [ln for ln in lines[i + 1 :] if ln.strip()]
+    if len(rows) < 2:
+        raise ValueError(f"{path}: fewer than 2 data rows")
+    data = np.empty((len(rows), len(header)))
+    for j, ln in enumerate(rows):
+        parts = ln.split("\t")
+        if len(parts) != len(header):
+            raise ValueError(
+                f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {len(header)}"
+            )
+        try:
+            data[j] = [float(p) for p in parts]
+        except ValueError:
+            raise ValueError(f"{path}:{i + 2 + j}: non-numeric field in {ln!r}") from None
+    bad = ~np.isfinite(data)
+    if bad.any():
+        j, c = np.argwhere(bad)[0]
+        raise ValueError(
+            f"{path}:{i + 2 + j}: column {header[c]} is NaN or infinite; the angles table "
+            "must be gap-free"
+        )
+    cols = {h: data[:, k] for k, h in enumerate(header) if h in ANGLE_COLUMNS + _OPTIONAL_COLUMNS}
+    t = cols["time_s"]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        j = int(np.flatnonzero(dt <= 0)[0])
+        raise ValueError(f"{path}:{i + 3 + j}: time_s does not increase")
+    if np.max(np.abs(dt * meta["fs_hz"] - 1.0)) > 1e-3:
+        raise ValueError(f"{path}: time_s is not uniform at fs_hz = {meta['fs_hz']}")
+    return AnglesTable(meta, cols, str(path))
+
+
+def write_angles_table(
+    path: str | os.PathLike,
+    meta: Mapping,
+    columns: Mapping[str, np.ndarray],
+) -> None:
+    """Write an angles table (``.tsv`` or ``.tsv.gz``), atomically and byte-reproducibly."""
+    missing = [c for c in ANGLE_COLUMNS if c not in columns]
+    if missing:
+        raise ValueError(f"angles table for {path} lacks column(s) {missing}")
+    for k in _REQUIRED_KEYS:
+        if k not in meta:
+            raise ValueError(f"angles table for {path} lacks header key {k}")
+    names = [*ANGLE_COLUMNS, *(c for c in _OPTIONAL_COLUMNS if c in columns)]
+    arr = np.column_stack([np.asarray(columns[c], dtype=float) for c in names])
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"angles table for {path} has NaN or infinite values")
+    with atomic_write(path) as f:
+        for k, v in meta.items():
+            f.write(f"# {k}: {_fmt(v)}\n")
+        f.write("\t".join(names) + "\n")
+        for row in arr:
+            f.write("\t".join(_fmt(x) for x in row) + "\n")
+
+
+def _fmt(v) -> str:
+    # shortest round-trip repr: exact and identical across runs and machines
+    return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
