@@ -41,7 +41,7 @@ def spanning_sets(n_random: int = 6, seed: int = 0, k_std: float = 2.0):
         mean = {k: MEAN[k][c] for k in PARAMS}
         std = {k: STD[k][c] for k in PARAMS}
 
-        def clip(d):
+        def clip(d, mean=mean):
             return {k: max(v, 0.05 * mean[k]) for k, v in d.items()}
 
         out.append((c, clip(mean)))
@@ -52,5 +52,7 @@ def spanning_sets(n_random: int = 6, seed: int = 0, k_std: float = 2.0):
                 out.append((c, clip(d)))
         for _ in range(n_random):
             s = rng.choice([-1.0, 1.0], size=len(PARAMS))
-            out.append((c, clip({k: mean[k] + s[i] * k_std * std[k] for i, k in enumerate(PARAMS)})))
+            out.append(
+                (c, clip({k: mean[k] + s[i] * k_std * std[k] for i, k in enumerate(PARAMS)}))
+            )
     return out

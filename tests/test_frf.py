@@ -108,7 +108,12 @@ def test_phase_is_unwrapped_from_low_to_high():
 )
 def test_bad_input_is_named(kwargs, match):
     t = np.arange(6500) / 100.0
-    args = {"stimulus_deg": ST.as_function(2.0)(t), "response": t * 0, "fs_hz": 100.0, "onset_s": 2.0}
+    args = {
+        "stimulus_deg": ST.as_function(2.0)(t),
+        "response": t * 0,
+        "fs_hz": 100.0,
+        "onset_s": 2.0,
+    }
     args.update(kwargs)
     resp = args.pop("response")
     with pytest.raises(ValueError, match=match):

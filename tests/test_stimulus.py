@@ -31,7 +31,9 @@ def test_step_velocity_is_the_profile_slope():
     assert lab_stimulus(1.0).step_velocity_deg_s() == pytest.approx(1.0044642857 / 2.25, rel=1e-9)
 
 
-@pytest.mark.parametrize("n,fb,init", [(4, (0, 0, -1, 1), (0, 0, 0, 1)), (5, (0, 0, 1, -1, -1), (2, 0, 2, 0, 2))])
+@pytest.mark.parametrize(
+    "n,fb,init", [(4, (0, 0, -1, 1), (0, 0, 0, 1)), (5, (0, 0, 1, -1, -1), (2, 0, 2, 0, 2))]
+)
 def test_sequences_are_maximal_antisymmetric_ternary(n, fb, init):
     s = prts_states(n, fb, init)
     L = 3**n - 1
@@ -76,7 +78,9 @@ def test_band_centres_follow_the_stimulus():
     )
     # the same groups on the 242-state cycle give frequencies scaled by 20 / 60.5
     np.testing.assert_allclose(
-        peterka242_stimulus().band_centres_hz(), lab_stimulus().band_centres_hz() * 20 / 60.5, rtol=1e-9
+        peterka242_stimulus().band_centres_hz(),
+        lab_stimulus().band_centres_hz() * 20 / 60.5,
+        rtol=1e-9,
     )
 
 
@@ -108,6 +112,8 @@ def test_tilt_deadzone_on_the_prts_is_a_gain():
 def test_piecewise_linear_and_deadzone():
     pl = PiecewiseLinear(np.array([0.0, 1.0, 3.0]), np.array([0.0, 2.0, 0.0]))
     assert pl(np.array([-1.0, 0.5, 2.0, 9.0])).tolist() == [0.0, 1.0, 1.0, 0.0]
-    np.testing.assert_allclose(deadzone(np.array([-3.0, -0.5, 0.0, 0.5, 3.0]), 1.0), [-2, 0, 0, 0, 2])
+    np.testing.assert_allclose(
+        deadzone(np.array([-3.0, -0.5, 0.0, 0.5, 3.0]), 1.0), [-2, 0, 0, 0, 2]
+    )
     # slopes 2 and -1 through a dead zone of 0.5: 1.5 * 1 then -0.5 * 2
     np.testing.assert_allclose(pl.deadzone_integral(0.5).y, [0.0, 1.5, 0.5])

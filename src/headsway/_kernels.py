@@ -34,7 +34,7 @@ def _delayed(p: float, k: int, zh: np.ndarray, pos: float, z_now: float) -> floa
         return 0.0
     if p >= pos:  # no delay (or less than the stage offset): the stage's own value
         return z_now
-    j = int(math.floor(p))
+    j = int(math.floor(p))  # noqa: RUF046 (explicit int for numba typing)
     f = p - j
     if j + 2 <= k:
         # Catmull-Rom: C1 in p, so the cost is smooth in the delay

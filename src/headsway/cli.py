@@ -14,7 +14,6 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -55,7 +54,7 @@ def _cmd_prts(a: argparse.Namespace) -> None:
     if not fs > 0:
         raise ValueError(f"--fs must be positive, got {fs}")
     if fs != st.command_fs_hz:
-        n = int(round(dur * fs))
+        n = round(dur * fs)
         t = np.arange(n) / fs
         y = st.as_function(t0)(t)
     t = np.arange(y.size) / fs
@@ -83,9 +82,7 @@ def _cmd_frf(a: argparse.Namespace) -> None:
     x, fs_x = _read_signal(a.stimulus, a.fs)
     y, fs_y = _read_signal(a.response, a.fs)
     if abs(fs_x - fs_y) > 1e-6 * fs_x:
-        raise ValueError(
-            f"stimulus ({fs_x:g} Hz) and response ({fs_y:g} Hz) have different rates"
-        )
+        raise ValueError(f"stimulus ({fs_x:g} Hz) and response ({fs_y:g} Hz) have different rates")
     st = _stimulus(a.states, 1.0, a.cycles)
     onset = a.onset_s
     if a.method == "onset" and onset is None:
@@ -133,8 +130,15 @@ def _cmd_fit(a: argparse.Namespace) -> None:
     tab = read_angles_table(a.trial)
     st = _stimulus(a.states, tab.amplitude_deg, None)
     trial = prepare_trial(
-        tab.fs_hz, tab.amplitude_deg, tab.onset_s(), tab["stimulus_deg"], tab["legs_deg"],
-        tab["trunk_deg"], tab["head_deg"], st, source=str(a.trial),
+        tab.fs_hz,
+        tab.amplitude_deg,
+        tab.onset_s(),
+        tab["stimulus_deg"],
+        tab["legs_deg"],
+        tab["trunk_deg"],
+        tab["head_deg"],
+        st,
+        source=str(a.trial),
     )
     settings = FitSettings(seed=a.seed, n_starts=a.starts)
     res = fit_variants(trial, variants, [a.variant], settings)[a.variant]
@@ -151,9 +155,13 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     q = sub.add_parser("prts", help="write a PRTS stimulus profile as time_s,angle_deg CSV")
-    q.add_argument("--profile", choices=["lab", "plain"], default="lab",
-                   help="lab: the lab's commanded file (lead zeros, cycles, tail zeros); "
-                   "plain: the cycles only")
+    q.add_argument(
+        "--profile",
+        choices=["lab", "plain"],
+        default="lab",
+        help="lab: the lab's commanded file (lead zeros, cycles, tail zeros); "
+        "plain: the cycles only",
+    )
     q.add_argument("--pp-deg", type=float, default=1.0, help="nominal peak-to-peak (deg)")
     q.add_argument("--states", type=int, default=80, help="80 (lab, 20 s) or 242 (60.5 s)")
     q.add_argument("--fs", type=float, default=None, help="sampling rate (default 100 Hz)")
@@ -164,12 +172,17 @@ def _parser() -> argparse.ArgumentParser:
     q = sub.add_parser("frf", help="band-averaged FRF of a response against a stimulus")
     q.add_argument("--stimulus", required=True, help="CSV time,value of the stimulus")
     q.add_argument("--response", required=True, help="CSV time,value of the response")
-    q.add_argument("--fs", type=float, default=None,
-                   help="sampling rate; the time columns are then ignored")
+    q.add_argument(
+        "--fs", type=float, default=None, help="sampling rate; the time columns are then ignored"
+    )
     q.add_argument("--method", choices=["onset", "lab"], default="onset")
-    q.add_argument("--onset-s", type=float, default=None,
-                   help="stimulus onset (onset method; default: the sample before the "
-                   "first non-zero stimulus sample)")
+    q.add_argument(
+        "--onset-s",
+        type=float,
+        default=None,
+        help="stimulus onset (onset method; default: the sample before the "
+        "first non-zero stimulus sample)",
+    )
     q.add_argument("--states", type=int, default=80)
     q.add_argument("--cycles", type=int, default=None)
     q.add_argument("--bounds", action="store_true", help="add the 95%% confidence bounds")

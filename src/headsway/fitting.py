@@ -30,7 +30,13 @@ import numpy as np
 
 from .frf import FRFPlan
 from .model import PARAM_NAMES, Anthropometrics, NeckParams, Variant
-from .simulation import FrequencyDomainModel, TrialInputs, is_stable, simulate_td
+from .simulation import (
+    FrequencyDomainModel,
+    TrialInputs,
+    divergence_fraction,
+    is_stable,
+    simulate_td,
+)
 
 __all__ = [
     "UNSTABLE_COST",
@@ -41,7 +47,8 @@ __all__ = [
     "fit_trial",
 ]
 
-#: Cost of a parameter set whose closed loop is unstable or whose simulation diverges.
+#: Least cost of a parameter set whose closed loop is unstable or whose simulation
+#: diverges; the cost rises to twice this the earlier the head diverges.
 UNSTABLE_COST = 1.0e6
 
 
@@ -63,6 +70,11 @@ class FitSettings:
         Nelder-Mead restarts from the best point (when ``polish`` is off).
     n_polish
         Number of best distinct Nelder-Mead results that are polished.
+    nested_starts
+        Starts of a warm-started (nesting) variant: the nested optimum plus
+        ``nested_starts - 1`` perturbations; its best result is polished once.
+    max_iter_polish
+        Iteration limit of one polish (each costs ``n_free + 1`` evaluations at most).
     xatol, fatol
         Nelder-Mead tolerances (transformed parameters, cost).
     polish
@@ -80,10 +92,12 @@ class FitSettings:
     n_starts: int = 4
     seed: int = 0
     start_spread: float = 0.4
-    max_evals_start: int = 300
+    max_evals_start: int = 250
     max_evals_restart: int = 600
     max_restarts: int = 3
     n_polish: int = 2
+    nested_starts: int = 1
+    max_iter_polish: int = 60
     xatol: float = 1e-7
     fatol: float = 1e-9
     polish: bool = True
@@ -131,7 +145,9 @@ class Identifiability:
         s0 = self.singular_values[0] if self.singular_values.size else 0.0
         for sv, v in zip(self.singular_values, self.directions, strict=True):
             if s0 > 0 and sv <= rel_sv * s0:
-                out.append({n: float(x) for n, x in zip(self.names, v, strict=True) if abs(x) > 1e-3})
+                out.append(
+                    {n: float(x) for n, x in zip(self.names, v, strict=True) if abs(x) > 1e-3}
+                )
         return out
 
 
@@ -172,7 +188,9 @@ class FitResult:
                 "log_scale": list(ident.log_scale),
                 "singular_values": [float(s) for s in ident.singular_values],
                 "directions": [[float(x) for x in row] for row in ident.directions],
-                "rel_std": {k: (float(v) if math.isfinite(v) else None) for k, v in ident.rel_std.items()},
+                "rel_std": {
+                    k: (float(v) if math.isfinite(v) else None) for k, v in ident.rel_std.items()
+                },
                 "structural": list(ident.structural),
                 "practical": list(ident.practical),
             }
@@ -236,6 +254,7 @@ class TrialObjective:
         if not np.all(np.isfinite(self.H_data)):
             raise ValueError("the data FRF has NaN or infinite values")
         self.td_substeps = td_substeps
+        self._time_domain = variant.uses_time_domain
         self._fd: FrequencyDomainModel | None = None
         self.n_evals = 0
 
@@ -255,13 +274,24 @@ class TrialObjective:
     def _model_H(self, p: NeckParams) -> np.ndarray | None:
         self.n_evals += 1
         v = self.variant
-        if p.theta_G_rad == 0.0:
+        # one simulator per variant keeps the cost smooth: the time-domain path for any
+        # variant that can have theta_G > 0 (also at theta_G = 0), else the fast path
+        if not self._time_domain:
+            if p.theta_G_rad != 0.0:
+                raise ValueError(
+                    f"variant {v.name!r} fixes theta_G = 0 but got {p.theta_G_rad} rad"
+                )
             if not is_stable(p, self.anthro):
                 return None
             return self.fd.band_H(p)
         y, diverged = simulate_td(
-            self.inputs, p, v.theta_fs_rad_s, v.controlled, self.anthro,
-            substeps=self.td_substeps, n_samples=self.plan.n_needed,
+            self.inputs,
+            p,
+            v.theta_fs_rad_s,
+            v.controlled,
+            self.anthro,
+            substeps=self.td_substeps,
+            n_samples=self.plan.n_needed,
         )
         if diverged:
             return None
@@ -280,10 +310,16 @@ class TrialObjective:
     def _cost(self, p: NeckParams) -> float:
         H = self._model_H(p)
         if H is None:
-            return UNSTABLE_COST
+            return self._penalty(p)
         d = H - self.H_data
         c = math.sqrt(float(np.vdot(d, d).real))
         return c if math.isfinite(c) else UNSTABLE_COST
+
+    def _penalty(self, p: NeckParams) -> float:
+        """Finite cost of an unstable set, graded by how early the head diverges."""
+        v = self.variant
+        frac = divergence_fraction(self.inputs, p, v.theta_fs_rad_s, v.controlled, self.anthro)
+        return UNSTABLE_COST * (2.0 - frac)
 
     def params_builder(self):
         """Fast map from a free-parameter vector (edge units) to :class:`NeckParams`."""
@@ -321,7 +357,7 @@ def _simplex(p0: np.ndarray, x0: np.ndarray, tr: _Transform, variant: Variant) -
     for i, k in enumerate(tr.names):
         x = x0.copy()
         step = 0.1 * abs(x0[i]) if x0[i] != 0 else variant.zero_step(k)
-        lo, hi = variant.bound(k)
+        hi = variant.bound(k)[1]
         x[i] = x0[i] + step if (not math.isfinite(hi) or x0[i] + step < hi) else x0[i] - step
         p = tr.to_p(x)
         if abs(p[i] - p0[i]) < 1e-9:
@@ -334,9 +370,16 @@ def _nelder_mead(f, p0, simplex, settings: FitSettings, max_evals: int):
     from scipy.optimize import minimize
 
     r = minimize(
-        f, p0, method="Nelder-Mead",
-        options={"initial_simplex": simplex, "maxfev": max_evals, "xatol": settings.xatol,
-                 "fatol": settings.fatol, "adaptive": len(p0) > 6},
+        f,
+        p0,
+        method="Nelder-Mead",
+        options={
+            "initial_simplex": simplex,
+            "maxfev": max_evals,
+            "xatol": settings.xatol,
+            "fatol": settings.fatol,
+            "adaptive": len(p0) > 6,
+        },
     )
     return r
 
@@ -378,16 +421,24 @@ def fit_trial(
         return objective._cost(build(tr.to_x(p)))
 
     objective.n_evals = 0
+    n_polish = settings.n_polish
+    if warm_start is not None:
+        from dataclasses import replace
+
+        settings = replace(settings, n_starts=max(settings.nested_starts, 1))
+        n_polish = 1
     starts = _starts(variant, settings, rng)
     if warm_start is not None:
-        x_warm = np.array([
-            warm_start.get(k, 0.0 if k == "theta_G_deg" else variant.start_value(k))
-            for k in variant.free
-        ])
+        x_warm = np.array(
+            [
+                warm_start.get(k, 0.0 if k == "theta_G_deg" else variant.start_value(k))
+                for k in variant.free
+            ]
+        )
         for i, k in enumerate(variant.free):
             lo, hi = variant.bound(k)
             x_warm[i] = min(max(x_warm[i], lo), hi)
-        starts = [x_warm] + starts[1:]
+        starts = [x_warm, *starts[1:]]
     results = []  # (cost, p, nelder-mead converged)
     for x0 in starts:
         p0 = tr.to_p(x0)
@@ -401,20 +452,21 @@ def fit_trial(
         # ill-conditioned directions (K_P, K_D, K_G) that Nelder-Mead crawls along
         tried: list[np.ndarray] = []
         for c, p, _ in results:
-            if len(tried) >= settings.n_polish or c >= UNSTABLE_COST:
+            if len(tried) >= n_polish or c >= UNSTABLE_COST:
                 break
             if any(np.allclose(tr.to_x(p), tr.to_x(q), rtol=1e-3) for q in tried):
                 continue
             tried.append(p)
-            p1, c1, ls_ok = _polish(objective, edge_of, p, c)
+            p1, c1, ls_ok = _polish(objective, edge_of, p, c, settings.max_iter_polish)
             if c1 < best_f or (c1 == best_f and ls_ok):
                 best_p, best_f, ok = p1, c1, ls_ok
     else:
         # Nelder-Mead restarts from the best point until they stop improving
         for _ in range(settings.max_restarts):
             x0 = tr.to_x(best_p)
-            r = _nelder_mead(f, best_p, _simplex(best_p, x0, tr, variant), settings,
-                             settings.max_evals_restart)
+            r = _nelder_mead(
+                f, best_p, _simplex(best_p, x0, tr, variant), settings, settings.max_evals_restart
+            )
             improved = best_f - r.fun
             if r.fun < best_f:
                 best_p, best_f = r.x, float(r.fun)
@@ -450,19 +502,42 @@ def fit_trial(
     )
 
 
-def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float):
-    """Levenberg-Marquardt on the residual vector, in the transformed coordinates."""
+def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_iter: int):
+    """Levenberg-Marquardt on the residual vector, in the transformed coordinates.
+
+    The Jacobian is taken by forward differences here (not by MINPACK), so that every
+    model evaluation is counted and ``max_iter`` bounds the work: at most
+    ``max_iter * (n + 1)`` evaluations for ``n`` free parameters.
+    """
     from scipy.optimize import least_squares
 
     n_res = 2 * objective.H_data.size
+    flat = np.full(n_res, UNSTABLE_COST / math.sqrt(n_res))
+    cache: dict[bytes, np.ndarray] = {}
 
     def res(q: np.ndarray) -> np.ndarray:
-        r = objective.residuals(edge_of(q))
-        return np.full(n_res, UNSTABLE_COST / math.sqrt(n_res)) if r is None else r
+        key = q.tobytes()
+        if key not in cache:
+            r = objective.residuals(edge_of(q))
+            cache.clear()
+            cache[key] = flat if r is None else r
+        return cache[key]
+
+    def jac(q: np.ndarray) -> np.ndarray:
+        r0 = res(q)
+        J = np.empty((n_res, q.size))
+        for i in range(q.size):
+            h = 1e-7 * max(1.0, abs(q[i]))
+            dq = q.copy()
+            dq[i] += h
+            r = objective.residuals(edge_of(dq))
+            J[:, i] = 0.0 if r is None else (r - r0) / h
+        return J
 
     try:
-        r = least_squares(res, p, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                          max_nfev=200 * (p.size + 1))
+        r = least_squares(
+            res, p, jac=jac, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_iter
+        )
     except (ValueError, np.linalg.LinAlgError):
         return p, f0, False
     f1 = float(np.sqrt(2.0 * r.cost))
@@ -502,8 +577,15 @@ def identifiability(
     J = np.column_stack(cols)
     if not np.all(np.isfinite(J)):
         nan = np.full(len(names), np.nan)
-        return Identifiability(names, log_scale, nan, np.eye(len(names)),
-                               {k: math.inf for k in names}, tuple(names), tuple(names))
+        return Identifiability(
+            names,
+            log_scale,
+            nan,
+            np.eye(len(names)),
+            {k: math.inf for k in names},
+            tuple(names),
+            tuple(names),
+        )
     _, s, Vt = np.linalg.svd(J, full_matrices=False)
     dof = max(J.shape[0] - J.shape[1], 1)
     s2 = float(r0 @ r0) / dof  # residual variance per real FRF value

@@ -55,7 +55,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.
     os.close(fd)
     try:
         if path.suffix == ".gz":
-            raw = open(tmp, "wb")  # noqa: SIM115
+            raw = open(tmp, "wb")
             gz = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0)
             f = io.TextIOWrapper(gz, encoding="utf-8", newline="") if "b" not in mode else gz
             try:
@@ -101,7 +101,9 @@ def read_two_column_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
                 continue
             parts = [p.strip() for p in s.split(",")]
             if len(parts) != 2:
-                raise ValueError(f"{path}:{lineno}: expected 2 comma-separated fields, got {len(parts)}")
+                raise ValueError(
+                    f"{path}:{lineno}: expected 2 comma-separated fields, got {len(parts)}"
+                )
             try:
                 a, b = float(parts[0]), float(parts[1])
             except ValueError:

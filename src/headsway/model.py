@@ -213,8 +213,9 @@ class Variant:
             raise ValueError(
                 f"variant {self.name!r}: theta_fs_deg_s must be >= 0, got {self.theta_fs_deg_s}"
             )
-        unknown = [k for k in (*self.free, *self.fixed, *self.bounds, *self.start)
-                   if k not in PARAM_NAMES]
+        unknown = [
+            k for k in (*self.free, *self.fixed, *self.bounds, *self.start) if k not in PARAM_NAMES
+        ]
         if unknown:
             raise ValueError(
                 f"variant {self.name!r}: unknown parameter(s) {unknown}; known: {PARAM_NAMES}"
@@ -274,11 +275,21 @@ class Variant:
     @classmethod
     def from_mapping(cls, name: str, spec: Mapping) -> Variant:
         """Build from a config mapping (keys as the attributes; lists become tuples)."""
-        allowed = {"theta_fs_deg_s", "controlled", "free", "fixed", "bounds", "start", "nests",
-                   "description"}
+        allowed = {
+            "theta_fs_deg_s",
+            "controlled",
+            "free",
+            "fixed",
+            "bounds",
+            "start",
+            "nests",
+            "description",
+        }
         unknown = sorted(set(spec) - allowed)
         if unknown:
-            raise ValueError(f"variant {name!r}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+            raise ValueError(
+                f"variant {name!r}: unknown key(s) {unknown}; allowed: {sorted(allowed)}"
+            )
         if "theta_fs_deg_s" not in spec:
             raise ValueError(f"variant {name!r}: key theta_fs_deg_s is required")
         kw = dict(spec)

@@ -48,6 +48,7 @@ __all__ = [
     "DIVERGENCE_LIMIT_RAD",
     "FrequencyDomainModel",
     "TrialInputs",
+    "divergence_fraction",
     "is_stable",
     "prepare_inputs",
     "simulate_fd",
@@ -353,9 +354,17 @@ def simulate_fd(
 
 # ----------------------------------------------------------------------- time domain
 def _fine_grid(x: np.ndarray, m: int) -> np.ndarray:
-    """Values at ``k / m`` sample steps by 4-point cubic convolution (Keys, a = -1/2)."""
+    """Values at ``k / m`` sample steps by 4-point cubic convolution (Keys, a = -1/2).
+
+    Exact for quadratics, also at the ends (quadratically extrapolated ghost points).
+    """
     n = x.size
-    xp = np.concatenate([[2 * x[0] - x[1]], x, [2 * x[-1] - x[-2], 2 * x[-1] - x[-2]]])
+    if n < 3:
+        raise ValueError(f"need at least 3 samples to simulate, got {n}")
+    g0 = 3 * x[0] - 3 * x[1] + x[2]
+    g1 = 3 * x[-1] - 3 * x[-2] + x[-3]
+    g2 = 3 * g1 - 3 * x[-1] + x[-2]
+    xp = np.concatenate([[g0], x, [g1, g2]])
     out = np.empty((n - 1) * m + 1)
     out[::m] = x
     for j in range(1, m):
@@ -376,6 +385,7 @@ def simulate_td(
     anthro: Anthropometrics = Anthropometrics(),
     substeps: int = 1,
     n_samples: int | None = None,
+    return_status: bool = False,
 ) -> tuple[np.ndarray, bool]:
     """Head-in-space response (rad) by time-domain integration, for any ``theta_G``.
 
@@ -394,6 +404,8 @@ def simulate_td(
         FRF across Table 2 +- 2 std, ``tests/test_simulation.py``).
     n_samples
         Simulate only the first ``n_samples`` samples (default: all).
+    return_status
+        Return the RK4 step at which the head diverged (0: never) instead of a flag.
 
     Returns
     -------
@@ -419,8 +431,40 @@ def simulate_td(
     out = np.zeros(n)
     h = 1.0 / (inputs.fs_hz * substeps)
     status = rk4_neck(
-        b, aT, e, controlled == "head_space", a.inertia_kg_m2, a.mgh,
-        p.K_P, p.K_D, p.K_PP, p.K_PD, p.K_G, p.delay_s, p.theta_G_rad,
-        h, substeps, DIVERGENCE_LIMIT_RAD, out,
+        b,
+        aT,
+        e,
+        controlled == "head_space",
+        a.inertia_kg_m2,
+        a.mgh,
+        p.K_P,
+        p.K_D,
+        p.K_PP,
+        p.K_PD,
+        p.K_G,
+        p.delay_s,
+        p.theta_G_rad,
+        h,
+        substeps,
+        DIVERGENCE_LIMIT_RAD,
+        out,
     )
+    if return_status:
+        return out, status
     return out, status != 0
+
+
+def divergence_fraction(
+    inputs: TrialInputs,
+    p: NeckParams,
+    theta_fs_rad_s: float,
+    controlled: str = "head_space",
+    anthro: Anthropometrics = Anthropometrics(),
+) -> float:
+    """Share of the record simulated before the head diverges (1.0 if it never does).
+
+    Grades how unstable a parameter set is, so that a search started among unstable
+    sets is led toward stable ones instead of facing a flat penalty.
+    """
+    _, step = simulate_td(inputs, p, theta_fs_rad_s, controlled, anthro, return_status=True)
+    return 1.0 if step == 0 else step / inputs.n

@@ -145,6 +145,9 @@ class PRTSStimulus:
     band_groups
         Groups of odd-harmonic indices (1-based, inclusive ranges) over which the FRF
         is averaged; the band centres follow from these and the cycle length.
+    normalisation
+        ``"lab"``: the lab's recipe (:func:`lab_cycle`, true peak-to-peak 1.0045 x
+        nominal for its profile); ``"peak_to_peak"``: scaled to exactly ``pp_deg``.
     """
 
     n_stages: int = 4
@@ -158,8 +161,13 @@ class PRTSStimulus:
     lead_zeros: int = 197
     tail_zeros: int = 192
     band_groups: tuple[tuple[int, int], ...] = field(default=LAB_BAND_GROUPS)
+    normalisation: str = "lab"
 
     def __post_init__(self) -> None:
+        if self.normalisation not in ("lab", "peak_to_peak"):
+            raise ValueError(
+                f"normalisation must be 'lab' or 'peak_to_peak', got {self.normalisation!r}"
+            )
         if self.state_duration_s <= 0 or self.command_fs_hz <= 0:
             raise ValueError("state_duration_s and command_fs_hz must be positive")
         if self.n_cycles < 1:
@@ -226,13 +234,17 @@ class PRTSStimulus:
         return np.round([f[lo - 1 : hi].mean() for lo, hi in self.band_groups], 12)
 
     def cycle(self, pp_deg: float | None = None) -> np.ndarray:
-        """One cycle of the position profile at the commanding rate, in degrees."""
-        return lab_cycle(
-            self.states(),
-            self.samples_per_state,
-            self.rotate_samples,
-            self.pp_deg if pp_deg is None else pp_deg,
-        )
+        """One cycle of the position profile at the commanding rate, in degrees.
+
+        Starts at 0 (the platform's rest position); the lab's profile ramps from there.
+        """
+        pp = self.pp_deg if pp_deg is None else pp_deg
+        if self.normalisation == "lab":
+            return lab_cycle(self.states(), self.samples_per_state, self.rotate_samples, pp)
+        v = np.repeat(np.asarray(self.states(), dtype=float), self.samples_per_state)
+        xi = np.roll(np.concatenate([[0.0], np.cumsum(v)[:-1]]), -self.rotate_samples)
+        xi = xi - xi[0]
+        return xi * (pp / np.ptp(xi))
 
     def step_velocity_deg_s(self, pp_deg: float | None = None) -> float:
         """Velocity ``v`` of one state step of the profile (deg/s), after normalisation."""
@@ -290,6 +302,7 @@ def peterka242_stimulus(pp_deg: float = 1.0, state_duration_s: float = 0.25) -> 
         lead_zeros=0,
         tail_zeros=0,
         band_groups=LAB_BAND_GROUPS,
+        normalisation="peak_to_peak",
     )
 
 

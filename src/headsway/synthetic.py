@@ -116,7 +116,7 @@ def _from_rest(fs_hz: float, n: int, inputs: list[np.ndarray], transfers) -> np.
     zero padding (the record again) and a mild exponential damping keep wrap-around
     below round-off for the stable modules used here.
     """
-    nf = 1 << int(math.ceil(math.log2(3 * n)))
+    nf = 1 << math.ceil(math.log2(3 * n))
     sigma = math.log(10.0) / (n / fs_hz)
     t = np.arange(nf) / fs_hz
     s = sigma + 2j * np.pi * np.fft.rfftfreq(nf, 1.0 / fs_hz)
@@ -283,7 +283,7 @@ def synthetic_trial(
     if vision not in ("EC", "EO"):
         raise ValueError(f"vision must be 'EC' or 'EO', got {vision!r}")
     model = body if body is not None else (EYES_CLOSED if vision == "EC" else EYES_OPEN)
-    n = int(math.ceil((onset_s + stimulus.n_cycles * stimulus.period_s + tail_s) * fs_hz))
+    n = math.ceil((onset_s + stimulus.n_cycles * stimulus.period_s + tail_s) * fs_hz)
     stim = stimulus.as_function(onset_s)
     t = np.arange(n) / fs_hz
     rng = np.random.default_rng(seed)

@@ -1,0 +1,189 @@
+"""The headsway command against the lab fixture and on a synthetic trial."""
+
+import json
+
+import numpy as np
+import pytest
+
+from headsway.cli import main
+from headsway.io import read_two_column_csv, write_angles_table
+from headsway.model import NeckParams
+from headsway.stimulus import lab_stimulus
+from headsway.synthetic import synthetic_trial
+
+
+def test_prts_lab_profile_equals_the_lab_file(tmp_path, comtest):
+    out = tmp_path / "stim.csv"
+    assert main(["prts", "--profile", "lab", "--pp-deg", "1", "-o", str(out)]) == 0
+    t, v = read_two_column_csv(out)
+    np.testing.assert_allclose(t, comtest["time"], atol=1e-9)
+    assert np.max(np.abs(v - comtest["stimulus"])) < 1e-5
+    # and in the lab file's layout, byte for byte
+    assert out.read_bytes() == (comtest["dir"] / "prtsShort_1.csv").read_bytes()
+
+
+def test_prts_other_stimuli(tmp_path):
+    out = tmp_path / "s.csv"
+    assert (
+        main(
+            [
+                "prts",
+                "--states",
+                "242",
+                "--pp-deg",
+                "0.5",
+                "--cycles",
+                "2",
+                "--profile",
+                "plain",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    _, v = read_two_column_csv(out)
+    assert v.size == 2 * 242 * 25 + 1
+    assert np.ptp(v) == pytest.approx(0.5, rel=1e-12)
+    out2 = tmp_path / "s2.csv"
+    assert main(["prts", "--fs", "200", "-o", str(out2)]) == 0
+    t2, v2 = read_two_column_csv(out2)
+    assert np.diff(t2).mean() == pytest.approx(0.005)
+    np.testing.assert_allclose(
+        v2[::2], lab_stimulus(1.0).commanded_profile(), atol=5e-6
+    )  # 5 decimals
+
+
+def test_frf_lab_method_reproduces_the_lab_frf(tmp_path, comtest):
+    out = tmp_path / "frf.tsv"
+    d = comtest["dir"]
+    rc = main(
+        [
+            "frf",
+            "--stimulus",
+            str(d / "prtsShort_1.csv"),
+            "--response",
+            str(d / "com_PRTS_Sample_np_PF_110208_a1_1_c_z.csv"),
+            "--fs",
+            "100",
+            "--method",
+            "lab",
+            "-o",
+            str(out),
+        ]
+    )
+    assert rc == 0
+    lines = out.read_text().splitlines()
+    assert lines[0].split("\t") == ["freq_hz", "re", "im", "gain", "phase_deg", "coherence"]
+    rows = np.array([[float(x) for x in ln.split("\t")] for ln in lines[1:]])
+    H = rows[:, 1] + 1j * rows[:, 2]
+    assert np.max(np.abs(H - comtest["H"])) < 1e-5
+    np.testing.assert_allclose(rows[:, 3], np.abs(H))
+    assert np.all(np.abs(np.diff(rows[:, 4])) < 180)  # unwrapped
+
+
+def test_fit_writes_the_documented_json(tmp_path):
+    truth = NeckParams(8.48, 1.50, 13.58, 2.38, 0.90, 0.036)
+    st = lab_stimulus(0.5)
+    tr = synthetic_trial(truth, st, vision="EO", seed=2, onset_s=1.8123)
+    t0 = 12.5  # the table's time need not start at 0: onset_s is absolute
+    table = tmp_path / "trial.tsv.gz"
+    write_angles_table(
+        table,
+        {
+            "fs_hz": 100.0,
+            "amplitude_deg": 0.5,
+            "subject": "S01",
+            "vision": "EO",
+            "trial": 1,
+            "onset_s": t0 + tr.onset_s,
+        },
+        {
+            "time_s": t0 + tr.t_s,
+            "stimulus_deg": tr.stimulus_deg,
+            "legs_deg": tr.legs_deg,
+            "trunk_deg": tr.trunk_deg,
+            "head_deg": tr.head_deg,
+        },
+    )
+    out = tmp_path / "fit.json"
+    assert main(["fit", "--trial", str(table), "--variant", "ii", "-o", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["variant"] == "ii"
+    assert set(d["params"]) == {"K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s", "theta_G_deg"}
+    assert d["converged"] is True and d["n_evals"] > 0
+    for k, v in truth.to_edge().items():
+        assert d["params"][k] == pytest.approx(v, rel=0.01, abs=1e-9), k
+
+
+def test_fit_with_variants_from_a_config(tmp_path):
+    truth = NeckParams(8.48, 1.50, 13.58, 2.38, 0.90, 0.036)
+    st = lab_stimulus(1.0)
+    tr = synthetic_trial(truth, st, vision="EC", seed=2, onset_s=1.5)
+    table = tmp_path / "trial.tsv"
+    write_angles_table(
+        table,
+        {"fs_hz": 100.0, "amplitude_deg": 1.0},
+        {
+            "time_s": tr.t_s,
+            "stimulus_deg": tr.stimulus_deg,
+            "legs_deg": tr.legs_deg,
+            "trunk_deg": tr.trunk_deg,
+            "head_deg": tr.head_deg,
+        },
+    )
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(
+        "variants:\n  stiff:\n    theta_fs_deg_s: 0.065\n"
+        "    free: [K_P, K_D, K_PP, K_PD, delay_s]\n"
+        "    fixed: {K_G: 0.9, theta_G_deg: 0.0}\n"
+    )
+    out = tmp_path / "fit.json"
+    assert (
+        main(
+            [
+                "fit",
+                "--trial",
+                str(table),
+                "--variant",
+                "stiff",
+                "--config",
+                str(cfg),
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    d = json.loads(out.read_text())
+    assert d["params"]["K_G"] == 0.9
+    assert d["params"]["K_PP"] == pytest.approx(13.58, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["prts", "--states", "81", "-o", "{d}/x.csv"], "--states"),
+        (
+            [
+                "frf",
+                "--stimulus",
+                "{d}/missing.csv",
+                "--response",
+                "{d}/missing.csv",
+                "-o",
+                "{d}/x",
+            ],
+            "no such file",
+        ),
+        (["fit", "--trial", "{d}/missing.tsv", "-o", "{d}/x.json"], "no such file"),
+        (["fit", "--trial", "{d}/t.tsv", "--variant", "iv", "-o", "{d}/x.json"], "unknown variant"),
+    ],
+)
+def test_errors_are_one_line_and_exit_2(tmp_path, capsys, argv, match):
+    (tmp_path / "t.tsv").write_text("# fs_hz: 100\n# amplitude_deg: 1\ntime_s\n")
+    rc = main([a.format(d=tmp_path) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert match in err and err.count("\n") == 1
+    assert not (tmp_path / "x.json").exists() and not (tmp_path / "x.csv").exists()
