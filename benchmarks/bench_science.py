@@ -82,16 +82,24 @@ def main() -> None:
     fits = fit_variants(trial, BUILTIN_VARIANTS, ["iii"])  # fits ii first (warm start)
     t_iii = time.perf_counter() - t0 - t_ii
 
-    print(f"trial: {dur:.1f} s at {inp.fs_hz:g} Hz ({inp.n} samples); package import {t_import * 1e3:.0f} ms")
+    print(
+        f"trial: {dur:.1f} s at {inp.fs_hz:g} Hz ({inp.n} samples); package import {t_import * 1e3:.0f} ms"
+    )
     print(f"numba first call (compile or load from cache): {t_jit * 1e3:.0f} ms")
-    print(f"time-domain simulation, default settings   {t_td * 1e3:8.3f} ms   (target <= 2 ms)"
-          f"   FRF vs exact {acc_td:.1e}")
+    print(
+        f"time-domain simulation, default settings   {t_td * 1e3:8.3f} ms   (target <= 2 ms)"
+        f"   FRF vs exact {acc_td:.1e}"
+    )
     print(f"frequency-domain model FRF evaluation      {t_fd * 1e6:8.1f} us   (target <= 300 us)")
-    print(f"variant-ii fit                             {t_ii:8.3f} s    (target <= 0.5 s)"
-          f"   {fit_ii.n_evals} evaluations, error {fit_ii.error:.4f}")
-    print(f"variant-iii fit (after ii)                 {t_iii:8.3f} s    (target <= 5 s)"
-          f"   {fits['iii'].n_evals} evaluations, error {fits['iii'].error:.4f}"
-          f" <= ii {fit_ii.error:.4f}")
+    print(
+        f"variant-ii fit                             {t_ii:8.3f} s    (target <= 0.5 s)"
+        f"   {fit_ii.n_evals} evaluations, error {fit_ii.error:.4f}"
+    )
+    print(
+        f"variant-iii fit (after ii)                 {t_iii:8.3f} s    (target <= 5 s)"
+        f"   {fits['iii'].n_evals} evaluations, error {fits['iii'].error:.4f}"
+        f" <= ii {fit_ii.error:.4f}"
+    )
 
     if args.quick:
         return
@@ -103,8 +111,16 @@ def main() -> None:
     chosen = None
     for rtol in (1e-4, 1e-5, 1e-6, 1e-7):
         t0 = time.perf_counter()
-        y = simulate_reference(inp.t_s, inp.legs_rad, inp.trunk_rad, e, truth, rtol=rtol,
-                               atol=rtol * 1e-3, max_step=0.05)
+        y = simulate_reference(
+            inp.t_s,
+            inp.legs_rad,
+            inp.trunk_rad,
+            e,
+            truth,
+            rtol=rtol,
+            atol=rtol * 1e-3,
+            max_step=0.05,
+        )
         t_sp = time.perf_counter() - t0
         acc = np.linalg.norm(plan.band_H(np.degrees(y)) - H_fd) / np.linalg.norm(H_fd)
         print(f"  SciPy solve_ivp rtol={rtol:g}: {t_sp:7.2f} s, FRF vs exact {acc:.1e}")

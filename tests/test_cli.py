@@ -187,3 +187,12 @@ def test_errors_are_one_line_and_exit_2(tmp_path, capsys, argv, match):
     assert rc == 2
     assert match in err and err.count("\n") == 1
     assert not (tmp_path / "x.json").exists() and not (tmp_path / "x.csv").exists()
+
+
+def test_frf_refuses_signals_at_different_rates(tmp_path, capsys):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    a.write_text("".join(f"{k / 100:.3f},{k % 7}\n" for k in range(6500)))
+    b.write_text("".join(f"{k / 50:.3f},{k % 5}\n" for k in range(6500)))
+    rc = main(["frf", "--stimulus", str(a), "--response", str(b), "-o", str(tmp_path / "f.tsv")])
+    assert rc == 2
+    assert "different rates" in capsys.readouterr().err
