@@ -83,7 +83,8 @@ def main() -> None:
     t_iii = time.perf_counter() - t0 - t_ii
 
     print(
-        f"trial: {dur:.1f} s at {inp.fs_hz:g} Hz ({inp.n} samples); package import {t_import * 1e3:.0f} ms"
+        f"trial: {dur:.1f} s at {inp.fs_hz:g} Hz ({inp.n} samples); "
+        f"package import {t_import * 1e3:.0f} ms"
     )
     print(f"numba first call (compile or load from cache): {t_jit * 1e3:.0f} ms")
     print(
