@@ -56,7 +56,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.
     try:
         if path.suffix == ".gz":
             raw = open(tmp, "wb")
-            gz = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0)
+            gz = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=1)
             f = io.TextIOWrapper(gz, encoding="utf-8", newline="") if "b" not in mode else gz
             try:
                 yield f

@@ -1,0 +1,138 @@
+"""From a uniformly sampled trial to its angles table (the data stage's product).
+
+Aligns the ideal stimulus to the measured platform track (sub-sample onset), computes
+the segment angles (:mod:`headsway.kinematics`), with the head's reference posture taken
+from the quiet stance before the onset, and returns the angles table's header keys and
+columns (``time_s, stimulus_deg, legs_deg, trunk_deg, head_deg, platform_deg``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .alignment import Alignment, align_stimulus
+from .ingest import QualityError, UniformTrial
+from .kinematics import head_pitch_deg, legs_deg, trunk_deg
+from .raw import MARKERS
+from .stimulus import PRTSStimulus
+
+__all__ = ["AnglesResult", "angles_file", "read_uniform_trial", "trial_angles"]
+
+_IDX = {k: i for i, k in enumerate(MARKERS)}
+
+
+@dataclass(frozen=True)
+class AnglesResult:
+    """Header keys, columns and the alignment records of one trial."""
+
+    meta: dict
+    columns: dict[str, np.ndarray]
+    alignment: Alignment
+    command_alignment: Alignment | None
+
+    @property
+    def platform_lag_s(self) -> float | None:
+        """How long the platform's motion lags its command (None without a command)."""
+        if self.command_alignment is None:
+            return None
+        return self.alignment.onset_s - self.command_alignment.onset_s
+
+
+def trial_angles(
+    uni: UniformTrial,
+    stimulus: PRTSStimulus,
+    amplitude_deg: float,
+    *,
+    min_quiet_s: float = 0.5,
+    quiet_margin_s: float = 0.1,
+    extra_meta: dict | None = None,
+) -> AnglesResult:
+    """Angles table of a trial.
+
+    Parameters
+    ----------
+    uni
+        The ingested trial.
+    stimulus
+        The configured PRTS (its amplitude is replaced by ``amplitude_deg``).
+    amplitude_deg
+        The sample sheet's amplitude, checked against the platform track.
+    min_quiet_s
+        Least quiet stance before the onset for the head's reference posture.
+    quiet_margin_s
+        Quiet-stance samples closer than this to the onset are not used.
+    extra_meta
+        Keys added to the header (subject, cohort, vision, trial, ...).
+
+    Raises
+    ------
+    QualityError
+        Platform track not the PRTS, amplitude mismatch, too little quiet stance.
+    """
+    st = stimulus.with_amplitude(amplitude_deg)
+    src = uni.source
+    al = align_stimulus(uni.t_s, uni.platform_deg, st, source=src, what="platform")
+    cmd = None
+    if uni.command_deg is not None:
+        cmd = align_stimulus(uni.t_s, uni.command_deg, st, source=src, what="command")
+    t = uni.t_s
+    quiet = t < al.onset_s - quiet_margin_s
+    if t[quiet].size == 0 or t[quiet][-1] - t[0] < min_quiet_s:
+        raise QualityError(
+            f"{src}: only {max(al.onset_s - t[0], 0):.2f} s before the stimulus onset; the "
+            f"head's reference posture needs at least {min_quiet_s} s of quiet stance"
+        )
+    m = uni.markers_mm
+    hip = m[:, _IDX[7], :]
+    chest = m[:, [_IDX[k] for k in (4, 5, 6)], :]
+    head = m[:, [_IDX[k] for k in (1, 2, 3)], :]
+    cols = {
+        "time_s": t,
+        "stimulus_deg": st.as_function(al.onset_s)(t),
+        "legs_deg": legs_deg(hip),
+        "trunk_deg": trunk_deg(hip, chest),
+        "head_deg": head_pitch_deg(head, np.flatnonzero(quiet)),
+        "platform_deg": uni.platform_deg,
+    }
+    meta = {"fs_hz": uni.fs_hz, "amplitude_deg": float(amplitude_deg)}
+    for k in ("subject", "cohort", "vision", "trial"):
+        if k in uni.meta:
+            meta[k] = uni.meta[k]
+    meta.update(extra_meta or {})
+    meta["onset_s"] = al.onset_s
+    if cmd is not None:
+        meta["platform_lag_s"] = al.onset_s - cmd.onset_s
+    return AnglesResult(meta, cols, al, cmd)
+
+
+def read_uniform_trial(path: str) -> UniformTrial:
+    """Read an ingested trial (format v1 on a uniform grid, header key ``fs_hz``)."""
+    from .raw import read_raw_trial
+
+    raw = read_raw_trial(path)
+    if "fs_hz" not in raw.meta:
+        raise ValueError(f"{path}: not an ingested trial (no '# fs_hz:' header key)")
+    meta = dict(raw.meta)
+    meta["fs_hz"] = float(meta["fs_hz"])
+    if np.any(np.isnan(raw.markers_mm)) or np.any(np.isnan(raw.platform_deg)):
+        raise ValueError(f"{path}: an ingested trial must be gap-free")
+    return UniformTrial(raw.t_s, raw.platform_deg, raw.markers_mm, raw.command_deg, meta, path)
+
+
+def angles_file(
+    uniform_path: str,
+    out_angles: str,
+    stimulus: PRTSStimulus,
+    amplitude_deg: float,
+    extra_meta: dict | None = None,
+) -> AnglesResult:
+    """Angles table of an ingested trial, written atomically and only on success."""
+    from .io import write_angles_table
+
+    res = trial_angles(
+        read_uniform_trial(uniform_path), stimulus, amplitude_deg, extra_meta=extra_meta
+    )
+    write_angles_table(out_angles, res.meta, res.columns)
+    return res

@@ -1,0 +1,419 @@
+"""Synthetic cohorts: raw marker trials from the digital twin, with their ground truth.
+
+A cohort is N subjects x vision (EO, EC) x amplitude (0.5, 1 deg) x trials, all
+deterministic from one seed (each trial has its own seed stream, so the output does not
+depend on the order or the parallelism of generation).  Per trial:
+
+* **neck parameters** drawn from the paper's Table 2 for that condition: log-normal with
+  the printed mean and standard deviation, a share ``subject_share`` of the log-variance
+  common to a subject across conditions (repeated measures); ``differences`` scale the
+  means (a hypothesised patient group: a stiffer neck, a longer delay);
+* **leg and trunk sway** from the whole-body model (:mod:`headsway.synthetic`), with a
+  subject's own sway gains and spontaneous sway;
+* **head sway** from the neck model (variant ``ii`` by default), from rest;
+* **markers** from each subject's own geometry (segment lengths and marker offsets
+  around Table 1) at irregular time stamps, with Gaussian noise of the order of
+  ultrasound systems and a few short dropouts;
+* **the platform** follows its command with a lag of a few tens of ms; the trial starts
+  with 1-3 s of quiet stance.
+
+The generator writes the raw trial files (format v1), the sample sheet and a
+ground-truth table (true parameters, onset, lag, segment-angle RMS).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .model import PARAM_NAMES, NeckParams, Variant, builtin_variant
+from .simulation import is_stable
+from .stimulus import PRTSStimulus, lab_stimulus
+from .synthetic import EYES_CLOSED, EYES_OPEN, body_sway, head_sway
+
+__all__ = [
+    "TABLE2",
+    "CohortSpec",
+    "SyntheticRawTrial",
+    "draw_parameters",
+    "generate_cohort",
+    "synthetic_raw_trial",
+]
+
+#: Paper Table 2 (variant ii): condition -> parameter -> (mean, std).
+TABLE2: dict[tuple[str, float], dict[str, tuple[float, float]]] = {
+    ("EC", 0.5): {
+        "K_P": (11.129, 10.34),
+        "K_D": (1.5208, 1.465),
+        "K_PP": (12.379, 9.8733),
+        "K_PD": (3.3978, 3.1578),
+        "K_G": (1.049, 0.49004),
+        "delay_s": (0.060489, 0.040352),
+    },
+    ("EC", 1.0): {
+        "K_P": (7.1597, 1.1701),
+        "K_D": (1.1701, 0.91631),
+        "K_PP": (6.9293, 4.6557),
+        "K_PD": (3.7765, 3.0908),
+        "K_G": (0.8516, 0.56258),
+        "delay_s": (0.085444, 0.061062),
+    },
+    ("EO", 0.5): {
+        "K_P": (8.4829, 5.2197),
+        "K_D": (1.5034, 0.85115),
+        "K_PP": (13.583, 11.079),
+        "K_PD": (2.3834, 1.1103),
+        "K_G": (0.90084, 0.45227),
+        "delay_s": (0.036357, 0.028749),
+    },
+    ("EO", 1.0): {
+        "K_P": (5.5033, 1.7324),
+        "K_D": (1.5213, 0.8278),
+        "K_PP": (10.139, 5.3557),
+        "K_PD": (2.4437, 0.85655),
+        "K_G": (0.96701, 0.36248),
+        "delay_s": (0.053899, 0.017607),
+    },
+}
+_FITTED = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+
+
+@dataclass(frozen=True)
+class CohortSpec:
+    """Settings of a synthetic cohort (the config's ``synthetic:`` block).
+
+    Attributes
+    ----------
+    n_subjects, seed, visions, amplitudes_deg, trials
+        Design.
+    subject_share
+        Share of each parameter's log-variance common to a subject across conditions.
+    differences
+        Parameter -> factor on the Table 2 means (coefficient of variation kept).
+    head_variant, theta_G_deg
+        Variant that makes the head sway (its theta_FS and controlled variable) and the
+        gravity dead zone of the truth (0 unless the variant frees it).
+    marker_noise_mm, platform_noise_deg
+        Gaussian measurement noise per coordinate and of the platform sensor.
+    time_jitter_s
+        Half-width of the uniform jitter of the raw time stamps around the raw rate.
+    dropouts, dropout_samples
+        Dropouts per trial (random markers) and their length range in samples.
+    platform_lag_s, quiet_stance_s
+        Ranges (uniform) of the platform's lag behind its command and of the quiet stance.
+    raw_fs_hz, tail_s
+        Nominal raw rate; recording after the stimulus.
+    """
+
+    n_subjects: int = 19
+    seed: int = 2024
+    visions: tuple[str, ...] = ("EC", "EO")
+    amplitudes_deg: tuple[float, ...] = (0.5, 1.0)
+    trials: int = 1
+    subject_share: float = 0.5
+    differences: Mapping[str, float] = field(default_factory=dict)
+    head_variant: str = "ii"
+    theta_G_deg: float = 0.0
+    marker_noise_mm: float = 0.05
+    platform_noise_deg: float = 0.002
+    time_jitter_s: float = 0.002
+    dropouts: int = 3
+    dropout_samples: tuple[int, int] = (2, 6)
+    platform_lag_s: tuple[float, float] = (0.03, 0.05)
+    quiet_stance_s: tuple[float, float] = (1.0, 3.0)
+    raw_fs_hz: float = 100.0
+    tail_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.n_subjects < 1:
+            raise ValueError(f"synthetic n_subjects must be >= 1, got {self.n_subjects}")
+        bad = sorted(set(self.differences) - set(_FITTED))
+        if bad:
+            raise ValueError(f"synthetic differences: unknown parameter(s) {bad}")
+        for k, f in self.differences.items():
+            if not (math.isfinite(f) and f > 0):
+                raise ValueError(f"synthetic differences: factor of {k} must be positive, got {f}")
+        for v in self.visions:
+            if v not in ("EO", "EC"):
+                raise ValueError(f"synthetic visions must be EO or EC, got {v!r}")
+        for a in self.amplitudes_deg:
+            if (self.visions[0], float(a)) not in TABLE2:
+                raise ValueError(f"synthetic amplitude {a} deg: Table 2 has only 0.5 and 1 deg")
+        if not 0 <= self.subject_share < 1:
+            raise ValueError("synthetic subject_share must be in [0, 1)")
+        if self.time_jitter_s >= 0.5 / self.raw_fs_hz:
+            raise ValueError("synthetic time_jitter_s must be below half a raw sample")
+
+    @classmethod
+    def from_mapping(cls, spec: Mapping) -> CohortSpec:
+        kw = dict(spec)
+        for k in (
+            "visions",
+            "amplitudes_deg",
+            "dropout_samples",
+            "platform_lag_s",
+            "quiet_stance_s",
+        ):
+            if k in kw:
+                kw[k] = tuple(kw[k])
+        if "amplitudes_deg" in kw:
+            kw["amplitudes_deg"] = tuple(float(a) for a in kw["amplitudes_deg"])
+        allowed = set(cls.__dataclass_fields__)
+        unknown = sorted(set(kw) - allowed)
+        if unknown:
+            raise ValueError(f"synthetic: unknown key(s) {unknown}; allowed {sorted(allowed)}")
+        return cls(**kw)
+
+    def conditions(self) -> list[tuple[str, float]]:
+        return [(v, float(a)) for v in self.visions for a in self.amplitudes_deg]
+
+
+def _lognormal(mean: float, std: float) -> tuple[float, float]:
+    s2 = math.log(1.0 + (std / mean) ** 2)
+    return math.log(mean) - s2 / 2.0, math.sqrt(s2)
+
+
+def draw_parameters(
+    spec: CohortSpec, subject: int, vision: str, amp: float, trial: int, attempt: int = 0
+) -> NeckParams:
+    """True neck parameters of one trial (deterministic in its arguments)."""
+    zs = np.random.default_rng([spec.seed, 1, subject]).standard_normal(len(_FITTED))
+    ze = np.random.default_rng(
+        [spec.seed, 2, subject, spec.visions.index(vision), int(round(amp * 1000)), trial, attempt]
+    ).standard_normal(len(_FITTED))
+    rho = spec.subject_share
+    vals = {}
+    for i, k in enumerate(_FITTED):
+        m, s = TABLE2[(vision, amp)][k]
+        f = spec.differences.get(k, 1.0)
+        mu, sg = _lognormal(m * f, s * f)
+        z = math.sqrt(rho) * zs[i] + math.sqrt(1 - rho) * ze[i] if attempt == 0 else ze[i]
+        vals[k] = math.exp(mu + sg * z)
+    vals["delay_s"] = min(vals["delay_s"], 0.29)
+    vals["theta_G_deg"] = spec.theta_G_deg
+    return NeckParams.from_edge(vals)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """A subject's body and marker geometry (m, lab frame at upright posture)."""
+
+    leg_m: float
+    trunk_m: float
+    chest_offsets: np.ndarray  # (3, 3) in the trunk frame, from the hip
+    head_offsets: np.ndarray  # (3, 3) in the head frame, from the neck pivot
+    knee_offsets: np.ndarray  # (2, 3) in the leg frame, from the ankle
+    posture_deg: tuple[float, float, float]  # legs, trunk, head mean angles
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> Geometry:
+        leg = 0.8543 * (1 + 0.05 * rng.standard_normal())
+        trunk = 0.5011 * (1 + 0.06 * rng.standard_normal())
+        chest = np.array([[0.12, 0.0, 0.70], [0.10, 0.09, 0.62], [0.10, -0.09, 0.62]])
+        chest[:, 2] *= trunk
+        chest += 0.01 * rng.standard_normal((3, 3))
+        # a headband: forehead and the two sides of the back of the head (~20 cm apart)
+        head = np.array([[0.10, 0.0, 0.15], [-0.10, 0.07, 0.15], [-0.10, -0.07, 0.15]])
+        head += 0.01 * rng.standard_normal((3, 3))
+        knee = np.array([[0.05, 0.05, 0.55], [0.05, -0.05, 0.55]])
+        knee[:, 2] *= leg
+        posture = (
+            2.0 + rng.standard_normal(),
+            -3.0 + 2 * rng.standard_normal(),
+            8.0 + 3 * rng.standard_normal(),
+        )
+        return cls(leg, trunk, chest, head, knee, posture)
+
+
+def _ry(a: np.ndarray) -> np.ndarray:
+    """Rotations about +y by angles a (rad): (n, 3, 3)."""
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((a.size, 3, 3))
+    R[:, 0, 0] = c
+    R[:, 0, 2] = s
+    R[:, 1, 1] = 1.0
+    R[:, 2, 0] = -s
+    R[:, 2, 2] = c
+    return R
+
+
+def markers_from_angles(geo: Geometry, legs_deg, trunk_deg, head_deg) -> np.ndarray:
+    """Marker positions (n, 9, 3) in mm from absolute segment angles (deg)."""
+    aL, aT, aH = (np.radians(np.asarray(x)) for x in (legs_deg, trunk_deg, head_deg))
+    RL, RT, RH = _ry(aL), _ry(aT), _ry(aH)
+    hip = geo.leg_m * np.stack([np.sin(aL), np.zeros_like(aL), np.cos(aL)], axis=1)
+    neck = hip + geo.trunk_m * np.stack([np.sin(aT), np.zeros_like(aT), np.cos(aT)], axis=1)
+    out = np.empty((aL.size, 9, 3))
+    out[:, 0:3] = neck[:, None, :] + np.einsum("nij,kj->nki", RH, geo.head_offsets)
+    out[:, 3:6] = hip[:, None, :] + np.einsum("nij,kj->nki", RT, geo.chest_offsets)
+    out[:, 6] = hip
+    out[:, 7:9] = np.einsum("nij,kj->nki", RL, geo.knee_offsets)
+    return out * 1000.0
+
+
+@dataclass(frozen=True)
+class SyntheticRawTrial:
+    """A synthetic raw trial and its truth."""
+
+    t_raw_s: np.ndarray
+    platform_deg: np.ndarray
+    command_deg: np.ndarray
+    markers_mm: np.ndarray
+    meta: dict
+    truth: dict
+    fs_hz: float
+    true_angles: dict[str, np.ndarray]  # on the uniform grid k / fs: legs, trunk, head (deg)
+    stimulus: PRTSStimulus
+
+
+def synthetic_raw_trial(
+    spec: CohortSpec,
+    subject: int,
+    vision: str,
+    amp: float,
+    trial: int = 1,
+    *,
+    noise: bool = True,
+    stimulus: PRTSStimulus | None = None,
+    variant: Variant | None = None,
+) -> SyntheticRawTrial:
+    """One raw trial of a cohort (``noise=False``: no marker or platform noise, no
+    dropouts, no time jitter: the geometry alone)."""
+    st = (stimulus or lab_stimulus()).with_amplitude(amp)
+    var = variant or builtin_variant(spec.head_variant)
+    ss = np.random.SeedSequence(
+        [spec.seed, 3, subject, spec.visions.index(vision), int(round(amp * 1000)), trial]
+    )
+    r_geo, r_trial, r_body, r_noise = (
+        np.random.default_rng(s)
+        for s in [np.random.SeedSequence([spec.seed, 4, subject]), *ss.spawn(3)]
+    )
+    geo = Geometry.draw(r_geo)
+    p = None
+    for attempt in range(50):
+        p = draw_parameters(spec, subject, vision, amp, trial, attempt)
+        if is_stable(replace(p, theta_G_rad=0.0)):
+            break
+    else:  # pragma: no cover - Table 2 draws are nearly always stable
+        raise ValueError(f"no stable parameter draw for subject {subject} {vision} {amp}")
+    fs = spec.raw_fs_hz
+    onset = float(r_trial.uniform(*spec.quiet_stance_s))
+    lag = float(r_trial.uniform(*spec.platform_lag_s))
+    dur = onset + st.n_cycles * st.period_s + spec.tail_s
+    n = math.ceil(dur * fs)
+    t = np.arange(n) / fs
+    stim_fn = st.as_function(onset)
+    # a subject's own whole-body gains and spontaneous sway
+    base = EYES_CLOSED if vision == "EC" else EYES_OPEN
+    r_sub = np.random.default_rng([spec.seed, 5, subject])
+    gain = float(np.exp(0.15 * r_sub.standard_normal()))
+    body = replace(
+        base,
+        kp_rel=base.kp_rel * gain,
+        sway_torque_nm=base.sway_torque_nm * float(np.exp(0.3 * r_sub.standard_normal())),
+    )
+    legs, trunk = body_sway(stim_fn, fs, n, body, r_body, amp, st.step_velocity_deg_s())
+    head = head_sway(stim_fn, fs, legs, trunk, p, var.theta_fs_deg_s, var.controlled)
+    pL, pT, pH = geo.posture_deg
+    true = {"legs": legs + pL, "trunk": trunk + pT, "head": head + pH}
+    # raw time stamps and the angles there (cubic interpolation of the smooth truth)
+    from scipy.interpolate import CubicSpline
+
+    jit = spec.time_jitter_s if noise else 0.0
+    t_raw = t + (r_noise.uniform(-jit, jit, n) if jit > 0 else 0.0)
+    t_raw[0] = max(t_raw[0], 0.0)
+    ang = {k: CubicSpline(t, v)(t_raw) for k, v in true.items()}
+    mk = markers_from_angles(geo, ang["legs"], ang["trunk"], ang["head"])
+    platform = st.as_function(onset)(t_raw)
+    command = st.as_function(onset - lag)(t_raw)
+    if noise:
+        mk = mk + spec.marker_noise_mm * r_noise.standard_normal(mk.shape)
+        platform = platform + spec.platform_noise_deg * r_noise.standard_normal(n)
+        for _ in range(spec.dropouts):
+            mi = int(r_noise.integers(0, 9))
+            ln = int(r_noise.integers(spec.dropout_samples[0], spec.dropout_samples[1] + 1))
+            s0 = int(r_noise.integers(10, n - ln - 10))
+            mk[s0 : s0 + ln, mi, :] = np.nan
+    sid = f"S{subject + 1:02d}"
+    meta = {"subject": sid, "vision": vision, "amplitude_deg": f"{amp:g}", "units": "mm"}
+    truth = {
+        "subject": sid,
+        "vision": vision,
+        "amplitude_deg": amp,
+        "trial": trial,
+        **{k: v for k, v in p.to_edge().items()},
+        "onset_s": onset,
+        "platform_lag_s": lag,
+        "legs_rms_deg": float(np.std(legs)),
+        "trunk_rms_deg": float(np.std(trunk)),
+        "head_rms_deg": float(np.std(head)),
+    }
+    return SyntheticRawTrial(t_raw, platform, command, mk, meta, truth, fs, true, st)
+
+
+TRUTH_COLUMNS = (
+    "subject",
+    "vision",
+    "amplitude_deg",
+    "trial",
+    *PARAM_NAMES,
+    "onset_s",
+    "platform_lag_s",
+    "legs_rms_deg",
+    "trunk_rms_deg",
+    "head_rms_deg",
+)
+
+
+def generate_cohort(
+    spec: CohortSpec,
+    out_dir: str | Path,
+    *,
+    stimulus: PRTSStimulus | None = None,
+    subjects: list[int] | None = None,
+) -> Path:
+    """Write a cohort's raw trials, ``trials.tsv`` and ``truth.tsv`` under ``out_dir``.
+
+    Returns the sample sheet's path.
+    """
+    from .io import atomic_write
+    from .raw import write_raw_trial
+
+    out = Path(out_dir)
+    (out / "raw").mkdir(parents=True, exist_ok=True)
+    rows, truth = [], []
+    for s in subjects if subjects is not None else range(spec.n_subjects):
+        for vis, amp in spec.conditions():
+            for tr in range(1, spec.trials + 1):
+                rt = synthetic_raw_trial(spec, s, vis, amp, tr, stimulus=stimulus)
+                name = f"{rt.meta['subject']}_{vis}_{amp:g}_{tr}.tsv.gz"
+                write_raw_trial(
+                    out / "raw" / name,
+                    rt.t_raw_s,
+                    rt.platform_deg,
+                    rt.markers_mm,
+                    rt.meta,
+                    command_deg=rt.command_deg,
+                )
+                rows.append((rt.meta["subject"], vis, f"{amp:g}", str(tr), f"raw/{name}"))
+                truth.append(rt.truth)
+    with atomic_write(out / "truth.tsv") as f:
+        f.write("\t".join(TRUTH_COLUMNS) + "\n")
+        for r in truth:
+            f.write("\t".join(_cell(r[c]) for c in TRUTH_COLUMNS) + "\n")
+    sheet = out / "trials.tsv"
+    with atomic_write(sheet) as f:
+        f.write("subject\tvision\tamplitude_deg\ttrial\tpath\n")
+        for r in rows:
+            f.write("\t".join(r) + "\n")
+    return sheet
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)

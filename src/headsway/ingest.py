@@ -1,0 +1,349 @@
+"""Ingestion: a raw trial onto a uniform time base, gaps filled and counted.
+
+Each channel's missing samples are filled by shape-preserving (PCHIP) interpolation
+through its valid raw samples, provided no gap is longer than the limit (default 0.1 s);
+the filled, possibly irregular series is then resampled to the uniform rate (default
+100 Hz) by a cubic spline, which is exact to ~1e-6 at the stimulated frequencies.  A gap
+longer than the limit, or too little data, is a :class:`QualityError`: the trial is
+excluded with that reason, not the run stopped.  Coordinates plainly in the wrong unit
+are a :class:`DataError` (a wrong setting, which would hit every trial).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .raw import MARKERS, RawTrial
+
+__all__ = [
+    "DataError",
+    "IngestSettings",
+    "Quality",
+    "QualityError",
+    "UniformTrial",
+    "ingest",
+    "marker_noise_mm",
+]
+
+
+class DataError(ValueError):
+    """Input that cannot be right (wrong units, impossible geometry): fix the setting."""
+
+
+class QualityError(ValueError):
+    """A trial that fails a data-quality check; the workflow excludes it with the reason."""
+
+
+@dataclass(frozen=True)
+class IngestSettings:
+    """Ingestion settings.
+
+    Attributes
+    ----------
+    fs_hz
+        Uniform output rate.
+    max_gap_s
+        Longest gap (time without a valid sample of a channel) that is filled.
+    leg_length_range_m, trunk_length_range_m
+        Plausible ankle-to-hip and hip-to-chest distances; outside them the units are
+        reported as wrong.
+    outlier_sigma, outlier_floor_mm, outlier_floor_deg
+        A sample whose local cubic-fit residual exceeds ``outlier_sigma`` robust noise
+        levels and the floor (mm for markers, deg for the platform) is an outlier: a
+        damaged value, which is never passed on silently.
+    """
+
+    fs_hz: float = 100.0
+    max_gap_s: float = 0.1
+    leg_length_range_m: tuple[float, float] = (0.55, 1.25)
+    trunk_length_range_m: tuple[float, float] = (0.15, 0.8)
+    outlier_sigma: float = 10.0
+    outlier_floor_mm: float = 0.5
+    outlier_floor_deg: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.fs_hz) and self.fs_hz > 0):
+            raise ValueError(f"ingest fs_hz must be positive, got {self.fs_hz}")
+        if not self.max_gap_s >= 0:
+            raise ValueError(f"ingest max_gap_s must be >= 0, got {self.max_gap_s}")
+
+
+@dataclass(frozen=True)
+class UniformTrial:
+    """A trial on a uniform time base, gap-free (lab frame, mm, deg)."""
+
+    t_s: np.ndarray
+    platform_deg: np.ndarray
+    markers_mm: np.ndarray
+    command_deg: np.ndarray | None
+    meta: dict
+    source: str
+
+    @property
+    def fs_hz(self) -> float:
+        return float(self.meta["fs_hz"])
+
+
+@dataclass(frozen=True)
+class Quality:
+    """Per-trial quality record (JSON-friendly)."""
+
+    source: str
+    raw_samples: int
+    samples: int
+    duration_s: float
+    raw_rate_hz: float
+    filled_gaps: dict[str, int]
+    longest_gap_s: dict[str, float]
+    marker_noise_mm: dict[str, float]
+    platform_pp_deg: float
+    leg_length_m: float
+    trunk_length_m: float
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open index runs where ``mask`` is True."""
+    if not mask.any():
+        return []
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True))
+
+
+def _channel_gaps(t: np.ndarray, x: np.ndarray) -> list[tuple[int, int, float]]:
+    """Gaps of one channel: (first missing, one past last missing, duration in s).
+
+    The duration is the time between the valid samples around the gap (to the record's
+    end for a gap at an end)."""
+    out = []
+    for a, b in _runs(np.isnan(x)):
+        lo = t[a - 1] if a > 0 else t[a]
+        hi = t[b] if b < t.size else t[b - 1]
+        out.append((int(a), int(b), float(hi - lo)))
+    return out
+
+
+def _window_projectors(t: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """Windows of ``window`` consecutive samples and the residual projectors of local
+    cubic fits at their real times: ``r = P @ y`` is the fit's residual."""
+    n = t.size - window + 1
+    idx = np.arange(window)[None, :] + np.arange(n)[:, None]
+    tw = t[idx] - t[idx].mean(axis=1, keepdims=True)
+    u = tw / np.maximum(np.abs(tw).max(axis=1, keepdims=True), 1e-12)
+    V = np.stack([np.ones_like(u), u, u**2, u**3], axis=2)  # (n, w, 4)
+    Q, _ = np.linalg.qr(V)  # (n, w, 4) orthonormal basis of the fit
+    P = np.eye(window)[None] - np.einsum("nwk,nvk->nwv", Q, Q)
+    return idx, P
+
+
+def marker_noise_mm(
+    t: np.ndarray, X: np.ndarray, window: int = 7, max_windows: int = 2000
+) -> np.ndarray:
+    """Measurement-noise estimates (mm) of coordinates ``X`` (samples x channels).
+
+    Local cubic fits over ``window`` consecutive samples at their real times remove the
+    body's motion (to ~0.01 mm for 1 deg sway at 1 Hz); the median residual sum of
+    squares over windows without missing samples, divided by the median of chi-square
+    with ``window - 4`` degrees of freedom, estimates the noise variance robustly.  At
+    most ``max_windows`` evenly spread windows are used.
+    """
+    from scipy.stats import chi2
+
+    step = max(1, (t.size - window + 1) // max_windows)
+    idx, P = _window_projectors(t, window)
+    idx, P = idx[::step], P[::step]
+    Y = X[idx]  # (n, w, c)
+    ok = np.all(np.isfinite(Y), axis=1)  # (n, c)
+    R = np.einsum("nwv,nvc->nwc", P, np.where(np.isfinite(Y), Y, 0.0))
+    rss = np.where(ok, np.sum(R**2, axis=1), np.nan)
+    med = np.nanmedian(rss, axis=0) if ok.any() else np.full(X.shape[1], np.nan)
+    return np.sqrt(med / chi2.median(window - 4))
+
+
+def ingest(
+    raw: RawTrial, settings: IngestSettings = IngestSettings()
+) -> tuple[UniformTrial, Quality]:
+    """Resample a raw trial to a uniform rate, filling gaps up to ``max_gap_s``.
+
+    Raises
+    ------
+    QualityError
+        A gap longer than the limit (names the file, channel and time range) or too
+        short a record.
+    DataError
+        Segment lengths implausible for the declared units (names both numbers).
+    """
+    from scipy.interpolate import CubicSpline, PchipInterpolator
+
+    src = raw.source
+    t = raw.t_s
+    fs = settings.fs_hz
+    n_raw = t.size
+    channels: dict[str, np.ndarray] = {"platform_deg": raw.platform_deg.copy()}
+    for mi, k in enumerate(MARKERS):
+        for ai, a in enumerate("xyz"):
+            channels[f"m{k}_{a}"] = raw.markers_mm[:, mi, ai].copy()
+    if raw.command_deg is not None:
+        channels["command_deg"] = raw.command_deg.copy()
+
+    longest = {f"m{k}": 0.0 for k in MARKERS} | {"platform": 0.0}
+    gap_runs: dict[str, set] = {g: set() for g in longest}
+    for name, x in channels.items():
+        group = "platform" if name == "platform_deg" else name.split("_")[0]
+        gaps = _channel_gaps(t, x)
+        valid = np.isfinite(x)
+        if valid.sum() < 4:
+            raise QualityError(f"{src}: channel {name} has fewer than 4 valid samples")
+        for a, b, dur in gaps:
+            if dur > settings.max_gap_s + 1e-9:
+                where = f"marker {group[1:]}" if group.startswith("m") else group
+                raise QualityError(
+                    f"{src}: {where} ({name}) is missing from {t[max(a - 1, 0)]:.3f} to "
+                    f"{t[min(b, n_raw - 1)]:.3f} s ({dur:.3f} s, longer than the gap "
+                    f"limit {settings.max_gap_s:g} s)"
+                )
+        if gaps and group in longest:
+            longest[group] = max(longest[group], max(g[2] for g in gaps))
+            # a marker's coordinates go missing together: count each run once
+            gap_runs[group].update((g[0], g[1]) for g in gaps)
+        if gaps:
+            x[~valid] = PchipInterpolator(t[valid], x[valid], extrapolate=True)(t[~valid])
+    filled = {g: len(r) for g, r in gap_runs.items()}
+    dt = np.diff(t)
+    if dt.size and dt.max() > settings.max_gap_s + 1e-9:
+        j = int(np.argmax(dt))
+        raise QualityError(
+            f"{src}: no samples from {t[j]:.3f} to {t[j + 1]:.3f} s ({dt[j]:.3f} s, longer "
+            f"than the gap limit {settings.max_gap_s:g} s)"
+        )
+    _check_outliers(src, t, channels, settings)
+
+    i0 = math.ceil(t[0] * fs - 1e-9)
+    i1 = math.floor(t[-1] * fs + 1e-9)
+    if i1 - i0 + 1 < 10:
+        raise QualityError(f"{src}: record of {t[-1] - t[0]:.3f} s is too short")
+    grid = np.arange(i0, i1 + 1) / fs
+    names = list(channels)
+    Y = np.column_stack([channels[c] for c in names])
+    res = CubicSpline(t, Y, axis=0, bc_type="not-a-knot")(grid)
+    out = dict(zip(names, res.T, strict=True))
+    markers = np.empty((grid.size, len(MARKERS), 3))
+    for mi, k in enumerate(MARKERS):
+        for ai, a in enumerate("xyz"):
+            markers[:, mi, ai] = out[f"m{k}_{a}"]
+
+    hip = markers[:, list(MARKERS).index(7), :]
+    chest = markers[:, [list(MARKERS).index(k) for k in (4, 5, 6)], :].mean(axis=1)
+    leg_m = float(np.median(np.hypot(hip[:, 0], hip[:, 2]))) / 1000.0
+    trunk_m = float(np.median(np.linalg.norm(chest - hip, axis=1))) / 1000.0
+    _check_units(src, raw.meta.get("units", "mm"), leg_m, trunk_m, settings)
+
+    per_coord = marker_noise_mm(t, raw.markers_mm.reshape(n_raw, -1)).reshape(len(MARKERS), 3)
+    noise = {f"m{k}": float(np.sqrt(np.mean(per_coord[mi] ** 2))) for mi, k in enumerate(MARKERS)}
+    q = Quality(
+        source=src,
+        raw_samples=int(n_raw),
+        samples=int(grid.size),
+        duration_s=float(t[-1] - t[0]),
+        raw_rate_hz=float((n_raw - 1) / (t[-1] - t[0])),
+        filled_gaps=filled,
+        longest_gap_s=longest,
+        marker_noise_mm=noise,
+        platform_pp_deg=float(np.nanmax(raw.platform_deg) - np.nanmin(raw.platform_deg)),
+        leg_length_m=leg_m,
+        trunk_length_m=trunk_m,
+    )
+    meta = dict(raw.meta)
+    meta["fs_hz"] = fs
+    uni = UniformTrial(grid, out["platform_deg"], markers, out.get("command_deg"), meta, src)
+    return uni, q
+
+
+def _check_outliers(
+    src: str, t: np.ndarray, channels: dict[str, np.ndarray], s: IngestSettings, window: int = 7
+) -> None:
+    """Raise QualityError at the first sample that leaves the local cubic fit by far."""
+    from scipy.stats import chi2
+
+    names = list(channels)
+    X = np.column_stack([channels[c] for c in names])
+    idx, P = _window_projectors(t, window)
+    R = np.einsum("nwv,nvc->nwc", P, X[idx])  # residual of each sample in each window
+    # robust noise level per channel from the windows' residual sums of squares
+    sigma = np.sqrt(np.median(np.sum(R**2, axis=1), axis=0) / chi2.median(window - 4))
+    centre = window // 2
+    r = np.abs(R[:, centre, :])  # each sample judged in the window centred on it
+    for c, name in enumerate(names):
+        floor = s.outlier_floor_deg if name.endswith("_deg") else s.outlier_floor_mm
+        lim = max(s.outlier_sigma * sigma[c], floor)
+        bad = np.flatnonzero(r[:, c] > lim)
+        if bad.size:
+            j = int(bad[np.argmax(r[bad, c])]) + centre
+            unit = "deg" if name.endswith("_deg") else "mm"
+            what = f"marker {name[1:].split('_')[0]} ({name})" if name.startswith("m") else name
+            raise QualityError(
+                f"{src}: {what} jumps {r[j - centre, c]:.3g} {unit} off its neighbours at "
+                f"t = {t[j]:.3f} s (limit {lim:.3g} {unit}): a damaged value"
+            )
+
+
+def ingest_file(
+    raw_path: str,
+    out_trial: str,
+    out_quality: str,
+    fmt=None,
+    settings: IngestSettings = IngestSettings(),
+    extra_meta: dict | None = None,
+) -> Quality:
+    """Read, ingest and write one trial (uniform format-v1 TSV and a JSON quality record).
+
+    Outputs are written atomically and only on success.
+    """
+    import json
+
+    from .io import atomic_write
+    from .raw import RawFormat, read_raw_trial, write_raw_trial
+
+    raw = read_raw_trial(raw_path, fmt or RawFormat())
+    uni, q = ingest(raw, settings)
+    meta = {**uni.meta, **(extra_meta or {})}
+    write_raw_trial(
+        out_trial,
+        uni.t_s,
+        uni.platform_deg,
+        uni.markers_mm,
+        meta,
+        command_deg=uni.command_deg,
+        decimals=6,
+    )
+    with atomic_write(out_quality) as f:
+        json.dump(q.to_dict(), f, indent=1, sort_keys=True)
+        f.write("\n")
+    return q
+
+
+def _check_units(src: str, units: str, leg_m: float, trunk_m: float, s: IngestSettings) -> None:
+    lo, hi = s.leg_length_range_m
+    if lo <= leg_m <= hi:
+        tlo, thi = s.trunk_length_range_m
+        if not tlo <= trunk_m <= thi:
+            raise DataError(
+                f"{src}: hip-to-chest distance {trunk_m:.3f} m is implausible (expected "
+                f"{tlo}-{thi} m): check the marker assignment"
+            )
+        return
+    other = "m" if units == "mm" else "mm"
+    factor = 1000.0 if units == "mm" else 1e-3
+    hint = ""
+    if lo <= leg_m * factor <= hi:
+        hint = f"; the coordinates look like {other}, but {units} are declared"
+    raise DataError(
+        f"{src}: ankle-to-hip distance is {leg_m * 1000:.4g} mm ({leg_m:.4g} m), "
+        f"implausible for a leg (expected {lo}-{hi} m){hint}"
+    )

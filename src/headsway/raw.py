@@ -1,0 +1,429 @@
+"""Raw trial files (format v1, C3D) and sample sheets.
+
+Raw trial format v1 (one file per trial, UTF-8 TSV, optionally gzipped)::
+
+    # subject: S01            optional leading comment lines "# key: value"
+    # vision: EO              (subject, vision, amplitude_deg, units; others kept)
+    # amplitude_deg: 1.0
+    # units: mm               mm (default) or m
+    time_s  platform_deg  m1_x  m1_y  m1_z  ...  m9_x  m9_y  m9_z  [command_deg]
+
+``time_s`` strictly increasing (may be irregular), ``platform_deg`` the measured platform
+tilt, ``m{k}_{x,y,z}`` marker k = 1..9 (1-3 head, 4-6 upper chest, 7 hip, 8-9 knees) in
+the lab frame: x anterior, y left, z up, origin on the platform's rotation axis in the
+mid-sagittal plane.  A missing sample is an empty field or ``NaN``.  An optional
+``command_deg`` column (the platform's command, as logged) lets the platform's lag be
+measured.  :class:`RawFormat` renames columns, converts units and permutes or flips axes,
+so another lab's export reads without conversion.  C3D files are read with ``ezc3d``.
+
+Sample sheet (``trials.tsv``, one per cohort): columns ``subject``, ``vision`` (EO/EC),
+``amplitude_deg``, ``path`` (relative to the sheet), optional ``trial`` (integer, default
+1) and ``exclude`` (free text: the trial is listed with this reason, never dropped
+silently).
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import math
+import os
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "MARKERS",
+    "RawFormat",
+    "RawTrial",
+    "SheetRow",
+    "read_c3d",
+    "read_raw_trial",
+    "read_sample_sheet",
+    "write_raw_trial",
+]
+
+#: Marker numbers and their places (paper Fig. 4).
+MARKERS = {
+    1: "head",
+    2: "head",
+    3: "head",
+    4: "chest",
+    5: "chest",
+    6: "chest",
+    7: "hip",
+    8: "knee",
+    9: "knee",
+}
+AXES = ("x", "y", "z")
+
+
+def _canonical_columns() -> list[str]:
+    cols = ["time_s", "platform_deg"]
+    for k in MARKERS:
+        cols += [f"m{k}_{a}" for a in AXES]
+    return cols
+
+
+@dataclass(frozen=True)
+class RawFormat:
+    """How to read another lab's raw export as format v1.
+
+    Attributes
+    ----------
+    rename
+        Canonical column name -> the file's column name (e.g. ``{"m1_x": "HEAD1_X"}``).
+    units
+        ``"mm"`` or ``"m"``; ``None`` takes the file's ``# units:`` key (default mm).
+    axes
+        Lab axis -> file axis with an optional sign, e.g. ``{"x": "-y", "y": "x", "z": "z"}``.
+    c3d_labels
+        For C3D: marker number -> point label.
+    c3d_platform
+        For C3D: analog channel label of the platform tilt (degrees x ``c3d_platform_scale``).
+    c3d_platform_scale
+        Scale of that channel to degrees.
+    """
+
+    rename: Mapping[str, str] = field(default_factory=dict)
+    units: str | None = None
+    axes: Mapping[str, str] = field(default_factory=lambda: {"x": "x", "y": "y", "z": "z"})
+    c3d_labels: Mapping[int, str] = field(default_factory=dict)
+    c3d_platform: str | None = None
+    c3d_platform_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.units not in (None, "mm", "m"):
+            raise ValueError(f"raw format units must be 'mm' or 'm', got {self.units!r}")
+        src = [a.lstrip("+-") for a in self.axes.values()]
+        if sorted(self.axes) != list(AXES) or sorted(src) != list(AXES):
+            raise ValueError(
+                f"raw format axes must map each of x, y, z to one of x, y, z (with an "
+                f"optional sign), got {dict(self.axes)}"
+            )
+        unknown = sorted(set(self.rename) - set(_canonical_columns()) - {"command_deg"})
+        if unknown:
+            raise ValueError(f"raw format rename: unknown canonical column(s) {unknown}")
+
+    @classmethod
+    def from_mapping(cls, spec: Mapping | None) -> RawFormat:
+        spec = dict(spec or {})
+        allowed = {"rename", "units", "axes", "c3d_labels", "c3d_platform", "c3d_platform_scale"}
+        unknown = sorted(set(spec) - allowed)
+        if unknown:
+            raise ValueError(f"raw format: unknown key(s) {unknown}; allowed {sorted(allowed)}")
+        if "c3d_labels" in spec:
+            spec["c3d_labels"] = {int(k): str(v) for k, v in spec["c3d_labels"].items()}
+        return cls(**spec)
+
+    def to_lab(self, xyz_file: np.ndarray) -> np.ndarray:
+        """Permute and flip the last axis (file x, y, z) into the lab frame."""
+        out = np.empty_like(xyz_file)
+        for i, a in enumerate(AXES):
+            src = self.axes[a]
+            sign = -1.0 if src.startswith("-") else 1.0
+            out[..., i] = sign * xyz_file[..., AXES.index(src.lstrip("+-"))]
+        return out
+
+
+@dataclass(frozen=True)
+class RawTrial:
+    """A raw trial in the lab frame.
+
+    Attributes
+    ----------
+    t_s
+        Sample times (strictly increasing, possibly irregular).
+    platform_deg
+        Measured platform tilt (NaN where missing).
+    markers_mm
+        Marker positions, shape (samples, 9, 3), mm, NaN where missing.
+    command_deg
+        The platform's logged command, or None.
+    meta
+        Header keys.
+    source
+        The file it came from.
+    """
+
+    t_s: np.ndarray
+    platform_deg: np.ndarray
+    markers_mm: np.ndarray
+    command_deg: np.ndarray | None
+    meta: dict
+    source: str
+
+
+def _open_text(path: Path) -> io.TextIOBase:
+    if path.suffix == ".gz":
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8")
+    return open(path, encoding="utf-8")
+
+
+def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
+    """Read a raw trial file (format v1 TSV/TSV.gz, or ``.c3d``).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, and the line, column or time where it applies: unreadable or
+        truncated file, missing or renamed columns, non-numeric fields, a time column
+        that does not increase.
+    FileNotFoundError
+        If the file does not exist.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if path.suffix.lower() == ".c3d":
+        return read_c3d(path, fmt)
+    try:
+        with _open_text(path) as f:
+            text = f.read()
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot be read as (gzipped) UTF-8 text: {exc}") from exc
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    elif lines:
+        raise ValueError(
+            f"{path}:{len(lines)}: the last line has no line end: the file is truncated"
+        )
+    meta: dict = {}
+    i = 0
+    while i < len(lines) and lines[i].startswith("#"):
+        body = lines[i][1:].strip()
+        if ":" in body:
+            k, v = body.split(":", 1)
+            meta[k.strip()] = v.strip()
+        i += 1
+    if i >= len(lines):
+        raise ValueError(f"{path}: no header row")
+    header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]
+    want = {c: fmt.rename.get(c, c) for c in _canonical_columns()}
+    missing = [
+        f"{c}" + (f" (as {w!r})" if w != c else "") for c, w in want.items() if w not in header
+    ]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column(s) {', '.join(missing)}; the header has "
+            f"{header[:12]}{' ...' if len(header) > 12 else ''}"
+        )
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise ValueError(f"{path}: duplicate column(s) {dup}")
+    cmd_name = fmt.rename.get("command_deg", "command_deg")
+    rows = lines[i + 1 :]
+    if len(rows) < 2:
+        raise ValueError(f"{path}: fewer than 2 data rows")
+    n_col = len(header)
+    data = np.empty((len(rows), n_col))
+    for j, ln in enumerate(rows):
+        parts = ln.rstrip("\r").split("\t")
+        if len(parts) != n_col:
+            raise ValueError(
+                f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {n_col}"
+                + (" (truncated file?)" if j == len(rows) - 1 else "")
+            )
+        for c, p in enumerate(parts):
+            p = p.strip()
+            if p == "" or p.lower() == "nan":
+                data[j, c] = np.nan
+                continue
+            try:
+                data[j, c] = float(p)
+            except ValueError:
+                raise ValueError(
+                    f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is not a number"
+                ) from None
+            if not math.isfinite(data[j, c]):
+                raise ValueError(f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is infinite")
+    col = {h: data[:, k] for k, h in enumerate(header)}
+    t = col[want["time_s"]]
+    if np.any(np.isnan(t)):
+        j = int(np.flatnonzero(np.isnan(t))[0])
+        raise ValueError(f"{path}:{i + 2 + j}: time_s is missing")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        j = int(np.flatnonzero(dt <= 0)[0])
+        raise ValueError(
+            f"{path}:{i + 3 + j}: time_s does not increase ({t[j]!r} then {t[j + 1]!r})"
+        )
+    markers = np.empty((t.size, len(MARKERS), 3))
+    for mi, k in enumerate(MARKERS):
+        for ai, a in enumerate(AXES):
+            markers[:, mi, ai] = col[want[f"m{k}_{a}"]]
+    units = fmt.units or meta.get("units", "mm")
+    if units not in ("mm", "m"):
+        raise ValueError(f"{path}: units {units!r} must be mm or m")
+    scale = 1000.0 if units == "m" else 1.0
+    markers = fmt.to_lab(markers) * scale
+    meta["units"] = units
+    return RawTrial(
+        t_s=t,
+        platform_deg=col[want["platform_deg"]],
+        markers_mm=markers,
+        command_deg=col.get(cmd_name),
+        meta=meta,
+        source=str(path),
+    )
+
+
+def read_c3d(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
+    """Read a C3D file with ezc3d: markers by ``fmt.c3d_labels``, platform from an analog
+    channel (``fmt.c3d_platform``).  Point units follow the file's POINT:UNITS."""
+    path = Path(path)
+    try:
+        import ezc3d
+    except ImportError as exc:  # pragma: no cover - declared dependency
+        raise ValueError(f"{path}: reading C3D needs the ezc3d package") from exc
+    try:
+        c = ezc3d.c3d(str(path))
+    except Exception as exc:  # ezc3d raises plain RuntimeError/IOError for bad files
+        raise ValueError(f"{path}: not a readable C3D file: {exc}") from exc
+    labels = list(c["parameters"]["POINT"]["LABELS"]["value"])
+    pts = c["data"]["points"]  # (4, n_points, n_frames)
+    rate = float(c["parameters"]["POINT"]["RATE"]["value"][0])
+    n = pts.shape[2]
+    markers = np.full((n, len(MARKERS), 3), np.nan)
+    for mi, k in enumerate(MARKERS):
+        label = fmt.c3d_labels.get(k, f"m{k}")
+        if label not in labels:
+            raise ValueError(
+                f"{path}: marker {k} (label {label!r}) not among the C3D labels {labels}"
+            )
+        markers[:, mi, :] = pts[:3, labels.index(label), :].T
+    unit = str(c["parameters"]["POINT"].get("UNITS", {"value": ["mm"]})["value"][0]).strip()
+    scale = 1000.0 if unit == "m" else 1.0
+    if fmt.units is not None:
+        scale = 1000.0 if fmt.units == "m" else 1.0
+    markers = fmt.to_lab(markers) * scale
+    if fmt.c3d_platform is None:
+        raise ValueError(f"{path}: set c3d_platform (the analog channel of the platform tilt)")
+    alab = list(c["parameters"]["ANALOG"]["LABELS"]["value"])
+    if fmt.c3d_platform not in alab:
+        raise ValueError(f"{path}: analog channel {fmt.c3d_platform!r} not among {alab}")
+    analog = c["data"]["analogs"][0, alab.index(fmt.c3d_platform), :]
+    per_frame = max(analog.size // n, 1)
+    platform = analog[::per_frame][:n] * fmt.c3d_platform_scale
+    t = np.arange(n) / rate
+    return RawTrial(t, platform, markers, None, {"units": "mm"}, str(path))
+
+
+def write_raw_trial(
+    path: str | os.PathLike,
+    t_s: np.ndarray,
+    platform_deg: np.ndarray,
+    markers_mm: np.ndarray,
+    meta: Mapping,
+    command_deg: np.ndarray | None = None,
+    decimals: int = 4,
+) -> None:
+    """Write a raw trial in format v1 (a missing sample as ``nan``), atomically."""
+    from .io import atomic_write
+
+    cols = _canonical_columns() + (["command_deg"] if command_deg is not None else [])
+    parts = [t_s[:, None], platform_deg[:, None], markers_mm.reshape(markers_mm.shape[0], -1)]
+    fmt = ["%.6f", "%.5f"] + [f"%.{decimals}f"] * (3 * len(MARKERS))
+    if command_deg is not None:
+        parts.append(command_deg[:, None])
+        fmt.append("%.5f")
+    data = np.hstack(parts)
+    with atomic_write(path) as f:
+        for k, v in meta.items():
+            f.write(f"# {k}: {v}\n")
+        f.write("\t".join(cols) + "\n")
+        np.savetxt(f, data, fmt=fmt, delimiter="\t", newline="\n")
+
+
+def _num(v: float, d: int) -> str:
+    return "" if not math.isfinite(v) else f"{v:.{d}f}"
+
+
+@dataclass(frozen=True)
+class SheetRow:
+    """One row of a sample sheet."""
+
+    subject: str
+    vision: str
+    amplitude_deg: float
+    path: Path
+    trial: int
+    exclude: str
+
+    @property
+    def trial_id(self) -> str:
+        """Stable identifier used in file names: ``S01_EO_0.5_1``."""
+        return f"{self.subject}_{self.vision}_{self.amplitude_deg:g}_{self.trial}"
+
+
+def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list[SheetRow]:
+    """Read and validate a sample sheet.
+
+    Raises
+    ------
+    ValueError
+        Naming the sheet and row: missing columns, a vision other than EO/EC, a
+        non-positive or non-numeric amplitude, a non-integer trial, duplicate
+        (subject, vision, amplitude, trial), a path that does not exist.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: sample sheet does not exist")
+    lines = [ln.rstrip("\r") for ln in path.read_text(encoding="utf-8").split("\n")]
+    lines = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
+    if not lines:
+        raise ValueError(f"{path}: empty sample sheet")
+    header = [h.strip() for h in lines[0].split("\t")]
+    need = ["subject", "vision", "amplitude_deg", "path"]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise ValueError(f"{path}: sample sheet lacks column(s) {missing}; found {header}")
+    unknown = sorted(set(header) - {*need, "trial", "exclude"})
+    if unknown:
+        raise ValueError(f"{path}: unknown sample-sheet column(s) {unknown}")
+    rows: list[SheetRow] = []
+    seen: dict[tuple, int] = {}
+    for ln_no, ln in enumerate(lines[1:], 2):
+        parts = [p.strip() for p in ln.split("\t")]
+        parts += [""] * (len(header) - len(parts))
+        if len(parts) > len(header):
+            raise ValueError(f"{path}:{ln_no}: {len(parts)} fields, the header has {len(header)}")
+        r = dict(zip(header, parts, strict=True))
+        where = f"{path}:{ln_no}"
+        if not r["subject"]:
+            raise ValueError(f"{where}: subject is empty")
+        if r["vision"] not in ("EO", "EC"):
+            raise ValueError(f"{where}: vision must be EO or EC, got {r['vision']!r}")
+        try:
+            amp = float(r["amplitude_deg"])
+        except ValueError:
+            raise ValueError(
+                f"{where}: amplitude_deg {r['amplitude_deg']!r} is not a number"
+            ) from None
+        if not (math.isfinite(amp) and amp > 0):
+            raise ValueError(f"{where}: amplitude_deg must be positive, got {amp}")
+        tr = r.get("trial", "") or "1"
+        try:
+            trial = int(tr)
+        except ValueError:
+            raise ValueError(f"{where}: trial {tr!r} is not an integer") from None
+        key = (r["subject"], r["vision"], amp, trial)
+        if key in seen:
+            raise ValueError(
+                f"{where}: duplicate of row {seen[key]} (subject {key[0]}, {key[1]}, "
+                f"{amp:g} deg, trial {trial})"
+            )
+        seen[key] = ln_no
+        p = (path.parent / r["path"]).resolve() if r["path"] else None
+        if p is None:
+            raise ValueError(f"{where}: path is empty")
+        if check_paths and not p.exists():
+            raise ValueError(f"{where}: trial file {r['path']!r} does not exist (looked at {p})")
+        rows.append(SheetRow(r["subject"], r["vision"], amp, p, trial, r.get("exclude", "")))
+    if not rows:
+        raise ValueError(f"{path}: sample sheet has no rows")
+    return rows
