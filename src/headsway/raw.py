@@ -296,7 +296,8 @@ def read_c3d(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
                 f"{path}: marker {k} (label {label!r}) not among the C3D labels {labels}"
             )
         markers[:, mi, :] = pts[:3, labels.index(label), :].T
-    unit = str(c["parameters"]["POINT"].get("UNITS", {"value": ["mm"]})["value"][0]).strip()
+    units_param = c["parameters"]["POINT"].get("UNITS", {"value": []})["value"]
+    unit = str(units_param[0]).strip() if len(units_param) else "mm"
     scale = 1000.0 if unit == "m" else 1.0
     if fmt.units is not None:
         scale = 1000.0 if fmt.units == "m" else 1.0

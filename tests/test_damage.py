@@ -1,0 +1,123 @@
+"""Property test: damaged raw files never crash the reader unexplained and never yield a
+wrong angles table.
+
+Damage: truncation, garbage bytes, runs of missing values, shuffled rows.  Each damaged
+file either raises ValueError (or a subclass: DataError, QualityError) naming the file,
+or gives an angles table whose onset and FRFs match the undamaged file's.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from headsway.angles import trial_angles
+from headsway.cohort import CohortSpec, synthetic_raw_trial
+from headsway.frf import frf
+from headsway.ingest import ingest
+from headsway.raw import read_raw_trial, write_raw_trial
+from headsway.stimulus import lab_stimulus
+
+AMP = 1.0
+SEGS = ("legs_deg", "trunk_deg", "head_deg")
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    rt = synthetic_raw_trial(CohortSpec(n_subjects=1, seed=77), 0, "EC", AMP)
+    d = tmp_path_factory.mktemp("damage")
+    p = d / "clean.tsv"
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.meta, rt.command_deg)
+    res = _angles(p)
+    return {"dir": d, "bytes": p.read_bytes(), "res": res}
+
+
+def _angles(path):
+    uni, _ = ingest(read_raw_trial(path))
+    return trial_angles(uni, lab_stimulus(), AMP)
+
+
+def _frf(res, col):
+    onset = res.meta["onset_s"] - res.columns["time_s"][0]
+    return frf(
+        res.columns["stimulus_deg"], res.columns[col], 100.0, lab_stimulus(AMP), onset_s=onset
+    ).H
+
+
+@st.composite
+def damage(draw):
+    kind = draw(st.sampled_from(["truncate", "garbage", "nan_run", "shuffle"]))
+    return kind, draw(st.integers(0, 2**31 - 1))
+
+
+def _damage(data: bytes, kind: str, seed: int) -> bytes:
+    rng = np.random.default_rng(seed)
+    if kind == "truncate":
+        return data[: int(rng.integers(0, len(data)))]
+    if kind == "garbage":
+        b = bytearray(data)
+        for _ in range(int(rng.integers(1, 6))):
+            pos = int(rng.integers(0, len(b)))
+            b[pos:pos] = bytes(rng.integers(0, 256, int(rng.integers(1, 4)), dtype=np.uint8))
+        return bytes(b)
+    lines = data.split(b"\n")
+    hdr = next(i for i, ln in enumerate(lines) if ln.startswith(b"time_s"))
+    body = lines[hdr + 1 : -1]
+    if kind == "nan_run":
+        ncol = len(lines[hdr].split(b"\t"))
+        cols = rng.choice(np.arange(1, ncol), size=int(rng.integers(1, 4)), replace=False)
+        start = int(rng.integers(0, len(body) - 1))
+        length = int(rng.integers(1, 30))
+        token = [b"", b"NaN", b"nan"][int(rng.integers(0, 3))]
+        for j in range(start, min(start + length, len(body))):
+            f = body[j].split(b"\t")
+            for c in cols:
+                f[c] = token
+            body[j] = b"\t".join(f)
+    else:  # shuffle a block of rows
+        start = int(rng.integers(0, len(body) - 2))
+        blk = body[start : start + int(rng.integers(2, 50))]
+        rng.shuffle(blk)
+        body[start : start + len(blk)] = blk
+    return b"\n".join([*lines[: hdr + 1], *body, b""])
+
+
+@settings(
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(d=damage())
+def test_damaged_file_is_rejected_with_a_reason_or_read_right(clean, d):
+    kind, seed = d
+    p = clean["dir"] / f"{kind}_{seed}.tsv"
+    p.write_bytes(_damage(clean["bytes"], kind, seed))
+    try:
+        res = _angles(p)
+    except ValueError as exc:  # DataError and QualityError are ValueErrors
+        assert str(p) in str(exc), f"message does not name the file: {exc}"
+        event(f"{kind}: rejected ({type(exc).__name__})")
+        return
+    event(f"{kind}: accepted")
+    ref = clean["res"]
+    assert abs(res.meta["onset_s"] - ref.meta["onset_s"]) < 1e-3
+    for col in SEGS:
+        a, b = _frf(res, col), _frf(ref, col)
+        assert np.linalg.norm(a - b) <= 0.02 * np.linalg.norm(b), (kind, seed, col)
+
+
+def test_gzip_damage_is_named(clean, tmp_path):
+    import gzip
+
+    p = tmp_path / "t.tsv.gz"
+    data = gzip.compress(clean["bytes"])
+    for cut in (10, len(data) // 3, len(data) - 5):
+        p.write_bytes(data[:cut])
+        with pytest.raises(ValueError, match=str(p)):
+            _angles(p)
+    b = bytearray(data)
+    b[len(b) // 2] ^= 0xFF
+    p.write_bytes(bytes(b))
+    with pytest.raises(ValueError, match=str(p)):
+        _angles(p)

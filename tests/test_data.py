@@ -1,0 +1,332 @@
+"""The data stage: generator -> raw file -> ingestion -> angles -> FRF, against the truth."""
+
+import gzip
+
+import numpy as np
+import pytest
+
+from headsway.angles import angles_file, trial_angles
+from headsway.cohort import CohortSpec, generate_cohort, synthetic_raw_trial
+from headsway.frf import frf
+from headsway.ingest import DataError, IngestSettings, QualityError, ingest, ingest_file
+from headsway.io import read_angles_table
+from headsway.raw import RawFormat, read_raw_trial, read_sample_sheet, write_raw_trial
+from headsway.stimulus import lab_stimulus
+
+SPEC = CohortSpec(n_subjects=4, seed=11)
+SEGMENTS = ("legs", "trunk", "head")
+
+
+def _write(tmp_path, rt, name="t.tsv.gz"):
+    p = tmp_path / name
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.meta, rt.command_deg)
+    return p
+
+
+def _pipeline(path, amp):
+    uni, q = ingest(read_raw_trial(path))
+    return uni, q, trial_angles(uni, lab_stimulus(), amp)
+
+
+def _frfs(rt, uni, res):
+    """FRFs of the reconstructed and the true angles, on the same grid and windows."""
+    st = lab_stimulus(rt.truth["amplitude_deg"])
+    g0 = round(uni.t_s[0] * rt.fs_hz)
+    n = uni.t_s.size
+    stim = res.columns["stimulus_deg"]
+    onset = res.meta["onset_s"] - uni.t_s[0]
+    out = {}
+    for seg in SEGMENTS:
+        f_rec = frf(stim, res.columns[f"{seg}_deg"], rt.fs_hz, st, onset_s=onset)
+        f_true = frf(stim, rt.true_angles[seg][g0 : g0 + n], rt.fs_hz, st, onset_s=onset)
+        out[seg] = (f_rec, f_true)
+    return out
+
+
+@pytest.mark.parametrize("vision,amp", [("EC", 1.0), ("EO", 0.5)])
+def test_noiseless_round_trip_is_exact(tmp_path, vision, amp):
+    """Marker noise, jitter and dropouts off: the geometry never biases an angle."""
+    rt = synthetic_raw_trial(SPEC, 1, vision, amp, noise=False)
+    uni, _, res = _pipeline(_write(tmp_path, rt), amp)
+    for seg, (f_rec, f_true) in _frfs(rt, uni, res).items():
+        rel = np.abs(f_rec.H - f_true.H) / np.abs(f_true.H)
+        assert rel.max() < 1e-4, seg
+    assert abs(res.meta["onset_s"] - rt.truth["onset_s"]) < 1e-5
+
+
+@pytest.mark.parametrize("subject", [0, 1, 2, 3])
+def test_round_trip_with_realistic_noise(tmp_path, subject):
+    """Noise 0.05 mm, jittered time stamps, dropouts: within 2% (gain) and 2 deg (phase)
+    of the true angles' FRF at every band with coherence >= 0.5; the platform's onset
+    within 1 ms and its lag behind the command reported."""
+    vision, amp = SPEC.conditions()[subject]
+    rt = synthetic_raw_trial(SPEC, subject, vision, amp)
+    uni, q, res = _pipeline(_write(tmp_path, rt), amp)
+    for seg, (f_rec, f_true) in _frfs(rt, uni, res).items():
+        good = f_true.coherence >= 0.5
+        assert good.any(), seg
+        gain = np.abs(np.abs(f_rec.H) / np.abs(f_true.H) - 1)[good]
+        dph = np.degrees(np.abs(np.angle(f_rec.H / f_true.H)))[good]
+        assert gain.max() < 0.02, (seg, gain.max())
+        assert dph.max() < 2.0, (seg, dph.max())
+    assert abs(res.meta["onset_s"] - rt.truth["onset_s"]) < 1e-3
+    assert res.platform_lag_s == pytest.approx(rt.truth["platform_lag_s"], abs=1e-3)
+    assert 0.02 < res.platform_lag_s < 0.06
+    assert sum(q.filled_gaps.values()) >= 1  # the dropouts were found and filled
+    for v in q.marker_noise_mm.values():
+        assert v == pytest.approx(SPEC.marker_noise_mm, rel=0.15)
+
+
+def test_stimulus_is_placed_at_the_sub_sample_onset(tmp_path):
+    rt = synthetic_raw_trial(SPEC, 2, "EC", 0.5)
+    _, _, res = _pipeline(_write(tmp_path, rt), 0.5)
+    onset = res.meta["onset_s"]
+    frac = onset * rt.fs_hz - round(onset * rt.fs_hz)
+    assert abs(frac) > 0.01  # the true onset is off the grid, and so is the estimate
+    ideal = lab_stimulus(0.5).as_function(rt.truth["onset_s"])(res.columns["time_s"])
+    assert np.max(np.abs(res.columns["stimulus_deg"] - ideal)) < 1e-3 * 0.5
+
+
+def test_whole_body_sway_meets_the_realism_targets():
+    """MODEL_NOTES section 8 on the cohort's average FRFs (averaged in the complex
+    domain): eyes-closed gain above eyes-open at the lowest bands, 0.5 deg above 1 deg,
+    coherence below 1, phase lag growing with frequency."""
+    spec = CohortSpec(n_subjects=6, seed=5)
+    avg, coh = {}, {}
+    for vis, amp in spec.conditions():
+        H, C = [], []
+        for s in range(spec.n_subjects):
+            rt = synthetic_raw_trial(spec, s, vis, amp, noise=False)
+            st = lab_stimulus(amp)
+            t = np.arange(rt.true_angles["legs"].size) / rt.fs_hz
+            stim = st.as_function(rt.truth["onset_s"])(t)
+            r = frf(stim, rt.true_angles["legs"], rt.fs_hz, st, onset_s=rt.truth["onset_s"])
+            H.append(r.H)
+            C.append(r.coherence)
+        avg[(vis, amp)] = np.mean(H, axis=0)
+        coh[(vis, amp)] = np.mean(C, axis=0)
+    g = {k: np.abs(v) for k, v in avg.items()}
+    for amp in (0.5, 1.0):
+        assert np.all(g[("EC", amp)][:3] > g[("EO", amp)][:3])
+    for vis in ("EC", "EO"):
+        assert np.all(g[(vis, 0.5)][:3] > g[(vis, 1.0)][:3])
+    assert 0.8 < g[("EC", 1.0)][0] < 1.6  # near 1 with eyes closed
+    for k, c in coh.items():
+        assert np.all(c < 0.999), k
+        ph = np.unwrap(np.angle(avg[k]))
+        assert ph[-1] < ph[1] - np.pi / 2  # lag grows with frequency
+
+
+def test_generated_cohort_files(tmp_path):
+    spec = CohortSpec(n_subjects=2, seed=3, differences={"K_PP": 1.5})
+    sheet = generate_cohort(spec, tmp_path)
+    rows = read_sample_sheet(sheet)
+    assert len(rows) == 8 and {r.vision for r in rows} == {"EO", "EC"}
+    truth = (tmp_path / "truth.tsv").read_text().splitlines()
+    assert truth[0].split("\t")[:6] == ["subject", "vision", "amplitude_deg", "trial", "K_P", "K_D"]
+    assert len(truth) == 9
+    with gzip.open(rows[0].path, "rt") as f:
+        assert f.readline().startswith("# subject: S01")
+    # deterministic: a second generation is byte-identical
+    again = generate_cohort(spec, tmp_path / "again")
+    for r in read_sample_sheet(again):
+        assert r.path.read_bytes() == (tmp_path / "raw" / r.path.name).read_bytes()
+
+
+def test_differences_shift_the_parameter_means():
+    from headsway.cohort import draw_parameters
+
+    base = CohortSpec(n_subjects=200, seed=1)
+    stiff = CohortSpec(n_subjects=200, seed=1, differences={"K_PP": 2.0, "delay_s": 1.5})
+    a = [draw_parameters(base, s, "EC", 1.0, 1).K_PP for s in range(200)]
+    b = [draw_parameters(stiff, s, "EC", 1.0, 1).K_PP for s in range(200)]
+    assert np.mean(b) / np.mean(a) == pytest.approx(2.0, rel=1e-9)
+    # marginal mean and std of the log-normal draws match Table 2 (6.9293, 4.6557)
+    big = CohortSpec(n_subjects=20000, seed=2)
+    x = np.array([draw_parameters(big, s, "EC", 1.0, 1).K_PP for s in range(20000)])
+    assert np.mean(x) == pytest.approx(6.9293, rel=0.03)
+    assert np.std(x) == pytest.approx(4.6557, rel=0.08)
+
+
+# ------------------------------------------------------------------ other labs' exports
+def test_renamed_columns_metres_and_permuted_axes_read_without_conversion(tmp_path):
+    rt = synthetic_raw_trial(SPEC, 0, "EO", 1.0, noise=False)
+    ref = _pipeline(_write(tmp_path, rt), 1.0)[2]
+    # another lab: y anterior, x right, z up, in metres, its own column names
+    fmt = RawFormat(
+        rename={f"m{k}_{a}": f"M{k}{a.upper()}" for k in range(1, 10) for a in "xyz"}
+        | {"platform_deg": "TILT"},
+        units="m",
+        axes={"x": "y", "y": "-x", "z": "z"},
+    )
+    m = rt.markers_mm / 1000.0
+    other = np.stack([-m[..., 1], m[..., 0], m[..., 2]], axis=-1)  # file x = -lab y, file y = lab x
+    p = tmp_path / "other.tsv"
+    cols = ["time_s", "TILT"] + [f"M{k}{a.upper()}" for k in range(1, 10) for a in "xyz"]
+    data = np.column_stack([rt.t_raw_s, rt.platform_deg, other.reshape(other.shape[0], -1)])
+    p.write_text(
+        "\t".join(cols) + "\n" + "".join("\t".join(f"{v:.9f}" for v in row) + "\n" for row in data)
+    )
+    uni, _ = ingest(read_raw_trial(p, fmt))
+    res = trial_angles(uni, lab_stimulus(), 1.0)
+    for seg in SEGMENTS:
+        # the reference file keeps 0.1 um, about 3e-5 deg on the head
+        np.testing.assert_allclose(res.columns[f"{seg}_deg"], ref.columns[f"{seg}_deg"], atol=1e-4)
+
+
+def test_c3d_files_are_read(tmp_path):
+    import ezc3d
+
+    rt = synthetic_raw_trial(SPEC, 0, "EC", 0.5, noise=False)
+    n = rt.t_raw_s.size
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100]
+    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(f"MK{k}" for k in range(1, 10))
+    pts = np.ones((4, 9, n))
+    pts[:3] = np.transpose(rt.markers_mm, (2, 1, 0))
+    c["data"]["points"] = pts
+    c["parameters"]["ANALOG"]["RATE"]["value"] = [100]
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = ("TILT",)
+    c["data"]["analogs"] = rt.platform_deg[None, None, :]
+    p = tmp_path / "t.c3d"
+    c.write(str(p))
+    fmt = RawFormat(c3d_labels={k: f"MK{k}" for k in range(1, 10)}, c3d_platform="TILT")
+    raw = read_raw_trial(p, fmt)
+    np.testing.assert_allclose(raw.markers_mm, rt.markers_mm, atol=1e-3)  # float32 storage
+    uni, _ = ingest(raw)
+    res = trial_angles(uni, lab_stimulus(), 0.5)
+    assert abs(res.meta["onset_s"] - rt.truth["onset_s"]) < 1e-3
+    with pytest.raises(ValueError, match="marker 3"):
+        labels = {k: f"MK{k}" for k in range(1, 10)} | {3: "NOPE"}
+        read_raw_trial(p, RawFormat(c3d_labels=labels, c3d_platform="TILT"))
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.fixture(scope="module")
+def clean_trial():
+    return synthetic_raw_trial(SPEC, 3, "EO", 1.0)
+
+
+def _text(tmp_path, rt):
+    p = _write(tmp_path, rt, "t.tsv")
+    return p, p.read_text()
+
+
+def test_truncated_and_unreadable_files(tmp_path, clean_trial):
+    p, text = _text(tmp_path, clean_trial)
+    p.write_text(text[: len(text) // 2])
+    with pytest.raises(ValueError, match=r"t\.tsv:\d+: .*truncated"):
+        read_raw_trial(p)
+    gz = _write(tmp_path, clean_trial, "g.tsv.gz")
+    gz.write_bytes(gz.read_bytes()[:20000])
+    with pytest.raises(ValueError, match=r"g\.tsv\.gz: cannot be read"):
+        read_raw_trial(gz)
+    bad = tmp_path / "b.tsv"
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ValueError, match=r"b\.tsv: cannot be read"):
+        read_raw_trial(bad)
+    with pytest.raises(FileNotFoundError, match="nope.tsv"):
+        read_raw_trial(tmp_path / "nope.tsv")
+
+
+def test_missing_columns_and_non_increasing_time(tmp_path, clean_trial):
+    p, text = _text(tmp_path, clean_trial)
+    p.write_text(text.replace("\tm5_y\t", "\tm5_Y\t"))
+    with pytest.raises(ValueError, match=r"missing column\(s\) m5_y"):
+        read_raw_trial(p)
+    lines = text.split("\n")
+    hdr = next(i for i, ln in enumerate(lines) if ln.startswith("time_s"))
+    lines[hdr + 101], lines[hdr + 102] = lines[hdr + 102], lines[hdr + 101]
+    p.write_text("\n".join(lines))
+    with pytest.raises(ValueError, match=rf"t\.tsv:{hdr + 103}: time_s does not increase"):
+        read_raw_trial(p)
+
+
+def test_wrong_units_are_named(tmp_path, clean_trial):
+    p, text = _text(tmp_path, clean_trial)
+    p.write_text(text.replace("# units: mm", "# units: m"))
+    with pytest.raises(DataError, match="look like mm, but m are declared"):
+        ingest(read_raw_trial(p))
+    rt = clean_trial
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, rt.markers_mm / 1000, rt.meta)
+    with pytest.raises(DataError, match="look like m, but mm are declared"):
+        ingest(read_raw_trial(p))
+
+
+def test_long_gap_is_a_quality_failure_naming_marker_and_time(tmp_path, clean_trial):
+    rt = clean_trial
+    mk = rt.markers_mm.copy()
+    mk[1000:1030, 5, :] = np.nan  # 0.3 s of marker 6
+    p = tmp_path / "g.tsv"
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta)
+    with pytest.raises(QualityError, match=r"marker 6 .* missing from 9\.9\d\d to 10\.3\d\d s"):
+        ingest(read_raw_trial(p))
+    # the same gap is filled when the limit allows it
+    uni, q = ingest(read_raw_trial(p), IngestSettings(max_gap_s=0.5))
+    assert q.longest_gap_s["m6"] == pytest.approx(0.31, abs=0.01)
+    assert not np.isnan(uni.markers_mm).any()
+
+
+def test_platform_that_is_not_the_prts_or_has_another_amplitude(tmp_path, clean_trial):
+    rt = clean_trial
+    p = tmp_path / "t.tsv"
+    write_raw_trial(p, rt.t_raw_s, np.sin(rt.t_raw_s), rt.markers_mm, rt.meta)
+    uni, _ = ingest(read_raw_trial(p))
+    with pytest.raises(QualityError, match="not the configured PRTS"):
+        trial_angles(uni, lab_stimulus(), 1.0)
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.meta)
+    uni, _ = ingest(read_raw_trial(p))
+    with pytest.raises(QualityError, match=r"moves 1 deg .* amplitude_deg = 0.5"):
+        trial_angles(uni, lab_stimulus(), 0.5)
+
+
+def test_stage_functions_leave_no_partial_output(tmp_path, clean_trial):
+    rt = clean_trial
+    mk = rt.markers_mm.copy()
+    mk[2000:2050, 0, :] = np.nan
+    p = tmp_path / "t.tsv"
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta)
+    out, q = tmp_path / "out" / "u.tsv.gz", tmp_path / "out" / "q.json"
+    with pytest.raises(QualityError):
+        ingest_file(str(p), str(out), str(q))
+    assert not out.exists() and not q.exists()
+    p = _write(tmp_path, rt, "ok.tsv.gz")
+    ingest_file(str(p), str(out), str(q))
+    ang = tmp_path / "out" / "a.tsv.gz"
+    with pytest.raises(QualityError):
+        angles_file(str(out), str(ang), lab_stimulus(), 0.5)
+    assert not ang.exists()
+    angles_file(str(out), str(ang), lab_stimulus(), 1.0, extra_meta={"cohort": "c1"})
+    tab = read_angles_table(ang)
+    assert (
+        tab.meta["cohort"] == "c1"
+        and abs(tab.onset_s() + tab["time_s"][0] - rt.truth["onset_s"]) < 1e-3
+    )
+
+
+def test_sample_sheet_errors(tmp_path):
+    (tmp_path / "a.tsv").write_text("x")
+    sheet = tmp_path / "trials.tsv"
+
+    def check(body, match):
+        sheet.write_text("subject\tvision\tamplitude_deg\tpath\ttrial\texclude\n" + body)
+        with pytest.raises(ValueError, match=match):
+            read_sample_sheet(sheet)
+
+    check("S1\tEO\t1\ta.tsv\t1\t\nS1\tEO\t1.0\ta.tsv\t1\t\n", r"trials\.tsv:3: duplicate of row 2")
+    check(
+        "S1\tEO\t1\tmissing.tsv\t1\t\n", r"trials\.tsv:2: trial file 'missing.tsv' does not exist"
+    )
+    check("S1\tXX\t1\ta.tsv\t1\t\n", "vision must be EO or EC")
+    check("S1\tEO\t-1\ta.tsv\t1\t\n", "amplitude_deg must be positive")
+    check("S1\tEO\tone\ta.tsv\t1\t\n", "is not a number")
+    check("S1\tEO\t1\ta.tsv\tx\t\n", "trial 'x' is not an integer")
+    sheet.write_text("subject\tvision\tpath\nS1\tEO\ta.tsv\n")
+    with pytest.raises(ValueError, match=r"lacks column\(s\) \['amplitude_deg'\]"):
+        read_sample_sheet(sheet)
+    sheet.write_text(
+        "subject\tvision\tamplitude_deg\tpath\texclude\n007\tEC\t0.5\ta.tsv\tfell asleep\n"
+    )
+    (row,) = read_sample_sheet(sheet)
+    assert row.subject == "007" and row.trial == 1 and row.exclude == "fell asleep"
+    assert row.trial_id == "007_EC_0.5_1"
