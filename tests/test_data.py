@@ -225,7 +225,7 @@ def test_truncated_and_unreadable_files(tmp_path, clean_trial):
     bad.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(ValueError, match=r"b\.tsv: cannot be read"):
         read_raw_trial(bad)
-    with pytest.raises(FileNotFoundError, match="nope.tsv"):
+    with pytest.raises(FileNotFoundError, match=r"nope\.tsv"):
         read_raw_trial(tmp_path / "nope.tsv")
 
 

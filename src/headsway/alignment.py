@@ -63,8 +63,7 @@ def align_stimulus(
         ``max_relative_residual``) or its amplitude differs from the stimulus' by more
         than ``amplitude_tolerance`` (both numbers in the message).
     """
-    from scipy.optimize import minimize_scalar
-    from scipy.signal import fftconvolve
+    from .numerics import correlate_valid, golden_minimize
 
     t = np.asarray(t_s, dtype=float)
     y = np.asarray(track_deg, dtype=float)
@@ -79,7 +78,7 @@ def align_stimulus(
         )
     # coarse: integer lag maximising the correlation with the (zero-mean) profile
     yc = y - np.median(y)
-    corr = fftconvolve(yc, ideal[::-1], mode="valid")
+    corr = correlate_valid(yc, ideal)
     k = int(np.argmax(corr))
 
     n = float(y.size)
@@ -96,13 +95,7 @@ def align_stimulus(
         return float(r @ r), a, b
 
     t0 = t[0] + k / fs
-    res = minimize_scalar(
-        lambda o: misfit(o)[0],
-        bounds=(t0 - 1.5 / fs, t0 + 1.5 / fs),
-        method="bounded",
-        options={"xatol": 1e-7},
-    )
-    onset = float(res.x)
+    onset = golden_minimize(lambda o: misfit(o)[0], t0 - 1.5 / fs, t0 + 1.5 / fs, xtol=1e-8)
     sse, a, _ = misfit(onset)
     model = a * stimulus.as_function(onset)(t)
     prms = float(np.sqrt(np.mean(model[(t >= onset) & (t <= onset + n_prof / fs)] ** 2)))

@@ -183,7 +183,7 @@ def draw_parameters(
     """True neck parameters of one trial (deterministic in its arguments)."""
     zs = np.random.default_rng([spec.seed, 1, subject]).standard_normal(len(_FITTED))
     ze = np.random.default_rng(
-        [spec.seed, 2, subject, spec.visions.index(vision), int(round(amp * 1000)), trial, attempt]
+        [spec.seed, 2, subject, spec.visions.index(vision), round(amp * 1000), trial, attempt]
     ).standard_normal(len(_FITTED))
     rho = spec.subject_share
     vals = {}
@@ -286,7 +286,7 @@ def synthetic_raw_trial(
     st = (stimulus or lab_stimulus()).with_amplitude(amp)
     var = variant or builtin_variant(spec.head_variant)
     ss = np.random.SeedSequence(
-        [spec.seed, 3, subject, spec.visions.index(vision), int(round(amp * 1000)), trial]
+        [spec.seed, 3, subject, spec.visions.index(vision), round(amp * 1000), trial]
     )
     r_geo, r_trial, r_body, r_noise = (
         np.random.default_rng(s)
@@ -321,12 +321,12 @@ def synthetic_raw_trial(
     pL, pT, pH = geo.posture_deg
     true = {"legs": legs + pL, "trunk": trunk + pT, "head": head + pH}
     # raw time stamps and the angles there (cubic interpolation of the smooth truth)
-    from scipy.interpolate import CubicSpline
+    from .numerics import cubic_interp
 
     jit = spec.time_jitter_s if noise else 0.0
     t_raw = t + (r_noise.uniform(-jit, jit, n) if jit > 0 else 0.0)
     t_raw[0] = max(t_raw[0], 0.0)
-    ang = {k: CubicSpline(t, v)(t_raw) for k, v in true.items()}
+    ang = {k: cubic_interp(t, v, t_raw) for k, v in true.items()}
     mk = markers_from_angles(geo, ang["legs"], ang["trunk"], ang["head"])
     platform = st.as_function(onset)(t_raw)
     command = st.as_function(onset - lag)(t_raw)

@@ -34,6 +34,7 @@ from .simulation import (
     FrequencyDomainModel,
     TrialInputs,
     divergence_fraction,
+    instability,
     is_stable,
     simulate_td,
 )
@@ -48,7 +49,7 @@ __all__ = [
 ]
 
 #: Least cost of a parameter set whose closed loop is unstable or whose simulation
-#: diverges; the cost rises to twice this the earlier the head diverges.
+#: diverges; the cost rises to twice this the more unstable the set is.
 UNSTABLE_COST = 1.0e6
 
 
@@ -316,8 +317,13 @@ class TrialObjective:
         return c if math.isfinite(c) else UNSTABLE_COST
 
     def _penalty(self, p: NeckParams) -> float:
-        """Finite cost of an unstable set, graded by how early the head diverges."""
+        """Finite cost of an unstable set, graded by how unstable it is (analytically for
+        the linear model, by how early the head diverges in the time domain), so that a
+        search started among unstable sets is led back to stable ones."""
         v = self.variant
+        if not self._time_domain:
+            m = instability(p, self.anthro)
+            return UNSTABLE_COST * (1.0 + m / (1.0 + m))  # monotone, below 2 x
         frac = divergence_fraction(self.inputs, p, v.theta_fs_rad_s, v.controlled, self.anthro)
         return UNSTABLE_COST * (2.0 - frac)
 
@@ -351,6 +357,26 @@ def _starts(variant: Variant, settings: FitSettings, rng: np.random.Generator) -
     return out
 
 
+def _stabilise(x: np.ndarray, variant: Variant, objective: TrialObjective) -> np.ndarray:
+    """Move an unstable start to the nearest stable point along a simple path: scale the
+    free gains up by 1.3 and the delay down by 0.85 until the linear loop is stable
+    (at most 30 steps); starting among unstable sets wastes the search on the penalty."""
+    names = list(variant.free)
+    x = np.array(x, dtype=float)
+    for _ in range(30):
+        edge = variant.full(dict(zip(names, x, strict=True)))
+        p = NeckParams.from_edge(edge)
+        if is_stable(NeckParams(p.K_P, p.K_D, p.K_PP, p.K_PD, p.K_G, p.delay_s), objective.anthro):
+            break
+        for i, k in enumerate(names):
+            lo, hi = variant.bound(k)
+            if k in ("K_P", "K_D", "K_PP", "K_PD"):
+                x[i] = min(max(x[i], 1e-3) * 1.3, hi)
+            elif k == "delay_s":
+                x[i] = max(x[i] * 0.85, lo)
+    return x
+
+
 def _simplex(p0: np.ndarray, x0: np.ndarray, tr: _Transform, variant: Variant) -> np.ndarray:
     """Initial simplex: each vertex moves one parameter by ~10% (or its zero step)."""
     sim = [p0.copy()]
@@ -367,21 +393,17 @@ def _simplex(p0: np.ndarray, x0: np.ndarray, tr: _Transform, variant: Variant) -
 
 
 def _nelder_mead(f, p0, simplex, settings: FitSettings, max_evals: int):
-    from scipy.optimize import minimize
+    from .optimize import nelder_mead
 
-    r = minimize(
+    return nelder_mead(
         f,
         p0,
-        method="Nelder-Mead",
-        options={
-            "initial_simplex": simplex,
-            "maxfev": max_evals,
-            "xatol": settings.xatol,
-            "fatol": settings.fatol,
-            "adaptive": len(p0) > 6,
-        },
+        initial_simplex=simplex,
+        max_evals=max_evals,
+        xatol=settings.xatol,
+        fatol=settings.fatol,
+        adaptive=len(p0) > 6,
     )
-    return r
 
 
 def fit_trial(
@@ -441,6 +463,7 @@ def fit_trial(
         starts = [x_warm, *starts[1:]]
     results = []  # (cost, p, nelder-mead converged)
     for x0 in starts:
+        x0 = _stabilise(x0, variant, objective)
         p0 = tr.to_p(x0)
         r = _nelder_mead(f, p0, _simplex(p0, x0, tr, variant), settings, settings.max_evals_start)
         results.append((float(r.fun), r.x, bool(r.success)))
@@ -505,23 +528,17 @@ def fit_trial(
 def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_iter: int):
     """Levenberg-Marquardt on the residual vector, in the transformed coordinates.
 
-    The Jacobian is taken by forward differences here (not by MINPACK), so that every
-    model evaluation is counted and ``max_iter`` bounds the work: at most
-    ``max_iter * (n + 1)`` evaluations for ``n`` free parameters.
+    The Jacobian is taken by forward differences, so every model evaluation is counted
+    and ``max_iter`` bounds the work: at most ``max_iter * (n + 2)`` evaluations.
     """
-    from scipy.optimize import least_squares
+    from .optimize import levenberg_marquardt
 
     n_res = 2 * objective.H_data.size
     flat = np.full(n_res, UNSTABLE_COST / math.sqrt(n_res))
-    cache: dict[bytes, np.ndarray] = {}
 
     def res(q: np.ndarray) -> np.ndarray:
-        key = q.tobytes()
-        if key not in cache:
-            r = objective.residuals(edge_of(q))
-            cache.clear()
-            cache[key] = flat if r is None else r
-        return cache[key]
+        r = objective.residuals(edge_of(q))
+        return flat if r is None else r
 
     def jac(q: np.ndarray) -> np.ndarray:
         r0 = res(q)
@@ -530,20 +547,14 @@ def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_it
             h = 1e-7 * max(1.0, abs(q[i]))
             dq = q.copy()
             dq[i] += h
-            r = objective.residuals(edge_of(dq))
-            J[:, i] = 0.0 if r is None else (r - r0) / h
+            J[:, i] = (res(dq) - r0) / h
         return J
 
-    try:
-        r = least_squares(
-            res, p, jac=jac, method="lm", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_iter
-        )
-    except (ValueError, np.linalg.LinAlgError):
-        return p, f0, False
-    f1 = float(np.sqrt(2.0 * r.cost))
+    r = levenberg_marquardt(res, jac, p, max_iter=max_iter)
+    f1 = float(np.sqrt(2.0 * r.fun))
     if f1 < f0:
-        return r.x, f1, bool(r.success)
-    return p, f0, bool(r.success)
+        return r.x, f1, r.success
+    return p, f0, r.success
 
 
 def identifiability(

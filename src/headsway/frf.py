@@ -21,10 +21,7 @@ import numpy as np
 
 from .stimulus import PRTSStimulus
 
-try:  # scipy's pocketfft caches plans and is faster on repeated lengths
-    from scipy.fft import rfft as _rfft
-except ImportError:  # pragma: no cover
-    _rfft = np.fft.rfft
+_rfft = np.fft.rfft
 
 __all__ = [
     "FRFResult",
@@ -206,9 +203,9 @@ def band_matrix(stimulus: PRTSStimulus) -> np.ndarray:
 def _confidence(
     coh: np.ndarray, gxx: np.ndarray, gyy: np.ndarray, H: np.ndarray, dof: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.special import fdtri
+    from .numerics import f_quantile_dfn2
 
-    f95 = fdtri(2.0, dof - 2.0, 0.95)
+    f95 = f_quantile_dfn2(0.95, dof - 2.0)
     r = np.sqrt(2.0 * np.clip(1.0 - coh, 0.0, None) * f95 / (dof - 2.0) * gyy / gxx)
     ratio = np.divide(r, np.abs(H), out=np.full_like(r, np.inf), where=np.abs(H) > 0)
     phase = np.where(ratio < 1.0, np.arcsin(np.minimum(ratio, 1.0)), np.pi / 2)

@@ -3,7 +3,7 @@
 Each channel's missing samples are filled by shape-preserving (PCHIP) interpolation
 through its valid raw samples, provided no gap is longer than the limit (default 0.1 s);
 the filled, possibly irregular series is then resampled to the uniform rate (default
-100 Hz) by a cubic spline, which is exact to ~1e-6 at the stimulated frequencies.  A gap
+100 Hz) by local cubic interpolation, accurate to ~1e-5 at the stimulated frequencies.  A gap
 longer than the limit, or too little data, is a :class:`QualityError`: the trial is
 excluded with that reason, not the run stopped.  Coordinates plainly in the wrong unit
 are a :class:`DataError` (a wrong setting, which would hit every trial).
@@ -153,8 +153,10 @@ def marker_noise_mm(
     with ``window - 4`` degrees of freedom, estimates the noise variance robustly.  At
     most ``max_windows`` evenly spread windows are used.
     """
-    from scipy.stats import chi2
+    from .numerics import CHI2_MEDIAN_3
 
+    if window != 7:
+        raise ValueError("the noise estimate uses windows of 7 samples (3 residual dof)")
     step = max(1, (t.size - window + 1) // max_windows)
     idx, P = _window_projectors(t, window)
     idx, P = idx[::step], P[::step]
@@ -163,7 +165,7 @@ def marker_noise_mm(
     R = np.einsum("nwv,nvc->nwc", P, np.where(np.isfinite(Y), Y, 0.0))
     rss = np.where(ok, np.sum(R**2, axis=1), np.nan)
     med = np.nanmedian(rss, axis=0) if ok.any() else np.full(X.shape[1], np.nan)
-    return np.sqrt(med / chi2.median(window - 4))
+    return np.sqrt(med / CHI2_MEDIAN_3)
 
 
 def ingest(
@@ -179,7 +181,7 @@ def ingest(
     DataError
         Segment lengths implausible for the declared units (names both numbers).
     """
-    from scipy.interpolate import CubicSpline, PchipInterpolator
+    from .numerics import cubic_interp, pchip_interp
 
     src = raw.source
     t = raw.t_s
@@ -213,7 +215,7 @@ def ingest(
             # a marker's coordinates go missing together: count each run once
             gap_runs[group].update((g[0], g[1]) for g in gaps)
         if gaps:
-            x[~valid] = PchipInterpolator(t[valid], x[valid], extrapolate=True)(t[~valid])
+            x[~valid] = pchip_interp(t[valid], x[valid], t[~valid])
     filled = {g: len(r) for g, r in gap_runs.items()}
     dt = np.diff(t)
     if dt.size and dt.max() > settings.max_gap_s + 1e-9:
@@ -231,7 +233,7 @@ def ingest(
     grid = np.arange(i0, i1 + 1) / fs
     names = list(channels)
     Y = np.column_stack([channels[c] for c in names])
-    res = CubicSpline(t, Y, axis=0, bc_type="not-a-knot")(grid)
+    res = cubic_interp(t, Y, grid)
     out = dict(zip(names, res.T, strict=True))
     markers = np.empty((grid.size, len(MARKERS), 3))
     for mi, k in enumerate(MARKERS):
@@ -269,14 +271,14 @@ def _check_outliers(
     src: str, t: np.ndarray, channels: dict[str, np.ndarray], s: IngestSettings, window: int = 7
 ) -> None:
     """Raise QualityError at the first sample that leaves the local cubic fit by far."""
-    from scipy.stats import chi2
+    from .numerics import CHI2_MEDIAN_3
 
     names = list(channels)
     X = np.column_stack([channels[c] for c in names])
     idx, P = _window_projectors(t, window)
     R = np.einsum("nwv,nvc->nwc", P, X[idx])  # residual of each sample in each window
     # robust noise level per channel from the windows' residual sums of squares
-    sigma = np.sqrt(np.median(np.sum(R**2, axis=1), axis=0) / chi2.median(window - 4))
+    sigma = np.sqrt(np.median(np.sum(R**2, axis=1), axis=0) / CHI2_MEDIAN_3)
     centre = window // 2
     r = np.abs(R[:, centre, :])  # each sample judged in the window centred on it
     for c, name in enumerate(names):

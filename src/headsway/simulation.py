@@ -49,6 +49,7 @@ __all__ = [
     "FrequencyDomainModel",
     "TrialInputs",
     "divergence_fraction",
+    "instability",
     "is_stable",
     "prepare_inputs",
     "simulate_fd",
@@ -114,8 +115,9 @@ def prepare_inputs(
         Recorded sway (deg).
     lowpass_hz
         Zero-phase low-pass (4th-order Butterworth, forward-backward) applied to the
-        sway before use; ``None`` to skip.  It changes the response below 2.5 Hz by
-        less than 1e-4 at 10 Hz and keeps marker noise out of the simulated head.
+        sway before use (the magnitude of a forward-backward Butterworth, applied
+        spectrally); ``None`` to skip.  At 10 Hz it changes the response below 2.5 Hz
+        by less than 2e-5 and keeps marker noise out of the simulated head.
     """
     if not np.isfinite(fs_hz) or fs_hz <= 0:
         raise ValueError(f"sampling rate must be positive, got fs_hz = {fs_hz}")
@@ -131,57 +133,90 @@ def prepare_inputs(
     if lowpass_hz is not None:
         if not 0 < lowpass_hz < fs_hz / 2:
             raise ValueError(f"lowpass_hz must be in (0, fs/2 = {fs_hz / 2}), got {lowpass_hz}")
-        from scipy.signal import butter, sosfiltfilt
+        from .numerics import lowpass_zero_phase
 
-        sos = butter(4, lowpass_hz, fs=fs_hz, output="sos")
-        legs = sosfiltfilt(sos, legs)
-        trunk = sosfiltfilt(sos, trunk)
+        legs = lowpass_zero_phase(legs, fs_hz, lowpass_hz)
+        trunk = lowpass_zero_phase(trunk, fs_hz, lowpass_hz)
     d2r = math.pi / 180.0
     stim = PiecewiseLinear(stimulus_deg.t_s, stimulus_deg.y * d2r)
     return TrialInputs(fs_hz, stim, (legs - legs[0]) * d2r, (trunk - trunk[0]) * d2r)
 
 
 # --------------------------------------------------------------------------- stability
-def is_stable(p: NeckParams, anthro: Anthropometrics = Anthropometrics()) -> bool:
-    """Whether the linear (theta_G = 0) closed loop is asymptotically stable.
-
-    The characteristic quasi-polynomial ``f(s) = J s^2 + d s + c + (a + b s) e^{-s dt}``
-    (``a = K_P (1+K_G)``, ``b = K_D (1+K_G)``, ``c = K_PP - m g h``, ``d = K_PD``) is
-    retarded, so its right-half-plane roots change only when a root crosses the
-    imaginary axis.  Crossings happen at the positive roots ``W = omega^2`` of
-    ``F(W) = J^2 W^2 + (d^2 - b^2 - 2 c J) W + c^2 - a^2`` and at the delays
-    ``dt_k = (phi + 2 pi k) / omega``; a crossing is destabilising where ``F'(W) > 0``
-    (Cooke and van den Driessche 1986).  Starting from the delay-free count, the crossings
-    below ``dt`` are added up.
-    """
+def _loop_coefficients(p: NeckParams, anthro: Anthropometrics):
     J = anthro.inertia_kg_m2
     a = p.K_P * (1.0 + p.K_G)
     b = p.K_D * (1.0 + p.K_G)
     c = p.K_PP - anthro.mgh
     d = p.K_PD
-    tau = p.delay_s
+    return J, a, b, c, d
+
+
+def _crossings(J: float, a: float, b: float, c: float, d: float, tau_max: float):
+    """Delays below ``tau_max`` at which a root pair crosses the imaginary axis, with the
+    direction (+1 into the right half-plane), sorted by delay."""
+    out = []
+    B2 = d * d - b * b - 2.0 * c * J
+    C2 = c * c - a * a
+    disc = B2 * B2 - 4.0 * J * J * C2
+    if disc < 0:
+        return out
+    sq = math.sqrt(disc)
+    for W in {(-B2 + sq) / (2 * J * J), (-B2 - sq) / (2 * J * J)}:
+        if W <= 0:
+            continue
+        w = math.sqrt(W)
+        slope = 2.0 * J * J * W + B2  # F'(W)
+        if slope == 0:
+            continue
+        rho = -complex(c - J * W, d * w) / complex(a, b * w)  # = e^{-i w dt}
+        phi = (-math.atan2(rho.imag, rho.real)) % (2 * math.pi)
+        k = 0
+        while (phi + 2 * math.pi * k) / w < tau_max:
+            out.append(((phi + 2 * math.pi * k) / w, 1 if slope > 0 else -1))
+            k += 1
+    return sorted(out)
+
+
+def instability(p: NeckParams, anthro: Anthropometrics = Anthropometrics()) -> float:
+    """How unstable the linear (theta_G = 0) closed loop is: 0 if asymptotically stable.
+
+    The characteristic quasi-polynomial ``f(s) = J s^2 + d s + c + (a + b s) e^{-s dt}``
+    (``a = K_P (1+K_G)``, ``b = K_D (1+K_G)``, ``c = K_PP - m g h``, ``d = K_PD``) is
+    retarded, so its right-half-plane roots change only when a root pair crosses the
+    imaginary axis.  Crossings happen at the positive roots ``W = omega^2`` of
+    ``F(W) = J^2 W^2 + (d^2 - b^2 - 2 c J) W + c^2 - a^2`` and at the delays
+    ``dt_k = (phi + 2 pi k) / omega``; a crossing is destabilising where ``F'(W) > 0``
+    (Cooke and van den Driessche 1986).  Starting from the delay-free count, the crossings
+    below ``dt`` are added up.
+
+    Returns a measure that grows continuously away from stability: ``1 + deficit`` for a
+    static (``a + c <= 0``) or damping (``b + d <= 0``) deficit, else the delay's excess
+    over the delay at which the loop last became unstable, relative to the delay, in
+    (0, 1].  It grades the fit's penalty so a search can find its way back.
+    """
+    J, a, b, c, d = _loop_coefficients(p, anthro)
     if a + c <= 0:  # a root at or right of s = 0 for every delay
-        return False
-    # delay-free: J s^2 + (b + d) s + (a + c); a + c > 0 here
+        return 1.0 + (-(a + c)) / anthro.mgh
     n_rhp = 0 if b + d > 0 else 2
-    if tau > 0:
-        B2 = d * d - b * b - 2.0 * c * J
-        C2 = c * c - a * a
-        disc = B2 * B2 - 4.0 * J * J * C2
-        if disc >= 0:
-            sq = math.sqrt(disc)
-            for W in {(-B2 + sq) / (2 * J * J), (-B2 - sq) / (2 * J * J)}:
-                if W <= 0:
-                    continue
-                w = math.sqrt(W)
-                slope = 2.0 * J * J * W + B2  # F'(W)
-                if slope == 0:
-                    continue
-                rho = -complex(c - J * W, d * w) / complex(a, b * w)  # = e^{-i w dt}
-                phi = (-math.atan2(rho.imag, rho.real)) % (2 * math.pi)
-                n_cross = math.floor((tau * w - phi) / (2 * math.pi)) + 1 if tau * w > phi else 0
-                n_rhp += 2 * n_cross * (1 if slope > 0 else -1)
-    return n_rhp <= 0
+    if n_rhp:
+        return 1.0 + (-(b + d)) / max(abs(a + c), 1e-9)
+    tau = p.delay_s
+    since = 0.0
+    for tk, direction in _crossings(J, a, b, c, d, tau):
+        before = n_rhp
+        n_rhp += 2 * direction
+        if before <= 0 < n_rhp:
+            since = tk
+    if n_rhp <= 0:
+        return 0.0
+    return max((tau - since) / max(tau, 1e-6), 1e-9)
+
+
+def is_stable(p: NeckParams, anthro: Anthropometrics = Anthropometrics()) -> bool:
+    """Whether the linear (theta_G = 0) closed loop is asymptotically stable
+    (see :func:`instability`)."""
+    return instability(p, anthro) == 0.0
 
 
 # ------------------------------------------------------------------ frequency domain
@@ -210,7 +245,7 @@ class FrequencyDomainModel:
         controlled: str = "head_space",
         anthro: Anthropometrics = Anthropometrics(),
     ) -> None:
-        from scipy.fft import next_fast_len
+        from .numerics import next_fast_len
 
         self.inputs, self.plan, self.anthro, self.controlled = inputs, plan, anthro, controlled
         n = plan.n_needed
@@ -218,7 +253,7 @@ class FrequencyDomainModel:
             raise ValueError(f"trial has {inputs.n} samples; the FRF windows need {n}")
         fs = inputs.fs_hz
         taper = min(n, round(2.0 * fs))  # smooth (C1) return to 0 after the record
-        self.n_fft = nf = next_fast_len(int(1.3 * n) + taper, real=True)
+        self.n_fft = nf = next_fast_len(int(1.3 * n) + taper)
         # The damping may amplify what wraps around (acausal band-limited ringing of the
         # profile's kinks, decaying only algebraically) by exp(sigma T_rec): keep that
         # below 10x.  The padding (0.3 T_rec + 2 s) lets the causal tail die out.

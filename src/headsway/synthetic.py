@@ -173,9 +173,11 @@ def body_sway(
     def shaped_noise(rms: float) -> np.ndarray:
         w = rng.standard_normal(ntot)
         a = math.exp(-2 * math.pi * model.noise_corner_hz / fs_hz)
-        from scipy.signal import lfilter
-
-        x = lfilter([1 - a], [1, -a], w)
+        x = np.empty(ntot)  # first-order low-pass y[k] = a y[k-1] + (1 - a) w[k]
+        acc = 0.0
+        for k in range(ntot):
+            acc = a * acc + (1.0 - a) * w[k]
+            x[k] = acc
         return x * (rms / np.std(x))
 
     g = anthro.gravity_m_s2
