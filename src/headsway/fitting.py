@@ -90,10 +90,10 @@ class FitSettings:
         non-identifiable direction.
     """
 
-    n_starts: int = 4
+    n_starts: int = 3
     seed: int = 0
     start_spread: float = 0.4
-    max_evals_start: int = 250
+    max_evals_start: int = 150
     max_evals_restart: int = 600
     max_restarts: int = 3
     n_polish: int = 2

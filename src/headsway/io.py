@@ -221,17 +221,22 @@ def read_angles_table(path: str | os.PathLike) -> AnglesTable:
     rows = [ln for ln in lines[i + 1 :] if ln.strip()]
     if len(rows) < 2:
         raise ValueError(f"{path}: fewer than 2 data rows")
-    data = np.empty((len(rows), len(header)))
-    for j, ln in enumerate(rows):
-        parts = ln.split("\t")
-        if len(parts) != len(header):
-            raise ValueError(
-                f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {len(header)}"
-            )
-        try:
-            data[j] = [float(p) for p in parts]
-        except ValueError:
-            raise ValueError(f"{path}:{i + 2 + j}: non-numeric field in {ln!r}") from None
+    try:  # C speed for the ordinary file; the loop below explains an unusual one
+        data = np.loadtxt(rows, delimiter="\t", ndmin=2, dtype=float)
+        if data.shape != (len(rows), len(header)):
+            raise ValueError
+    except ValueError:
+        data = np.empty((len(rows), len(header)))
+        for j, ln in enumerate(rows):
+            parts = ln.split("\t")
+            if len(parts) != len(header):
+                raise ValueError(
+                    f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {len(header)}"
+                ) from None
+            try:
+                data[j] = [float(p) for p in parts]
+            except ValueError:
+                raise ValueError(f"{path}:{i + 2 + j}: non-numeric field in {ln!r}") from None
     bad = ~np.isfinite(data)
     if bad.any():
         j, c = np.argwhere(bad)[0]
@@ -277,3 +282,25 @@ def write_angles_table(
 def _fmt(v) -> str:
     # shortest round-trip repr: exact and identical across runs and machines
     return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
+
+
+#: First line of an exclusion record: a stage output standing for an excluded trial.
+EXCLUDED_PREFIX = "# excluded: "
+
+
+def write_exclusion(path: str | os.PathLike, stage: str, reason: str) -> None:
+    """Write an exclusion record in place of a stage's output (text, gzip for ``.gz``)."""
+    with atomic_write(path) as f:
+        f.write(f"{EXCLUDED_PREFIX}{' '.join(reason.split())}\n# stage: {stage}\n")
+
+
+def read_exclusion(path: str | os.PathLike) -> tuple[str, str] | None:
+    """``(stage, reason)`` if ``path`` is an exclusion record, else None."""
+    path = Path(path)
+    with _open_text(path) as f:
+        first = f.readline()
+        if not first.startswith(EXCLUDED_PREFIX):
+            return None
+        second = f.readline()
+    stage = second.split(":", 1)[1].strip() if second.startswith("# stage:") else "?"
+    return stage, first[len(EXCLUDED_PREFIX) :].strip()

@@ -220,27 +220,9 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
     if len(rows) < 2:
         raise ValueError(f"{path}: fewer than 2 data rows")
     n_col = len(header)
-    data = np.empty((len(rows), n_col))
-    for j, ln in enumerate(rows):
-        parts = ln.rstrip("\r").split("\t")
-        if len(parts) != n_col:
-            raise ValueError(
-                f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {n_col}"
-                + (" (truncated file?)" if j == len(rows) - 1 else "")
-            )
-        for c, p in enumerate(parts):
-            p = p.strip()
-            if p == "" or p.lower() == "nan":
-                data[j, c] = np.nan
-                continue
-            try:
-                data[j, c] = float(p)
-            except ValueError:
-                raise ValueError(
-                    f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is not a number"
-                ) from None
-            if not math.isfinite(data[j, c]):
-                raise ValueError(f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is infinite")
+    data = _parse_fast(rows, n_col)
+    if data is None:  # something unusual: the careful parser says what and where
+        data = _parse_careful(rows, header, path, i)
     col = {h: data[:, k] for k, h in enumerate(header)}
     t = col[want["time_s"]]
     if np.any(np.isnan(t)):
@@ -270,6 +252,43 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
         meta=meta,
         source=str(path),
     )
+
+
+def _parse_fast(rows: list[str], n_col: int) -> np.ndarray | None:
+    """All rows at C speed (numpy's loadtxt), or None if any row is unusual."""
+    try:
+        data = np.loadtxt(rows, delimiter="\t", ndmin=2, dtype=float)
+    except ValueError:
+        return None
+    if data.shape != (len(rows), n_col) or np.isinf(data).any():
+        return None
+    return data
+
+
+def _parse_careful(rows: list[str], header: list[str], path: Path, i: int) -> np.ndarray:
+    n_col = len(header)
+    data = np.empty((len(rows), n_col))
+    for j, ln in enumerate(rows):
+        parts = ln.rstrip("\r").split("\t")
+        if len(parts) != n_col:
+            raise ValueError(
+                f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {n_col}"
+                + (" (truncated file?)" if j == len(rows) - 1 else "")
+            )
+        for c, p in enumerate(parts):
+            p = p.strip()
+            if p == "" or p.lower() == "nan":
+                data[j, c] = np.nan
+                continue
+            try:
+                data[j, c] = float(p)
+            except ValueError:
+                raise ValueError(
+                    f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is not a number"
+                ) from None
+            if not math.isfinite(data[j, c]):
+                raise ValueError(f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is infinite")
+    return data
 
 
 def read_c3d(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:

@@ -1,0 +1,22 @@
+# headsway: from motion-capture markers to fitted DEC neck models and the report.
+# Run: snakemake -c2   (README: set-up, outputs, adding cohorts)
+from snakemake.utils import min_version
+
+min_version("8.0")
+
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/ingest.smk"
+include: "workflow/rules/angles.smk"
+include: "workflow/rules/frf.smk"
+include: "workflow/rules/fit.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    input:
+        "results/report.html",

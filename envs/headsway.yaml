@@ -1,0 +1,15 @@
+# Environment of every workflow rule (snakemake --use-conda); versions pinned.
+# Kept consistent with pyproject.toml by tests/test_envs.py.
+channels:
+  - conda-forge
+  - nodefaults
+dependencies:
+  - python=3.11
+  - numpy=2.4.6
+  - numba=0.68.1
+  - pandas=3.1.2
+  - pyyaml=6.0.3
+  - ezc3d=1.7.2
+  - pip
+  - pip:
+      - -e ../

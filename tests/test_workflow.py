@@ -1,0 +1,249 @@
+"""The Snakemake workflow on small configs, in temporary copies of the repository."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.skipif(shutil.which("snakemake") is None, reason="snakemake not installed")
+
+
+def _copy_repo(dst: Path) -> Path:
+    for item in ("Snakefile", "workflow", "src", "envs", "config"):
+        src = REPO / item
+        if src.is_dir():
+            shutil.copytree(
+                src, dst / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
+            )
+        else:
+            shutil.copy2(src, dst / item)
+    return dst
+
+
+def _config(**over) -> dict:
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    cfg.update(over)
+    return cfg
+
+
+def _smk(wd: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(wd / "src"))
+    r = subprocess.run(
+        ["snakemake", "-s", str(wd / "Snakefile"), "-d", str(wd), *args],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    if check and r.returncode != 0:
+        raise AssertionError(
+            f"snakemake {' '.join(args)} failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+        )
+    return r
+
+
+def _jobs(dry: subprocess.CompletedProcess) -> dict[str, int]:
+    """Job counts per rule from a dry run's job stats."""
+    out, on = {}, False
+    for ln in dry.stdout.splitlines():
+        if ln.startswith("job ") and "count" in ln:
+            on = True
+            continue
+        if on:
+            parts = ln.split()
+            if not parts or ln.startswith("-"):
+                continue
+            if parts[0] == "total":
+                break
+            out[parts[0]] = int(parts[1])
+    return out
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    """2 synthetic subjects (all conditions, all variants) and an external cohort of one
+    subject whose trials include a damaged file and a trial excluded in the sheet."""
+    wd = _copy_repo(tmp_path_factory.mktemp("wf"))
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.cohort import CohortSpec, generate_cohort
+    from headsway.raw import read_raw_trial, write_raw_trial
+
+    ext = wd / "lab"
+    sheet = generate_cohort(CohortSpec(n_subjects=1, seed=99), ext)
+    rows = sheet.read_text().splitlines()
+    # damage S01_EO_1_1: a 0.4 s dropout of marker 2; exclude S01_EC_0.5_1 in the sheet
+    bad = ext / "raw" / "S01_EO_1_1.tsv.gz"
+    raw = read_raw_trial(bad)
+    mk = raw.markers_mm.copy()
+    mk[3000:3040, 1, :] = np.nan
+    write_raw_trial(bad, raw.t_s, raw.platform_deg, mk, raw.meta, command_deg=raw.command_deg)
+    rows[0] += "\texclude"
+    rows = [rows[0]] + [r + ("\tsubject fell asleep" if "EC_0.5" in r else "\t") for r in rows[1:]]
+    sheet.write_text("\n".join(rows) + "\n")
+    cfg = _config(
+        cohorts={
+            "healthy": {"synthetic": {"n_subjects": 2, "seed": 5}},
+            "lab": {"trials": "lab/trials.tsv"},
+        }
+    )
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    t0 = time.perf_counter()
+    run = _smk(wd, "-c2")
+    return wd, run, time.perf_counter() - t0
+
+
+def test_outputs_of_a_small_run(small_run):
+    wd, _, _ = small_run
+    for v in ("i", "ii", "iii", "ii_ht"):
+        lines = (wd / f"results/fits/healthy/{v}.tsv").read_text().splitlines()
+        assert lines[0].split("\t") == [
+            "subject",
+            "vision",
+            "amplitude_deg",
+            "trial",
+            "K_P",
+            "K_D",
+            "K_PP",
+            "K_PD",
+            "K_G",
+            "delay_s",
+            "theta_G_deg",
+            "error",
+            "n_evals",
+            "converged",
+        ]
+        assert len(lines) == 1 + 8
+        assert len((wd / f"results/fits/lab/{v}.tsv").read_text().splitlines()) == 1 + 2
+    ex = (wd / "results/excluded.tsv").read_text().splitlines()
+    assert len(ex) == 3
+    reasons = {ln.split("\t")[2] + ln.split("\t")[3]: ln for ln in ex[1:]}
+    assert "subject fell asleep" in reasons["EC0.5"] and "\tsheet\t" in reasons["EC0.5"]
+    assert "marker 2" in reasons["EO1"] and "gap limit" in reasons["EO1"]
+    html = (wd / "results/report.html").read_text()
+    assert "subject fell asleep" in html and "Cohort lab" in html and "Provenance" in html
+    # per-trial outputs: FRFs of every segment, angles, quality records, logs, benchmarks
+    frf = (wd / "results/trials/healthy/frf/S01_EC_1_1.tsv").read_text()
+    for seg in ("legs", "trunk", "head", "head_trunk"):
+        assert f"\n{seg}\t" in frf
+    assert (wd / "results/trials/healthy/quality/S02_EO_0.5_1.json").exists()
+    assert (wd / "logs/fit/healthy/iii/S01_EO_1_1.log").exists()
+    assert (wd / "results/benchmarks/fit/healthy/iii/S01_EO_1_1.tsv").exists()
+    # nesting: iii never fits worse than ii
+    ii = (wd / "results/fits/healthy/ii.tsv").read_text().splitlines()[1:]
+    iii = (wd / "results/fits/healthy/iii.tsv").read_text().splitlines()[1:]
+    for a, b in zip(ii, iii, strict=True):
+        assert float(b.split("\t")[11]) <= float(a.split("\t")[11])
+
+
+def test_second_run_does_nothing_and_is_fast(small_run):
+    wd, _, _ = small_run
+    assert "Nothing to be done" in (_smk(wd, "-n").stdout + _smk(wd, "-n").stderr)
+    t0 = time.perf_counter()
+    _smk(wd, "-c2")
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_reruns_follow_config_and_code_changes(small_run):
+    wd, _, _ = small_run
+    cfg = yaml.safe_load((wd / "config.yaml").read_text())
+    cfg["variants"]["ii_ht"]["start"] = {"K_PP": 12.0}
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    jobs = _jobs(_smk(wd, "-n"))
+    assert jobs.get("fit") == 10  # ii_ht's 10 fitted trials, and nothing upstream
+    assert "ingest" not in jobs and "angles" not in jobs and "frf" not in jobs
+    assert jobs.get("collect_fits") == 2  # healthy and lab for ii_ht
+    fitting = wd / "src/headsway/fitting.py"
+    fitting.write_text(fitting.read_text() + "\n# a change of the fitting code\n")
+    jobs = _jobs(_smk(wd, "-n"))
+    assert jobs.get("fit") == 4 * 12 and "ingest" not in jobs
+    ing = wd / "src/headsway/ingest.py"
+    ing.write_text(ing.read_text() + "\n# a change of the ingestion code\n")
+    jobs = _jobs(_smk(wd, "-n"))
+    assert jobs.get("ingest") == 12 and jobs.get("angles") == 12
+
+
+def test_one_and_two_cores_give_identical_tables(tmp_path):
+    runs = []
+    for cores in ("1", "2"):
+        wd = _copy_repo(tmp_path / f"c{cores}")
+        cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": 1, "seed": 8}}})
+        (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+        _smk(wd, f"-c{cores}")
+        runs.append(wd)
+    tables = sorted(
+        p.relative_to(runs[0])
+        for p in (runs[0] / "results").rglob("*")
+        if p.is_file() and p.suffix in (".tsv", ".json", ".gz") and "benchmarks" not in p.parts
+    )
+    assert len(tables) > 50
+    for rel in tables:
+        assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
+
+
+def test_example_patient_config_runs(tmp_path):
+    wd = _copy_repo(tmp_path)
+    (wd / "config.yaml").write_text((REPO / "config.yaml").read_text())
+    small = {
+        "cohorts": {
+            c: {"synthetic": {"n_subjects": 1}} for c in ("healthy", "psp_like", "ipd_like")
+        }
+    }
+    (wd / "small.yaml").write_text(yaml.safe_dump(small))
+    _smk(wd, "-c2", "--configfile", "config/example_patients.yaml", "small.yaml")
+    for c in ("healthy", "psp_like", "ipd_like"):
+        assert len((wd / f"results/fits/{c}/ii.tsv").read_text().splitlines()) == 5
+    truth = (wd / "results/cohorts/psp_like/truth.tsv").read_text()
+    assert truth.count("\n") == 5
+    assert "Cohort psp_like" in (wd / "results/report.html").read_text()
+
+
+@pytest.mark.parametrize(
+    "mutate,match",
+    [
+        (lambda c: c.update(fitt={"n_starts": 3}), "fitt"),
+        (lambda c: c["fit"].update(n_starts="many"), "n_starts"),
+        (
+            lambda c: c["variants"]["ii"].update(fixed={"K_G": 1.0, "theta_G_deg": 0.0}),
+            "variants.ii",
+        ),
+        (lambda c: c.update(cohorts={"x": {"trials": "nowhere/trials.tsv"}}), "cohorts.x.trials"),
+        (lambda c: c["variants"]["iii"].update(nests="iv"), "nests unknown variant"),
+        (lambda c: c.update(reference_cohort="nobody"), "reference_cohort"),
+    ],
+)
+def test_config_errors_stop_before_any_job(tmp_path, mutate, match):
+    wd = _copy_repo(tmp_path)
+    cfg = _config()
+    mutate(cfg)
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    r = _smk(wd, "-c1", check=False)
+    assert r.returncode != 0
+    assert match in (r.stdout + r.stderr)
+    assert not (wd / "results").exists()
+
+
+def test_lint_is_clean():
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "snakemake",
+            "--lint",
+            "-s",
+            str(REPO / "Snakefile"),
+            "-d",
+            str(REPO),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -1,0 +1,24 @@
+# Segment angles and the ideal stimulus aligned to the platform (sub-sample onset).
+
+
+rule angles:
+    input:
+        "results/trials/{cohort}/ingest/{trial}.tsv.gz",
+    output:
+        "results/trials/{cohort}/angles/{trial}.tsv.gz",
+    params:
+        amplitude_deg=lambda w: trial_row(w)["amplitude_deg"],
+        meta=trial_meta,
+        stimulus=config["stimulus"],
+        code=code_hash(
+            "stimulus", "alignment", "kinematics", "angles", "ingest", "raw", "io",
+            "numerics", "stages", "config",
+        ),
+    log:
+        "logs/angles/{cohort}/{trial}.log",
+    benchmark:
+        "results/benchmarks/angles/{cohort}/{trial}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    script:
+        "../scripts/angles.py"

@@ -1,0 +1,20 @@
+# FRFs of legs, trunk, head and head-to-trunk with coherence and 95% bounds.
+
+
+rule frf:
+    input:
+        "results/trials/{cohort}/angles/{trial}.tsv.gz",
+    output:
+        "results/trials/{cohort}/frf/{trial}.tsv",
+    params:
+        stimulus=config["stimulus"],
+        frf=config["frf"],
+        code=code_hash("stimulus", "frf", "io", "numerics", "stages", "config"),
+    log:
+        "logs/frf/{cohort}/{trial}.log",
+    benchmark:
+        "results/benchmarks/frf/{cohort}/{trial}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    script:
+        "../scripts/frf.py"

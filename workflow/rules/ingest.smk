@@ -1,0 +1,24 @@
+# Raw markers onto a uniform time base, gaps filled; a quality record per trial.
+
+
+rule ingest:
+    input:
+        raw_input,
+    output:
+        trial="results/trials/{cohort}/ingest/{trial}.tsv.gz",
+        quality="results/trials/{cohort}/quality/{trial}.json",
+    params:
+        raw=lambda w: trial_row(w)["path"],
+        exclude=lambda w: trial_row(w)["exclude"],
+        meta=trial_meta,
+        raw_format=config["raw_format"],
+        ingest=config["ingest"],
+        code=code_hash("raw", "ingest", "io", "numerics", "stages", "config"),
+    log:
+        "logs/ingest/{cohort}/{trial}.log",
+    benchmark:
+        "results/benchmarks/ingest/{cohort}/{trial}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    script:
+        "../scripts/ingest.py"

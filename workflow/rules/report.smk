@@ -1,0 +1,42 @@
+# The excluded trials, the statistics and the report.
+
+
+rule excluded:
+    input:
+        all_frfs,
+    output:
+        "results/excluded.tsv",
+    params:
+        records=lambda w: [
+            dict(r, path=f"results/trials/{c}/frf/{t}.tsv") for (c, t), r in TRIALS.items()
+        ],
+        code=code_hash("stages", "io"),
+    log:
+        "logs/excluded.log",
+    conda:
+        "../../envs/headsway.yaml"
+    script:
+        "../scripts/excluded.py"
+
+
+rule report:
+    input:
+        fits=all_fit_tables,
+        excluded="results/excluded.tsv",
+    output:
+        report(
+            "results/report.html",
+            caption="../report/report.rst",
+            category="Report",
+        ),
+    params:
+        fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
+        nests={v: VARIANTS[v].nests for v in VARIANTS},
+        config=config,
+        code=code_hash("report", "io", "model"),
+    log:
+        "logs/report.log",
+    conda:
+        "../../envs/headsway.yaml"
+    script:
+        "../scripts/report.py"

@@ -1,0 +1,152 @@
+$schema: "http://json-schema.org/draft-07/schema#"
+description: headsway workflow configuration (defaults are filled in)
+type: object
+additionalProperties: false
+properties:
+  cohorts:
+    type: object
+    description: "cohort name -> trials: a sample sheet, or synthetic: generator settings"
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        trials:
+          type: string
+          description: path of the cohort's trials.tsv (relative to the working directory)
+        synthetic:
+          type: object
+          description: settings of headsway.cohort.CohortSpec
+          additionalProperties: false
+          properties:
+            n_subjects: {type: integer, minimum: 1}
+            seed: {type: integer}
+            visions: {type: array, items: {enum: [EO, EC]}, minItems: 1}
+            amplitudes_deg: {type: array, items: {enum: [0.5, 1, 1.0]}, minItems: 1}
+            trials: {type: integer, minimum: 1}
+            subject_share: {type: number, minimum: 0, exclusiveMaximum: 1}
+            differences:
+              type: object
+              additionalProperties: {type: number, exclusiveMinimum: 0}
+            head_variant: {type: string}
+            theta_G_deg: {type: number, minimum: 0}
+            marker_noise_mm: {type: number, minimum: 0}
+            platform_noise_deg: {type: number, minimum: 0}
+            time_jitter_s: {type: number, minimum: 0}
+            dropouts: {type: integer, minimum: 0}
+            dropout_samples: {type: array, items: {type: integer, minimum: 1}, minItems: 2, maxItems: 2}
+            platform_lag_s: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+            quiet_stance_s: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+            raw_fs_hz: {type: number, exclusiveMinimum: 0}
+            tail_s: {type: number, minimum: 0}
+      oneOf:
+        - required: [trials]
+        - required: [synthetic]
+  reference_cohort:
+    type: string
+    description: the cohort the others are compared with (default the first)
+  stimulus:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      n_stages: {type: integer, minimum: 1, default: 4}
+      feedback: {type: array, items: {type: integer}, default: [0, 0, -1, 1]}
+      initial: {type: array, items: {type: integer, minimum: 0, maximum: 2}, default: [0, 0, 0, 1]}
+      state_duration_s: {type: number, exclusiveMinimum: 0, default: 0.25}
+      n_cycles: {type: integer, minimum: 2, default: 3}
+      rotate_samples: {type: integer, minimum: 0, default: 912}
+      command_fs_hz: {type: number, exclusiveMinimum: 0, default: 100.0}
+      lead_zeros: {type: integer, minimum: 0, default: 197}
+      tail_zeros: {type: integer, minimum: 0, default: 192}
+      normalisation: {enum: [lab, peak_to_peak], default: lab}
+      band_groups:
+        type: array
+        items: {type: array, items: {type: integer, minimum: 1}, minItems: 2, maxItems: 2}
+        default: [[1, 1], [2, 2], [3, 4], [4, 5], [5, 7], [6, 9], [8, 11], [10, 13], [12, 16], [16, 20], [20, 25]]
+  raw_format:
+    type: object
+    default: {}
+    description: how to read another lab's raw export (headsway.raw.RawFormat)
+    additionalProperties: false
+    properties:
+      rename: {type: object, additionalProperties: {type: string}}
+      units: {enum: [mm, m]}
+      axes:
+        type: object
+        additionalProperties: false
+        properties:
+          x: {type: string, pattern: "^[+-]?[xyz]$"}
+          y: {type: string, pattern: "^[+-]?[xyz]$"}
+          z: {type: string, pattern: "^[+-]?[xyz]$"}
+      c3d_labels: {type: object, additionalProperties: {type: string}}
+      c3d_platform: {type: string}
+      c3d_platform_scale: {type: number}
+  ingest:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      fs_hz: {type: number, exclusiveMinimum: 0, default: 100.0}
+      max_gap_s: {type: number, minimum: 0, default: 0.1}
+      leg_length_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+      trunk_length_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+      outlier_sigma: {type: number, exclusiveMinimum: 0}
+      outlier_floor_mm: {type: number, minimum: 0}
+      outlier_floor_deg: {type: number, minimum: 0}
+  frf:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      discard_cycles: {type: integer, minimum: 0, default: 1}
+      lowpass_hz: {type: number, exclusiveMinimum: 0, default: 10.0}
+  anthropometrics:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      inertia_kg_m2: {type: number, exclusiveMinimum: 0, default: 0.4797}
+      leg_length_m: {type: number, exclusiveMinimum: 0, default: 0.8543}
+      trunk_length_m: {type: number, exclusiveMinimum: 0, default: 0.5011}
+      com_height_m: {type: number, exclusiveMinimum: 0, default: 0.2053}
+      mass_kg: {type: number, exclusiveMinimum: 0, default: 4.5}
+      gravity_m_s2: {type: number, exclusiveMinimum: 0, default: 9.81}
+  fit:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      n_starts: {type: integer, minimum: 1, default: 4}
+      seed: {type: integer, default: 0}
+      start_spread: {type: number, minimum: 0}
+      max_evals_start: {type: integer, minimum: 10}
+      max_evals_restart: {type: integer, minimum: 10}
+      max_restarts: {type: integer, minimum: 0}
+      n_polish: {type: integer, minimum: 0}
+      nested_starts: {type: integer, minimum: 1}
+      max_iter_polish: {type: integer, minimum: 1}
+      xatol: {type: number, exclusiveMinimum: 0}
+      fatol: {type: number, exclusiveMinimum: 0}
+      polish: {type: boolean}
+      td_substeps: {type: integer, minimum: 1}
+      practical_rel_std: {type: number, exclusiveMinimum: 0}
+      structural_rel_sv: {type: number, exclusiveMinimum: 0}
+  variants:
+    type: object
+    minProperties: 1
+    description: variant name -> headsway.model.Variant settings
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [theta_fs_deg_s]
+      properties:
+        theta_fs_deg_s: {type: number, minimum: 0}
+        controlled: {enum: [head_space, head_trunk]}
+        free: {type: array, items: {enum: [K_P, K_D, K_PP, K_PD, K_G, delay_s, theta_G_deg]}, uniqueItems: true}
+        fixed: {type: object, additionalProperties: {type: number}}
+        bounds: {type: object, additionalProperties: {type: array, items: {type: number}, minItems: 2, maxItems: 2}}
+        start: {type: object, additionalProperties: {type: number}}
+        nests: {type: string}
+        description: {type: string}
+required: [cohorts, variants]

@@ -1,0 +1,11 @@
+$schema: "http://json-schema.org/draft-07/schema#"
+description: one row of a cohort's sample sheet (trials.tsv)
+type: object
+properties:
+  subject: {type: string, minLength: 1}
+  vision: {enum: [EO, EC]}
+  amplitude_deg: {type: string, pattern: "^[0-9]*\\.?[0-9]+$"}
+  path: {type: string, minLength: 1}
+  trial: {type: string, pattern: "^[0-9]+$"}
+  exclude: {type: string}
+required: [subject, vision, amplitude_deg, path]

@@ -1,0 +1,16 @@
+"""Rule simulate_cohort: the digital twin writes a synthetic cohort."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
+
+from headsway.stages import simulate_cohort  # noqa: E402
+
+simulate_cohort(
+    snakemake.params.synthetic,  # noqa: F821
+    snakemake.params.stimulus,  # noqa: F821
+    snakemake.output.sheet,  # noqa: F821
+    snakemake.output.truth,  # noqa: F821
+    snakemake.output.raw,  # noqa: F821
+    threads=snakemake.threads,  # noqa: F821
+)
