@@ -9,6 +9,14 @@ configfile: "config.yaml"
 
 
 include: "workflow/rules/common.smk"
+
+
+wildcard_constraints:
+    cohort=_alt(COHORTS),
+    trial=_alt(t for _, t in TRIALS),
+    variant=_alt(VARIANTS),
+
+
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/ingest.smk"
 include: "workflow/rules/angles.smk"

@@ -18,6 +18,7 @@ pytestmark = pytest.mark.skipif(shutil.which("snakemake") is None, reason="snake
 
 
 def _copy_repo(dst: Path) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
     for item in ("Snakefile", "workflow", "src", "envs", "config"):
         src = REPO / item
         if src.is_dir():
@@ -157,7 +158,8 @@ def test_reruns_follow_config_and_code_changes(small_run):
     cfg["variants"]["ii_ht"]["start"] = {"K_PP": 12.0}
     (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
     jobs = _jobs(_smk(wd, "-n"))
-    assert jobs.get("fit") == 10  # ii_ht's 10 fitted trials, and nothing upstream
+    # all 12 trials of ii_ht (the 2 excluded ones rewrite their records), nothing upstream
+    assert jobs.get("fit") == 12
     assert "ingest" not in jobs and "angles" not in jobs and "frf" not in jobs
     assert jobs.get("collect_fits") == 2  # healthy and lab for ii_ht
     fitting = wd / "src/headsway/fitting.py"
@@ -183,7 +185,9 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
         for p in (runs[0] / "results").rglob("*")
         if p.is_file() and p.suffix in (".tsv", ".json", ".gz") and "benchmarks" not in p.parts
     )
-    assert len(tables) > 50
+    assert (
+        len(tables) == 43
+    )  # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 tables, excluded
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 
@@ -197,7 +201,9 @@ def test_example_patient_config_runs(tmp_path):
         }
     }
     (wd / "small.yaml").write_text(yaml.safe_dump(small))
-    _smk(wd, "-c2", "--configfile", "config/example_patients.yaml", "small.yaml")
+    _smk(
+        wd, "-c2", "--configfile", str(wd / "config/example_patients.yaml"), str(wd / "small.yaml")
+    )
     for c in ("healthy", "psp_like", "ipd_like"):
         assert len((wd / f"results/fits/{c}/ii.tsv").read_text().splitlines()) == 5
     truth = (wd / "results/cohorts/psp_like/truth.tsv").read_text()

@@ -33,10 +33,11 @@ from .model import PARAM_NAMES, Anthropometrics, NeckParams, Variant
 from .simulation import (
     FrequencyDomainModel,
     TrialInputs,
-    divergence_fraction,
+    divergence_share,
     instability,
     is_stable,
-    simulate_td,
+    prepare_td,
+    run_td,
 )
 
 __all__ = [
@@ -257,7 +258,24 @@ class TrialObjective:
         self.td_substeps = td_substeps
         self._time_domain = variant.uses_time_domain
         self._fd: FrequencyDomainModel | None = None
+        self._td = None
+        self._last_divergence = 0
         self.n_evals = 0
+
+    @property
+    def td(self):
+        """The trial's inputs prepared once for the time-domain kernel."""
+        if self._td is None:
+            v = self.variant
+            self._td = prepare_td(
+                self.inputs,
+                v.theta_fs_rad_s,
+                v.controlled,
+                self.anthro,
+                self.td_substeps,
+                self.plan.n_needed,
+            )
+        return self._td
 
     @property
     def fd(self) -> FrequencyDomainModel:
@@ -285,16 +303,9 @@ class TrialObjective:
             if not is_stable(p, self.anthro):
                 return None
             return self.fd.band_H(p)
-        y, diverged = simulate_td(
-            self.inputs,
-            p,
-            v.theta_fs_rad_s,
-            v.controlled,
-            self.anthro,
-            substeps=self.td_substeps,
-            n_samples=self.plan.n_needed,
-        )
-        if diverged:
+        y, step = run_td(self.td, p)
+        if step:
+            self._last_divergence = step
             return None
         return self.plan.band_H(y * (180.0 / math.pi))
 
@@ -320,11 +331,11 @@ class TrialObjective:
         """Finite cost of an unstable set, graded by how unstable it is (analytically for
         the linear model, by how early the head diverges in the time domain), so that a
         search started among unstable sets is led back to stable ones."""
-        v = self.variant
         if not self._time_domain:
             m = instability(p, self.anthro)
             return UNSTABLE_COST * (1.0 + m / (1.0 + m))  # monotone, below 2 x
-        frac = divergence_fraction(self.inputs, p, v.theta_fs_rad_s, v.controlled, self.anthro)
+        # _model_H has just run this set and kept the step at which the head diverged
+        frac = divergence_share(self._last_divergence, self.td.n)
         return UNSTABLE_COST * (2.0 - frac)
 
     def params_builder(self):

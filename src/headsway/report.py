@@ -125,7 +125,7 @@ def write_report(
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = [
         f"<h1>headsway report</h1><p class='sub'>Head sway during support-surface tilt: "
         f"FRFs and DEC neck-model fits, {html.escape(now)}</p>"

@@ -52,6 +52,8 @@ __all__ = [
     "instability",
     "is_stable",
     "prepare_inputs",
+    "prepare_td",
+    "run_td",
     "simulate_fd",
     "simulate_td",
 ]
@@ -412,6 +414,76 @@ def _fine_grid(x: np.ndarray, m: int) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class TDInputs:
+    """A trial's inputs prepared for the time-domain kernel (see :func:`prepare_td`)."""
+
+    b: np.ndarray
+    aT: np.ndarray
+    e: np.ndarray
+    head_space: bool
+    n: int
+    h: float
+    substeps: int
+    anthro: Anthropometrics
+
+
+def prepare_td(
+    inputs: TrialInputs,
+    theta_fs_rad_s: float,
+    controlled: str = "head_space",
+    anthro: Anthropometrics = Anthropometrics(),
+    substeps: int = 1,
+    n_samples: int | None = None,
+) -> TDInputs:
+    """Inputs on the kernel's half-step grid: ``b = (m h / J)(l_L a_LS + l_T a_TS)``,
+    ``a_TS`` and ``e_FS`` (zeros for ``head_trunk``); independent of the parameters, so a
+    fit prepares them once."""
+    n = inputs.n if n_samples is None else min(int(n_samples), inputs.n)
+    if substeps < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps}")
+    a = anthro
+    m2 = 2 * substeps
+    body = a.leg_length_m * inputs.legs_rad[:n] + a.trunk_length_m * inputs.trunk_rad[:n]
+    b = _fine_grid(body * (a.mh / a.inertia_kg_m2), m2)
+    aT = _fine_grid(inputs.trunk_rad[:n], m2)
+    if controlled == "head_space":
+        e = _fine_grid(inputs.tilt_error_rad(theta_fs_rad_s)[:n], m2)
+    else:
+        e = np.zeros_like(b)
+    return TDInputs(
+        b, aT, e, controlled == "head_space", n, 1.0 / (inputs.fs_hz * substeps), substeps, anthro
+    )
+
+
+def run_td(td: TDInputs, p: NeckParams) -> tuple[np.ndarray, int]:
+    """Integrate prepared inputs: the head angle (rad) and the step of divergence (0: none)."""
+    from ._kernels import rk4_neck
+
+    out = np.zeros(td.n)
+    a = td.anthro
+    status = rk4_neck(
+        td.b,
+        td.aT,
+        td.e,
+        td.head_space,
+        a.inertia_kg_m2,
+        a.mgh,
+        p.K_P,
+        p.K_D,
+        p.K_PP,
+        p.K_PD,
+        p.K_G,
+        p.delay_s,
+        p.theta_G_rad,
+        td.h,
+        td.substeps,
+        DIVERGENCE_LIMIT_RAD,
+        out,
+    )
+    return out, int(status)
+
+
 def simulate_td(
     inputs: TrialInputs,
     p: NeckParams,
@@ -449,41 +521,8 @@ def simulate_td(
     diverged : bool
         True when the head angle left ``DIVERGENCE_LIMIT_RAD``.
     """
-    from ._kernels import rk4_neck
-
-    n = inputs.n if n_samples is None else min(int(n_samples), inputs.n)
-    if substeps < 1:
-        raise ValueError(f"substeps must be >= 1, got {substeps}")
-    a = anthro
-    m2 = 2 * substeps
-    body = a.leg_length_m * inputs.legs_rad[:n] + a.trunk_length_m * inputs.trunk_rad[:n]
-    b = _fine_grid(body * (a.mh / a.inertia_kg_m2), m2)
-    aT = _fine_grid(inputs.trunk_rad[:n], m2)
-    if controlled == "head_space":
-        e = _fine_grid(inputs.tilt_error_rad(theta_fs_rad_s)[:n], m2)
-    else:
-        e = np.zeros_like(b)
-    out = np.zeros(n)
-    h = 1.0 / (inputs.fs_hz * substeps)
-    status = rk4_neck(
-        b,
-        aT,
-        e,
-        controlled == "head_space",
-        a.inertia_kg_m2,
-        a.mgh,
-        p.K_P,
-        p.K_D,
-        p.K_PP,
-        p.K_PD,
-        p.K_G,
-        p.delay_s,
-        p.theta_G_rad,
-        h,
-        substeps,
-        DIVERGENCE_LIMIT_RAD,
-        out,
-    )
+    td = prepare_td(inputs, theta_fs_rad_s, controlled, anthro, substeps, n_samples)
+    out, status = run_td(td, p)
     if return_status:
         return out, status
     return out, status != 0
@@ -502,4 +541,9 @@ def divergence_fraction(
     sets is led toward stable ones instead of facing a flat penalty.
     """
     _, step = simulate_td(inputs, p, theta_fs_rad_s, controlled, anthro, return_status=True)
-    return 1.0 if step == 0 else step / inputs.n
+    return divergence_share(step, inputs.n)
+
+
+def divergence_share(step: int, n: int) -> float:
+    """Share of ``n`` samples simulated before divergence at RK4 ``step`` (0: none)."""
+    return 1.0 if step == 0 else step / n

@@ -6,19 +6,27 @@ rule angles:
         "results/trials/{cohort}/ingest/{trial}.tsv.gz",
     output:
         "results/trials/{cohort}/angles/{trial}.tsv.gz",
-    params:
-        amplitude_deg=lambda w: trial_row(w)["amplitude_deg"],
-        meta=trial_meta,
-        stimulus=config["stimulus"],
-        code=code_hash(
-            "stimulus", "alignment", "kinematics", "angles", "ingest", "raw", "io",
-            "numerics", "stages", "config",
-        ),
     log:
         "logs/angles/{cohort}/{trial}.log",
     benchmark:
         "results/benchmarks/angles/{cohort}/{trial}.tsv"
     conda:
         "../../envs/headsway.yaml"
+    params:
+        amplitude_deg=lambda w: trial_row(w)["amplitude_deg"],
+        meta=trial_meta,
+        stimulus=config["stimulus"],
+        code=code_hash(
+            "stimulus",
+            "alignment",
+            "kinematics",
+            "angles",
+            "ingest",
+            "raw",
+            "io",
+            "numerics",
+            "stages",
+            "config",
+        ),
     script:
         "../scripts/angles.py"

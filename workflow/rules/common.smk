@@ -14,7 +14,6 @@ import headsway  # noqa: E402
 from headsway import config as hcfg  # noqa: E402
 from headsway.raw import read_sample_sheet  # noqa: E402
 
-
 validate(config, schema="../schemas/config.schema.yaml")
 
 try:
@@ -36,7 +35,7 @@ SRC = Path(headsway.__file__).parent
 
 
 def code_hash(*modules):
-    """Content hash of the package modules a rule depends on: Snakemake does not track
+    """Content hash of the package modules that a step uses. Snakemake does not track
     what a script imports, so a change of their code reruns the rule (via params)."""
     h = hashlib.sha256()
     for m in modules:
@@ -57,25 +56,39 @@ def _trials():
                         sid = f"S{s + 1:02d}"
                         tid = f"{sid}_{vis}_{amp:g}_{tr}"
                         out[(name, tid)] = dict(
-                            cohort=name, subject=sid, vision=vis, amplitude_deg=amp,
-                            trial=tr, exclude="", synthetic=True,
+                            cohort=name,
+                            subject=sid,
+                            vision=vis,
+                            amplitude_deg=amp,
+                            trial=tr,
+                            exclude="",
+                            synthetic=True,
                             path=f"results/cohorts/{name}/raw/{tid}.tsv.gz",
                         )
         else:
-            sheet = pd.read_csv(c.sheet, sep="\t", dtype=str, keep_default_na=False, comment="#")
+            sheet = pd.read_csv(
+                c.sheet, sep="\t", dtype=str, keep_default_na=False, comment="#"
+            )
             try:
                 validate(sheet, schema="../schemas/samples.schema.yaml")
             except Exception as exc:
-                raise WorkflowError(f"config key cohorts.{name}.trials ({c.sheet}): {exc}")
+                raise WorkflowError(
+                    f"config key cohorts.{name}.trials ({c.sheet}): {exc}"
+                )
             try:
                 rows = read_sample_sheet(c.sheet)
             except (ValueError, FileNotFoundError) as exc:
                 raise WorkflowError(f"config key cohorts.{name}.trials: {exc}")
             for r in rows:
                 out[(name, r.trial_id)] = dict(
-                    cohort=name, subject=r.subject, vision=r.vision,
-                    amplitude_deg=r.amplitude_deg, trial=r.trial, exclude=r.exclude,
-                    synthetic=False, path=str(r.path),
+                    cohort=name,
+                    subject=r.subject,
+                    vision=r.vision,
+                    amplitude_deg=r.amplitude_deg,
+                    trial=r.trial,
+                    exclude=r.exclude,
+                    synthetic=False,
+                    path=str(r.path),
                 )
     return out
 
@@ -87,13 +100,9 @@ SYNTHETIC = [n for n, c in COHORTS.items() if c.synthetic is not None]
 
 
 def _alt(names):
-    return "|".join(re.escape(str(n)) for n in sorted(set(names), key=len, reverse=True))
-
-
-wildcard_constraints:
-    cohort=_alt(COHORTS),
-    trial=_alt(t for _, t in TRIALS),
-    variant=_alt(VARIANTS),
+    return "|".join(
+        re.escape(str(n)) for n in sorted(set(names), key=len, reverse=True)
+    )
 
 
 def trials_of(cohort):
@@ -106,7 +115,9 @@ def trial_row(wildcards):
 
 def trial_meta(wildcards):
     r = trial_row(wildcards)
-    return dict(cohort=r["cohort"], subject=r["subject"], vision=r["vision"], trial=r["trial"])
+    return dict(
+        cohort=r["cohort"], subject=r["subject"], vision=r["vision"], trial=r["trial"]
+    )
 
 
 def raw_input(wildcards):
@@ -131,13 +142,17 @@ def fit_inputs(wildcards):
     d = {"angles": f"results/trials/{wildcards.cohort}/angles/{wildcards.trial}.tsv.gz"}
     nests = VARIANTS[wildcards.variant].nests
     if nests is not None:
-        d["nested"] = f"results/trials/{wildcards.cohort}/fits/{nests}/{wildcards.trial}.json"
+        d["nested"] = (
+            f"results/trials/{wildcards.cohort}/fits/{nests}/{wildcards.trial}.json"
+        )
     return d
 
 
 def fits_of(wildcards):
-    return [f"results/trials/{wildcards.cohort}/fits/{wildcards.variant}/{t}.json"
-            for t in trials_of(wildcards.cohort)]
+    return [
+        f"results/trials/{wildcards.cohort}/fits/{wildcards.variant}/{t}.json"
+        for t in trials_of(wildcards.cohort)
+    ]
 
 
 def all_frfs(wildcards):

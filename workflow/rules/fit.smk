@@ -6,6 +6,12 @@ rule fit:
         unpack(fit_inputs),
     output:
         "results/trials/{cohort}/fits/{variant}/{trial}.json",
+    log:
+        "logs/fit/{cohort}/{variant}/{trial}.log",
+    benchmark:
+        "results/benchmarks/fit/{cohort}/{variant}/{trial}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
     params:
         variant=lambda w: w.variant,
         variants=lambda w: variant_chain(w.variant),
@@ -14,15 +20,19 @@ rule fit:
         stimulus=config["stimulus"],
         frf=config["frf"],
         code=code_hash(
-            "stimulus", "frf", "model", "simulation", "_kernels", "fitting", "optimize",
-            "analysis", "io", "numerics", "stages", "config",
+            "stimulus",
+            "frf",
+            "model",
+            "simulation",
+            "_kernels",
+            "fitting",
+            "optimize",
+            "analysis",
+            "io",
+            "numerics",
+            "stages",
+            "config",
         ),
-    log:
-        "logs/fit/{cohort}/{variant}/{trial}.log",
-    benchmark:
-        "results/benchmarks/fit/{cohort}/{variant}/{trial}.tsv"
-    conda:
-        "../../envs/headsway.yaml"
     script:
         "../scripts/fit.py"
 
@@ -32,11 +42,11 @@ rule collect_fits:
         fits_of,
     output:
         "results/fits/{cohort}/{variant}.tsv",
-    params:
-        code=code_hash("stages", "io"),
     log:
         "logs/collect_fits/{cohort}/{variant}.log",
     conda:
         "../../envs/headsway.yaml"
+    params:
+        code=code_hash("stages", "io"),
     script:
         "../scripts/collect_fits.py"

@@ -6,15 +6,15 @@ rule frf:
         "results/trials/{cohort}/angles/{trial}.tsv.gz",
     output:
         "results/trials/{cohort}/frf/{trial}.tsv",
-    params:
-        stimulus=config["stimulus"],
-        frf=config["frf"],
-        code=code_hash("stimulus", "frf", "io", "numerics", "stages", "config"),
     log:
         "logs/frf/{cohort}/{trial}.log",
     benchmark:
         "results/benchmarks/frf/{cohort}/{trial}.tsv"
     conda:
         "../../envs/headsway.yaml"
+    params:
+        stimulus=config["stimulus"],
+        frf=config["frf"],
+        code=code_hash("stimulus", "frf", "io", "numerics", "stages", "config"),
     script:
         "../scripts/frf.py"

@@ -7,6 +7,12 @@ rule ingest:
     output:
         trial="results/trials/{cohort}/ingest/{trial}.tsv.gz",
         quality="results/trials/{cohort}/quality/{trial}.json",
+    log:
+        "logs/ingest/{cohort}/{trial}.log",
+    benchmark:
+        "results/benchmarks/ingest/{cohort}/{trial}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
     params:
         raw=lambda w: trial_row(w)["path"],
         exclude=lambda w: trial_row(w)["exclude"],
@@ -14,11 +20,5 @@ rule ingest:
         raw_format=config["raw_format"],
         ingest=config["ingest"],
         code=code_hash("raw", "ingest", "io", "numerics", "stages", "config"),
-    log:
-        "logs/ingest/{cohort}/{trial}.log",
-    benchmark:
-        "results/benchmarks/ingest/{cohort}/{trial}.tsv"
-    conda:
-        "../../envs/headsway.yaml"
     script:
         "../scripts/ingest.py"

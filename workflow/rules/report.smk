@@ -6,15 +6,16 @@ rule excluded:
         all_frfs,
     output:
         "results/excluded.tsv",
-    params:
-        records=lambda w: [
-            dict(r, path=f"results/trials/{c}/frf/{t}.tsv") for (c, t), r in TRIALS.items()
-        ],
-        code=code_hash("stages", "io"),
     log:
         "logs/excluded.log",
     conda:
         "../../envs/headsway.yaml"
+    params:
+        records=lambda w: [
+            dict(r, path=f"results/trials/{c}/frf/{t}.tsv")
+            for (c, t), r in TRIALS.items()
+        ],
+        code=code_hash("stages", "io"),
     script:
         "../scripts/excluded.py"
 
@@ -29,14 +30,14 @@ rule report:
             caption="../report/report.rst",
             category="Report",
         ),
+    log:
+        "logs/report.log",
+    conda:
+        "../../envs/headsway.yaml"
     params:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
         nests={v: VARIANTS[v].nests for v in VARIANTS},
         config=config,
         code=code_hash("report", "io", "model"),
-    log:
-        "logs/report.log",
-    conda:
-        "../../envs/headsway.yaml"
     script:
         "../scripts/report.py"

@@ -6,21 +6,30 @@ rule simulate_cohort:
         sheet="results/cohorts/{cohort}/trials.tsv",
         truth="results/cohorts/{cohort}/truth.tsv",
         raw=directory("results/cohorts/{cohort}/raw"),
-    params:
-        synthetic=lambda w: COHORTS[w.cohort].synthetic,
-        stimulus=config["stimulus"],
-        code=code_hash(
-            "stimulus", "model", "simulation", "_kernels", "synthetic", "cohort", "raw",
-            "io", "numerics", "stages", "config",
-        ),
-    wildcard_constraints:
-        cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
-    threads: 2
     log:
         "logs/simulate/{cohort}.log",
     benchmark:
         "results/benchmarks/simulate/{cohort}.tsv"
+    wildcard_constraints:
+        cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
     conda:
         "../../envs/headsway.yaml"
+    threads: 2
+    params:
+        synthetic=lambda w: COHORTS[w.cohort].synthetic,
+        stimulus=config["stimulus"],
+        code=code_hash(
+            "stimulus",
+            "model",
+            "simulation",
+            "_kernels",
+            "synthetic",
+            "cohort",
+            "raw",
+            "io",
+            "numerics",
+            "stages",
+            "config",
+        ),
     script:
         "../scripts/simulate_cohort.py"

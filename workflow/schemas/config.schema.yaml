@@ -1,4 +1,4 @@
-$schema: "http://json-schema.org/draft-07/schema#"
+$schema: "https://json-schema.org/draft/2020-12/schema"
 description: headsway workflow configuration (defaults are filled in)
 type: object
 additionalProperties: false

@@ -1,0 +1,120 @@
+"""Speed of a clean workflow run (prints; not a timed test).
+
+    python benchmarks/bench_workflow.py [--subjects N] [--scale K] [--cores 2]
+
+Runs ``snakemake -c2`` on the default config with N synthetic subjects (default 19, the
+paper's study) in a temporary copy of the repository, then with K x N subjects
+(default K = 4; ``--scale 0`` skips it), and prints: the wall time of each run (target
+<= 180 s for the default config, stretch 90 s), the time per rule from the ``benchmark:``
+files, the share spent starting processes and importing modules (measured with empty
+script jobs that import what the stages import), and the scaling ratio (target <= 4.5 x
+for 4 x the subjects).  Run it in the README's virtual environment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _copy(dst: Path) -> None:
+    for item in ("Snakefile", "workflow", "src", "envs", "config"):
+        s = REPO / item
+        if s.is_dir():
+            shutil.copytree(
+                s, dst / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
+            )
+        else:
+            shutil.copy2(s, dst / item)
+
+
+def run(n_subjects: int, cores: int) -> tuple[float, dict, int]:
+    wd = Path(tempfile.mkdtemp(prefix=f"hs-bench-{n_subjects}-"))
+    _copy(wd)
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    cfg["cohorts"] = {"healthy": {"synthetic": {"n_subjects": n_subjects, "seed": 2024}}}
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    t0 = time.perf_counter()
+    subprocess.run(
+        ["snakemake", "-c", str(cores), "-q", "-d", str(wd), "-s", str(wd / "Snakefile")],
+        check=True,
+        capture_output=True,
+    )
+    wall = time.perf_counter() - t0
+    per_rule = defaultdict(list)
+    for f in (wd / "results/benchmarks").rglob("*.tsv"):
+        rule = f.relative_to(wd / "results/benchmarks").parts[0]
+        if rule == "fit":
+            rule = f"fit {f.parent.name}"
+        lines = f.read_text().splitlines()
+        per_rule[rule].append(float(lines[1].split("\t")[0]))
+    n_jobs = sum(len(v) for v in per_rule.values())
+    shutil.rmtree(wd, ignore_errors=True)
+    return wall, per_rule, n_jobs
+
+
+def startup_cost(cores: int, n: int = 40) -> float:
+    """Seconds of one empty script job importing what a fit job imports."""
+    wd = Path(tempfile.mkdtemp(prefix="hs-start-"))
+    (wd / "s.py").write_text(
+        "import headsway.stages, headsway.fitting, headsway.analysis, headsway.angles\n"
+        "open(snakemake.output[0], 'w').write('x')\n"
+    )
+    (wd / "Snakefile").write_text(
+        f"rule all:\n    input: expand('o/{{i}}.txt', i=range({n}))\n"
+        "rule one:\n    output: 'o/{i}.txt'\n    benchmark: 'b/{i}.tsv'\n    script: 's.py'\n"
+    )
+    subprocess.run(
+        ["snakemake", "-c", str(cores), "-q", "-d", str(wd)],
+        check=True,
+        capture_output=True,
+        cwd=wd,
+    )
+    times = [
+        float((wd / "b" / f"{i}.tsv").read_text().splitlines()[1].split("\t")[0]) for i in range(n)
+    ]
+    shutil.rmtree(wd, ignore_errors=True)
+    return sorted(times)[len(times) // 2]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--subjects", type=int, default=19)
+    ap.add_argument("--scale", type=int, default=4)
+    ap.add_argument("--cores", type=int, default=2)
+    a = ap.parse_args()
+    wall, per_rule, n_jobs = run(a.subjects, a.cores)
+    start = startup_cost(a.cores)
+    busy = sum(sum(v) for v in per_rule.values())
+    print(
+        f"clean snakemake -c{a.cores}, {a.subjects} subjects ({4 * a.subjects} trials): "
+        f"{wall:.1f} s wall   (target <= 180 s, stretch 90 s)"
+    )
+    print(f"{'rule':<16}{'jobs':>6}{'total s':>10}{'mean s':>9}")
+    for rule in sorted(per_rule, key=lambda r: -sum(per_rule[r])):
+        v = per_rule[rule]
+        print(f"{rule:<16}{len(v):>6}{sum(v):>10.1f}{sum(v) / len(v):>9.2f}")
+    print(f"job time in all {n_jobs} benchmarked jobs: {busy:.1f} s (of {a.cores} x {wall:.1f} s)")
+    print(
+        f"process start + imports of one script job: {start:.2f} s -> "
+        f"{100 * start * n_jobs / busy:.0f}% of the job time"
+    )
+    if a.scale > 1:
+        wall_k, _, _ = run(a.scale * a.subjects, a.cores)
+        print(
+            f"{a.scale} x the subjects: {wall_k:.1f} s = {wall_k / wall:.2f} x the time "
+            f"(target <= {1.125 * a.scale:.1f} x)"
+        )
+
+
+if __name__ == "__main__":
+    main()
