@@ -18,7 +18,7 @@ from .model import Anthropometrics, Variant
 from .simulation import TrialInputs, prepare_inputs
 from .stimulus import PiecewiseLinear, PRTSStimulus
 
-__all__ = ["PreparedTrial", "fit_variants", "prepare_trial", "variant_order"]
+__all__ = ["PreparedTrial", "fit_variants", "prepare_table", "prepare_trial", "variant_order"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,25 @@ def prepare_trial(
     head = plan.frf(head_deg)
     inputs = prepare_inputs(fs_hz, fn, legs_deg, trunk_deg, lowpass_hz)
     return PreparedTrial(st, onset_s, fn, plan, head, inputs)
+
+
+def prepare_table(
+    tab, stimulus: PRTSStimulus, *, discard_cycles: int = 1, lowpass_hz: float | None = 10.0
+) -> PreparedTrial:
+    """:func:`prepare_trial` for an angles table (:class:`headsway.io.AnglesTable`)."""
+    return prepare_trial(
+        tab.fs_hz,
+        tab.amplitude_deg,
+        tab.onset_s(),
+        tab["stimulus_deg"],
+        tab["legs_deg"],
+        tab["trunk_deg"],
+        tab["head_deg"],
+        stimulus,
+        discard_cycles=discard_cycles,
+        lowpass_hz=lowpass_hz,
+        source=tab.source,
+    )
 
 
 def variant_order(variants: Mapping[str, Variant]) -> list[str]:

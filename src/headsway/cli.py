@@ -120,7 +120,7 @@ def _variants_from_config(path: str | None):
 
 
 def _cmd_fit(a: argparse.Namespace) -> None:
-    from .analysis import fit_variants, prepare_trial
+    from .analysis import fit_variants, prepare_table
     from .fitting import FitSettings
     from .io import atomic_write, read_angles_table
 
@@ -129,17 +129,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
         raise ValueError(f"unknown variant {a.variant!r}; available: {sorted(variants)}")
     tab = read_angles_table(a.trial)
     st = _stimulus(a.states, tab.amplitude_deg, None)
-    trial = prepare_trial(
-        tab.fs_hz,
-        tab.amplitude_deg,
-        tab.onset_s(),
-        tab["stimulus_deg"],
-        tab["legs_deg"],
-        tab["trunk_deg"],
-        tab["head_deg"],
-        st,
-        source=str(a.trial),
-    )
+    trial = prepare_table(tab, st)
     settings = FitSettings(seed=a.seed, n_starts=a.starts)
     res = fit_variants(trial, variants, [a.variant], settings)[a.variant]
     out = res.to_json_dict()

@@ -82,6 +82,19 @@ def _open_text(path: Path):
     return open(path, encoding="utf-8")
 
 
+def parse_header(lines: list[str]) -> tuple[dict, int]:
+    """Leading ``# key: value`` lines: the keys and the index of the first other line."""
+    meta: dict = {}
+    i = 0
+    while i < len(lines) and lines[i].startswith("#"):
+        body = lines[i][1:].strip()
+        if ":" in body:
+            k, v = body.split(":", 1)
+            meta[k.strip()] = v.strip()
+        i += 1
+    return meta, i
+
+
 def read_two_column_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     """Read a ``time, value`` CSV (fields may be space-padded; optional header line).
 
@@ -188,19 +201,12 @@ def read_angles_table(path: str | os.PathLike) -> AnglesTable:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
-    meta: dict = {}
     try:
         with _open_text(path) as f:
             lines = f.read().splitlines()
     except (OSError, UnicodeDecodeError, EOFError) as exc:
         raise ValueError(f"{path}: cannot be read as UTF-8 text ({exc})") from exc
-    i = 0
-    while i < len(lines) and lines[i].startswith("#"):
-        body = lines[i][1:].strip()
-        if ":" in body:
-            k, v = body.split(":", 1)
-            meta[k.strip()] = v.strip()
-        i += 1
+    meta, i = parse_header(lines)
     for k in _REQUIRED_KEYS:
         if k not in meta:
             raise ValueError(f"{path}: header key '# {k}: ...' is missing")

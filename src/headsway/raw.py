@@ -192,14 +192,9 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
         raise ValueError(
             f"{path}:{len(lines)}: the last line has no line end: the file is truncated"
         )
-    meta: dict = {}
-    i = 0
-    while i < len(lines) and lines[i].startswith("#"):
-        body = lines[i][1:].strip()
-        if ":" in body:
-            k, v = body.split(":", 1)
-            meta[k.strip()] = v.strip()
-        i += 1
+    from .io import parse_header
+
+    meta, i = parse_header(lines)
     if i >= len(lines):
         raise ValueError(f"{path}: no header row")
     header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]

@@ -48,7 +48,7 @@ __all__ = [
     "DIVERGENCE_LIMIT_RAD",
     "FrequencyDomainModel",
     "TrialInputs",
-    "divergence_fraction",
+    "divergence_share",
     "instability",
     "is_stable",
     "prepare_inputs",
@@ -526,22 +526,6 @@ def simulate_td(
     if return_status:
         return out, status
     return out, status != 0
-
-
-def divergence_fraction(
-    inputs: TrialInputs,
-    p: NeckParams,
-    theta_fs_rad_s: float,
-    controlled: str = "head_space",
-    anthro: Anthropometrics = Anthropometrics(),
-) -> float:
-    """Share of the record simulated before the head diverges (1.0 if it never does).
-
-    Grades how unstable a parameter set is, so that a search started among unstable
-    sets is led toward stable ones instead of facing a flat penalty.
-    """
-    _, step = simulate_td(inputs, p, theta_fs_rad_s, controlled, anthro, return_status=True)
-    return divergence_share(step, inputs.n)
 
 
 def divergence_share(step: int, n: int) -> float:

@@ -241,7 +241,7 @@ def fit_trial_file(
 ) -> None:
     """Fit one variant to one trial; a nesting variant is warm-started from the nested
     variant's fit (``nested_json``)."""
-    from .analysis import prepare_trial
+    from .analysis import prepare_table
     from .config import anthropometrics as build_anthro
     from .config import fit_settings
     from .config import stimulus as build_stimulus
@@ -257,18 +257,11 @@ def fit_trial_file(
     v = vs[variant]
     tab = read_angles_table(angles)
     st = build_stimulus(stimulus)
-    trial = prepare_trial(
-        tab.fs_hz,
-        tab.amplitude_deg,
-        tab.onset_s(),
-        tab["stimulus_deg"],
-        tab["legs_deg"],
-        tab["trunk_deg"],
-        tab["head_deg"],
+    trial = prepare_table(
+        tab,
         st,
         discard_cycles=int(frf.get("discard_cycles", 1)),
         lowpass_hz=frf.get("lowpass_hz", 10.0),
-        source=angles,
     )
     settings = fit_settings(fit)
     anthro = build_anthro(anthropometrics)
