@@ -90,3 +90,15 @@ def test_two_column_csv(tmp_path):
     p.write_text("0,1\n0.01,2,3\n")
     with pytest.raises(ValueError, match=r"x.csv:2: expected 2"):
         read_two_column_csv(p)
+
+
+def test_outputs_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    p = tmp_path / "x.tsv"
+    with atomic_write(p) as f:
+        f.write("x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~umask

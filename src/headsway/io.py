@@ -53,6 +53,10 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    # mkstemp creates the file 0600; give it the mode a plain open() would (umask applied)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         if path.suffix == ".gz":
             raw = open(tmp, "wb")
