@@ -6,6 +6,8 @@ channels:
 dependencies:
   - python=3.11
   - numpy=2.4.6
+  - scipy=1.17.1
+  - statsmodels=0.15.0
   - numba=0.68.1
   - pandas=3.1.2
   - pyyaml=6.0.3

@@ -92,6 +92,89 @@ def _table2_html(t2) -> str:
     return _table(head, rows, "t2")
 
 
+def _degenerate(spec: Mapping | None) -> bool:
+    """Variant i's structure: without the tilt term only K_P(1+K_G), K_D(1+K_G) count."""
+    spec = spec or {}
+    return (
+        float(spec.get("theta_fs_deg_s", 1.0)) == 0.0
+        and spec.get("controlled", "head_space") == "head_space"
+    )
+
+
+def _anova_html(rows: Sequence[Mapping], spec: Mapping | None) -> str:
+    """Two-way RM ANOVA per free parameter, the amplitude effect within EC and EO, Holm
+    across parameters; structurally non-identifiable parameters replaced by their
+    identifiable combinations."""
+    from .statistics import amplitude_effect, holm, rm_anova
+
+    spec = spec or {}
+    free = list(spec.get("free", ["K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s"]))
+    rows = [dict(r) for r in rows]
+    notes = []
+    if _degenerate(spec):
+        for r in rows:
+            g = 1.0 + float(r["K_G"])
+            r["K_P(1+K_G)"] = float(r["K_P"]) * g
+            r["K_D(1+K_G)"] = float(r["K_D"]) * g
+        free = [k for k in free if k not in ("K_P", "K_D", "K_G")] + ["K_P(1+K_G)", "K_D(1+K_G)"]
+        notes.append(
+            "K_P, K_D and K_G are not identifiable in this variant (no tilt term): only "
+            "K_P(1+K_G) and K_D(1+K_G) are tested; their individual spread says nothing "
+            "about the subjects."
+        )
+    res = [rm_anova(rows, k) for k in free]
+    within = {v: [amplitude_effect(rows, k, v) for k in free] for v in ("EC", "EO")}
+    p_amp = holm([r.effects["amplitude"].p if "amplitude" in r.effects else math.nan for r in res])
+    p_vis = holm([r.effects["vision"].p if "vision" in r.effects else math.nan for r in res])
+    p_w = {
+        v: holm([r.effects["amplitude"].p if r.effects else math.nan for r in within[v]])
+        for v in within
+    }
+
+    def cell(r, name):
+        e = r.effects.get(name)
+        if e is None:
+            return "&ndash;"
+        return f"F({e.df_num:g},{e.df_den:g}) = {e.F:.3g}, p = {e.p:.3g}, &eta;&sup2;<sub>p</sub> = {e.partial_eta2:.2f}"
+
+    body = []
+    for i, (k, r) in enumerate(zip(free, res, strict=True)):
+        msg = r.message or (f"dropped {', '.join(r.dropped)}" if r.dropped else "")
+        w = [
+            f"p = {within[v][i].effects['amplitude'].p:.3g} (Holm {p_w[v][i]:.3g})"
+            if within[v][i].effects
+            else html.escape(within[v][i].message)
+            for v in ("EC", "EO")
+        ]
+        body.append(
+            [
+                html.escape(k),
+                str(r.n_subjects),
+                cell(r, "vision"),
+                f"{p_vis[i]:.3g}",
+                cell(r, "amplitude"),
+                f"{p_amp[i]:.3g}",
+                cell(r, "vision:amplitude"),
+                *w,
+                html.escape(msg),
+            ]
+        )
+    head = [
+        "parameter",
+        "subjects",
+        "vision",
+        "Holm p",
+        "amplitude",
+        "Holm p",
+        "vision x amplitude",
+        "amplitude within EC",
+        "amplitude within EO",
+        "note",
+    ]
+    text = "".join(f"<p class='note'>{html.escape(n)}</p>" for n in notes)
+    return text + _table(head, body)
+
+
 def write_report(
     out_html: str,
     *,
@@ -154,9 +237,20 @@ def write_report(
         n_fit = len(next(iter(rows_by_v.values()), []))
         n_ex = sum(1 for r in excl if r["cohort"] == cohort)
         sec.append(f"<p>{n_fit} trials fitted, {n_ex} excluded.</p>")
+        variant_specs = config.get("variants", {})
         for v, rows in rows_by_v.items():
             sec.append(f"<h3>Table 2, variant {html.escape(v)}</h3>")
+            if _degenerate(variant_specs.get(v)):
+                sec.append(
+                    "<p class='note'>Variant without the tilt term: K_P, K_D and K_G are "
+                    "individually not identifiable (MODEL_NOTES, Identifiability); their "
+                    "means and spreads below are not properties of the subjects.</p>"
+                )
             sec.append(_table2_html(table2(rows)) if rows else "<p>No fitted trials.</p>")
+            sec.append(
+                f"<h4>ANOVA, variant {html.escape(v)} (vision x amplitude within subjects)</h4>"
+            )
+            sec.append(_anova_html(rows, variant_specs.get(v)) if rows else "")
         sec.append("<h3>Variant audit: fit errors</h3>")
         audit = []
         for v, rows in rows_by_v.items():
@@ -224,7 +318,7 @@ table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.92em}
 th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right}th{background:#f2f2f2}
 td:first-child,th:first-child{text-align:left}
 pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.85em}
-code{font-size:.85em}section{margin-bottom:2.2em}
+code{font-size:.85em}section{margin-bottom:2.2em}.note{color:#7a4a00}
 """
 
 _METHODS = """

@@ -38,6 +38,6 @@ rule report:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
         nests={v: VARIANTS[v].nests for v in VARIANTS},
         config=config,
-        code=code_hash("report", "io", "model"),
+        code=code_hash("report", "statistics", "io", "model"),
     script:
         "../scripts/report.py"
