@@ -97,3 +97,32 @@ def test_degenerate_input_gives_a_message():
     rows = [r for r in rows if not (r["subject"] == "S2" and r["vision"] == "EO")]
     r = rm_anova(rows, "K_PP")
     assert r.dropped == ("S2",) and r.n_subjects == 4 and r.effects
+
+
+def test_aic_and_variant_audit():
+    from scipy.stats import wilcoxon
+
+    from headsway.statistics import aic, variant_audit
+
+    # 22 residuals of RMS 0.1: RSS = 22 * 0.01, error = sqrt(RSS)
+    e = math.sqrt(22 * 0.01)
+    assert aic(e, 6) == pytest.approx(22 * math.log(0.01) + 12, rel=1e-12)
+    rng = np.random.default_rng(4)
+    keys = [(f"S{i}", "EC", 1.0, 1) for i in range(12)]
+    ii = {k: 2.0 + rng.normal(0, 0.3) for k in keys}
+    lin = {k: ii[k] + 0.6 + rng.normal(0, 0.1) for k in keys}
+    rows = {r.variant: r for r in variant_audit({"ii": ii, "i": lin}, {"ii": 6, "i": 6}, "ii")}
+    d = np.array([lin[k] - ii[k] for k in keys])
+    assert rows["i"].wilcoxon_p == pytest.approx(wilcoxon(d).pvalue)
+    assert rows["i"].median_difference == pytest.approx(float(np.median(d)))
+    assert rows["ii"].message == "reference" and rows["i"].mean_error > rows["ii"].mean_error
+
+
+def test_numerical_ties_are_not_a_finding():
+    from headsway.statistics import variant_audit
+
+    keys = [(f"S{i}", "EO", 0.5, 1) for i in range(20)]
+    ii = {k: 0.1 + 0.01 * i for i, k in enumerate(keys)}
+    iii = {k: v - 2e-6 for k, v in ii.items()}  # the simulators' disagreement, nothing more
+    rows = {r.variant: r for r in variant_audit({"ii": ii, "iii": iii}, {"ii": 6, "iii": 7}, "ii")}
+    assert math.isnan(rows["iii"].wilcoxon_p) and "no paired differences" in rows["iii"].message

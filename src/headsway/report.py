@@ -175,6 +175,62 @@ def _anova_html(rows: Sequence[Mapping], spec: Mapping | None) -> str:
     return text + _table(head, body)
 
 
+def _key(r: Mapping) -> tuple:
+    return (r["subject"], r["vision"], r["amplitude_deg"], r["trial"])
+
+
+def _audit_html(
+    rows_by_v: Mapping[str, Sequence[Mapping]], specs: Mapping, nests: Mapping[str, str | None]
+) -> str:
+    """Errors, AIC (22 real residuals per trial), paired Wilcoxon against variant ii (or
+    the first variant), converged share and the nesting check."""
+    from .statistics import variant_audit
+
+    errors = {v: {_key(r): float(r["error"]) for r in rows} for v, rows in rows_by_v.items()}
+    six = ["K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s"]
+    n_free = {v: len((specs.get(v) or {}).get("free", six)) for v in rows_by_v}
+    ref = "ii" if "ii" in rows_by_v else next(iter(rows_by_v), "")
+    audit = {a.variant: a for a in variant_audit(errors, n_free, ref)} if rows_by_v else {}
+    body = []
+    for v, rows in rows_by_v.items():
+        a = audit[v]
+        conv = sum(r["converged"] == "true" for r in rows)
+        nest = ""
+        if nests.get(v):
+            base = errors.get(nests[v], {})
+            pairs = [(e, base[k]) for k, e in errors[v].items() if k in base]
+            share = sum(x > y for x, y in pairs) / len(pairs) if pairs else math.nan
+            nest = f"{100 * share:.1f}% of {len(pairs)} worse than {html.escape(nests[v])}"
+        wil = (
+            f"median {a.median_difference:+.3g}, p = {a.wilcoxon_p:.3g} (n = {a.wilcoxon_n})"
+            if math.isfinite(a.wilcoxon_p)
+            else html.escape(a.message)
+        )
+        body.append(
+            [
+                html.escape(v),
+                str(a.n),
+                _f(a.mean_error),
+                _f(a.median_error),
+                _f(a.mean_aic),
+                wil,
+                f"{conv}/{len(rows)}",
+                nest,
+            ]
+        )
+    head = [
+        "variant",
+        "trials",
+        "mean error",
+        "median error",
+        "mean AIC",
+        f"paired difference to {html.escape(ref)} (Wilcoxon)",
+        "converged",
+        "nesting check",
+    ]
+    return _table(head, body)
+
+
 def write_report(
     out_html: str,
     *,
@@ -252,42 +308,7 @@ def write_report(
             )
             sec.append(_anova_html(rows, variant_specs.get(v)) if rows else "")
         sec.append("<h3>Variant audit: fit errors</h3>")
-        audit = []
-        for v, rows in rows_by_v.items():
-            e = np.array([float(r["error"]) for r in rows])
-            conv = sum(r["converged"] == "true" for r in rows)
-            worse = ""
-            if nests.get(v):
-                base = {
-                    (r["subject"], r["vision"], r["amplitude_deg"], r["trial"]): float(r["error"])
-                    for r in rows_by_v.get(nests[v], [])
-                }
-                pairs = [
-                    (
-                        float(r["error"]),
-                        base.get((r["subject"], r["vision"], r["amplitude_deg"], r["trial"])),
-                    )
-                    for r in rows
-                ]
-                pairs = [(a, b) for a, b in pairs if b is not None]
-                share = sum(a > b for a, b in pairs) / len(pairs) if pairs else math.nan
-                worse = f"{100 * share:.1f}% of {len(pairs)} worse than {nests[v]}"
-            audit.append(
-                [
-                    html.escape(v),
-                    str(e.size),
-                    _f(float(np.mean(e)) if e.size else math.nan),
-                    _f(float(np.median(e)) if e.size else math.nan),
-                    f"{conv}/{e.size}",
-                    worse,
-                ]
-            )
-        sec.append(
-            _table(
-                ["variant", "trials", "mean error", "median error", "converged", "nesting check"],
-                audit,
-            )
-        )
+        sec.append(_audit_html(rows_by_v, config.get("variants", {}), nests))
         ex_rows = [
             [
                 html.escape(r[k])

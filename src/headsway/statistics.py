@@ -21,7 +21,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["AnovaResult", "amplitude_effect", "holm", "rm_anova"]
+__all__ = [
+    "AnovaResult",
+    "AuditRow",
+    "aic",
+    "amplitude_effect",
+    "holm",
+    "rm_anova",
+    "variant_audit",
+]
 
 
 @dataclass(frozen=True)
@@ -165,3 +173,102 @@ def holm(p: Sequence[float]) -> list[float]:
         running = max(running, min(1.0, (m - k) * p[i]))
         out[i] = running
     return out.tolist()
+
+
+@dataclass(frozen=True)
+class AuditRow:
+    """A variant's fit quality over a cohort."""
+
+    variant: str
+    n: int
+    mean_error: float
+    median_error: float
+    mean_aic: float
+    wilcoxon_vs: str
+    wilcoxon_n: int
+    wilcoxon_p: float
+    median_difference: float
+    message: str = ""
+
+
+def aic(error: float, n_free: int, n_values: int = 22) -> float:
+    """Akaike's criterion of one fit from its residual norm.
+
+    The objective's error is the 2-norm of the ``n_values`` real residuals (11 complex
+    band values), so ``RSS = error^2`` and ``AIC = n ln(RSS / n) + 2 k``.
+    """
+    rss = max(float(error) ** 2, 1e-300)
+    return n_values * math.log(rss / n_values) + 2 * n_free
+
+
+def variant_audit(
+    errors: Mapping[str, Mapping[tuple, float]],
+    n_free: Mapping[str, int],
+    reference: str,
+    tie_tolerance: float = 1e-5,
+) -> list[AuditRow]:
+    """Mean and median error, mean AIC, and the paired Wilcoxon signed-rank test of each
+    variant's per-trial errors against ``reference``'s.
+
+    Parameters
+    ----------
+    errors
+        variant -> trial key -> error.
+    n_free
+        variant -> number of free parameters.
+    reference
+        Variant the others are compared with (the paper's: ``ii``).
+    tie_tolerance
+        Paired differences smaller than this count as ties (dropped by the signed-rank
+        test): the two simulators agree to ~1e-6 in the error, so a nesting variant that
+        only reproduces its nested optimum differs by numerics, not by fit.
+    """
+    from scipy.stats import wilcoxon
+
+    out = []
+    ref = errors.get(reference, {})
+    for v, e in errors.items():
+        vals = np.array(list(e.values()), dtype=float)
+        if vals.size == 0:
+            out.append(
+                AuditRow(
+                    v,
+                    0,
+                    math.nan,
+                    math.nan,
+                    math.nan,
+                    reference,
+                    0,
+                    math.nan,
+                    math.nan,
+                    "no fitted trials",
+                )
+            )
+            continue
+        a = float(np.mean([aic(x, n_free[v]) for x in vals]))
+        keys = sorted(set(e) & set(ref))
+        d = np.array([e[k] - ref[k] for k in keys])
+        d[np.abs(d) < tie_tolerance] = 0.0
+        p, med, msg = math.nan, math.nan, ""
+        if v == reference:
+            msg = "reference"
+        elif np.count_nonzero(d) < 2:
+            msg = f"no paired differences above {tie_tolerance:g} (n = {len(keys)})"
+        else:
+            p = float(wilcoxon(d, zero_method="wilcox").pvalue)
+            med = float(np.median(d))
+        out.append(
+            AuditRow(
+                v,
+                int(vals.size),
+                float(np.mean(vals)),
+                float(np.median(vals)),
+                a,
+                reference,
+                len(keys),
+                p,
+                med,
+                msg,
+            )
+        )
+    return out
