@@ -369,38 +369,49 @@ TRUTH_COLUMNS = (
 )
 
 
+def _write_one(args) -> dict:
+    """Generate and write one raw trial; returns its truth (a worker of generate_cohort)."""
+    from .raw import write_raw_trial
+
+    spec, stimulus, s, vis, amp, tr, path = args
+    rt = synthetic_raw_trial(spec, s, vis, amp, tr, stimulus=stimulus)
+    write_raw_trial(
+        path, rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.meta, command_deg=rt.command_deg
+    )
+    return rt.truth
+
+
 def generate_cohort(
     spec: CohortSpec,
     out_dir: str | Path,
     *,
     stimulus: PRTSStimulus | None = None,
-    subjects: list[int] | None = None,
+    threads: int = 1,
 ) -> Path:
-    """Write a cohort's raw trials, ``trials.tsv`` and ``truth.tsv`` under ``out_dir``.
+    """Write a cohort's raw trials (``raw/``), ``trials.tsv`` and ``truth.tsv`` under
+    ``out_dir``; returns the sample sheet's path.
 
-    Returns the sample sheet's path.
+    Trials are independent (each has its own seed stream), so ``threads`` worker
+    processes write byte-identical files in any order.
     """
     from .io import atomic_write
-    from .raw import write_raw_trial
 
     out = Path(out_dir)
     (out / "raw").mkdir(parents=True, exist_ok=True)
-    rows, truth = [], []
-    for s in subjects if subjects is not None else range(spec.n_subjects):
+    jobs, rows = [], []
+    for s in range(spec.n_subjects):
         for vis, amp in spec.conditions():
             for tr in range(1, spec.trials + 1):
-                rt = synthetic_raw_trial(spec, s, vis, amp, tr, stimulus=stimulus)
-                name = f"{rt.meta['subject']}_{vis}_{amp:g}_{tr}.tsv.gz"
-                write_raw_trial(
-                    out / "raw" / name,
-                    rt.t_raw_s,
-                    rt.platform_deg,
-                    rt.markers_mm,
-                    rt.meta,
-                    command_deg=rt.command_deg,
-                )
-                rows.append((rt.meta["subject"], vis, f"{amp:g}", str(tr), f"raw/{name}"))
-                truth.append(rt.truth)
+                name = f"S{s + 1:02d}_{vis}_{amp:g}_{tr}.tsv.gz"
+                jobs.append((spec, stimulus, s, vis, amp, tr, str(out / "raw" / name)))
+                rows.append((f"S{s + 1:02d}", vis, f"{amp:g}", str(tr), f"raw/{name}"))
+    if threads > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("fork").Pool(threads) as pool:
+            truth = pool.map(_write_one, jobs, chunksize=1)
+    else:
+        truth = [_write_one(j) for j in jobs]
     with atomic_write(out / "truth.tsv") as f:
         f.write("\t".join(TRUTH_COLUMNS) + "\n")
         for r in truth:

@@ -293,21 +293,13 @@ def frf(
                 f"stimulus ({x.size} samples) and response ({y.size} samples) are not on one "
                 "time base; resample them to the same length and rate"
             )
-        starts = cycle_windows_onset(x.size, fs_hz, onset_s, stimulus, discard_cycles)
-        n_per = round(stimulus.period_s * fs_hz)
-        if harmonics[-1] >= n_per // 2:
-            raise ValueError(
-                f"fs_hz = {fs_hz} is too low for harmonic {harmonics[-1]} of the stimulus"
-            )
-        X = harmonic_spectra(x, starts, n_per, harmonics)
-        Y = harmonic_spectra(y, starts, n_per, harmonics)
-    elif method == "lab":
+        return FRFPlan.onset(x, fs_hz, onset_s, stimulus, discard_cycles).frf(y)
+    if method == "lab":
         stim0, resp0 = cycle_windows_lab(x.size, y.size, lab, discard_cycles)
         X = harmonic_spectra(x, stim0, lab.length, harmonics)
         Y = harmonic_spectra(y, resp0, lab.length, harmonics)
-    else:
-        raise ValueError(f"unknown FRF method {method!r}; expected 'onset' or 'lab'")
-    return frf_from_spectra(X, Y, stimulus)
+        return frf_from_spectra(X, Y, stimulus)
+    raise ValueError(f"unknown FRF method {method!r}; expected 'onset' or 'lab'")
 
 
 @dataclass(frozen=True)
@@ -346,8 +338,12 @@ class FRFPlan:
         x = _check_signal("stimulus", stimulus_samples)
         starts = cycle_windows_onset(x.size, fs_hz, onset_s, stimulus, discard_cycles)
         n_per = round(stimulus.period_s * fs_hz)
-        X = harmonic_spectra(x, starts, n_per, stimulus.odd_harmonics())
-        return cls(stimulus, starts, n_per, X, x.size)
+        harmonics = stimulus.odd_harmonics()
+        if harmonics[-1] >= n_per // 2:
+            raise ValueError(
+                f"fs_hz = {fs_hz} is too low for harmonic {harmonics[-1]} of the stimulus"
+            )
+        return cls(stimulus, starts, n_per, harmonic_spectra(x, starts, n_per, harmonics), x.size)
 
     @property
     def n_needed(self) -> int:

@@ -143,7 +143,11 @@ def _window_projectors(t: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarr
 
 
 def marker_noise_mm(
-    t: np.ndarray, X: np.ndarray, window: int = 7, max_windows: int = 2000
+    t: np.ndarray,
+    X: np.ndarray,
+    window: int = 7,
+    max_windows: int = 2000,
+    projectors: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Measurement-noise estimates (mm) of coordinates ``X`` (samples x channels).
 
@@ -151,14 +155,15 @@ def marker_noise_mm(
     body's motion (to ~0.01 mm for 1 deg sway at 1 Hz); the median residual sum of
     squares over windows without missing samples, divided by the median of chi-square
     with ``window - 4`` degrees of freedom, estimates the noise variance robustly.  At
-    most ``max_windows`` evenly spread windows are used.
+    most ``max_windows`` evenly spread windows are used.  ``projectors`` are those of
+    :func:`_window_projectors` for ``t`` when the caller has them already.
     """
     from .numerics import CHI2_MEDIAN_3
 
     if window != 7:
         raise ValueError("the noise estimate uses windows of 7 samples (3 residual dof)")
     step = max(1, (t.size - window + 1) // max_windows)
-    idx, P = _window_projectors(t, window)
+    idx, P = projectors if projectors is not None else _window_projectors(t, window)
     idx, P = idx[::step], P[::step]
     Y = X[idx]  # (n, w, c)
     ok = np.all(np.isfinite(Y), axis=1)  # (n, c)
@@ -224,7 +229,8 @@ def ingest(
             f"{src}: no samples from {t[j]:.3f} to {t[j + 1]:.3f} s ({dt[j]:.3f} s, longer "
             f"than the gap limit {settings.max_gap_s:g} s)"
         )
-    _check_outliers(src, t, channels, settings)
+    projectors = _window_projectors(t, 7)  # shared by the outlier check and the noise estimate
+    _check_outliers(src, t, channels, settings, projectors)
 
     i0 = math.ceil(t[0] * fs - 1e-9)
     i1 = math.floor(t[-1] * fs + 1e-9)
@@ -246,7 +252,9 @@ def ingest(
     trunk_m = float(np.median(np.linalg.norm(chest - hip, axis=1))) / 1000.0
     _check_units(src, raw.meta.get("units", "mm"), leg_m, trunk_m, settings)
 
-    per_coord = marker_noise_mm(t, raw.markers_mm.reshape(n_raw, -1)).reshape(len(MARKERS), 3)
+    per_coord = marker_noise_mm(
+        t, raw.markers_mm.reshape(n_raw, -1), projectors=projectors
+    ).reshape(len(MARKERS), 3)
     noise = {f"m{k}": float(np.sqrt(np.mean(per_coord[mi] ** 2))) for mi, k in enumerate(MARKERS)}
     q = Quality(
         source=src,
@@ -268,14 +276,19 @@ def ingest(
 
 
 def _check_outliers(
-    src: str, t: np.ndarray, channels: dict[str, np.ndarray], s: IngestSettings, window: int = 7
+    src: str,
+    t: np.ndarray,
+    channels: dict[str, np.ndarray],
+    s: IngestSettings,
+    projectors: tuple[np.ndarray, np.ndarray],
+    window: int = 7,
 ) -> None:
     """Raise QualityError at the first sample that leaves the local cubic fit by far."""
     from .numerics import CHI2_MEDIAN_3
 
     names = list(channels)
     X = np.column_stack([channels[c] for c in names])
-    idx, P = _window_projectors(t, window)
+    idx, P = projectors
     R = np.einsum("nwv,nvc->nwc", P, X[idx])  # residual of each sample in each window
     # robust noise level per channel from the windows' residual sums of squares
     sigma = np.sqrt(np.median(np.sum(R**2, axis=1), axis=0) / CHI2_MEDIAN_3)

@@ -80,7 +80,8 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.
         raise
 
 
-def _open_text(path: Path):
+def open_text(path: Path):
+    """A text file for reading, gzip-decompressed for ``.gz`` (UTF-8)."""
     if path.suffix == ".gz":
         return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8")
     return open(path, encoding="utf-8")
@@ -111,7 +112,7 @@ def read_two_column_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     t, v = [], []
-    with _open_text(path) as f:
+    with open_text(path) as f:
         for lineno, line in enumerate(f, 1):
             s = line.strip()
             if not s or s.startswith("#"):
@@ -206,7 +207,7 @@ def read_angles_table(path: str | os.PathLike) -> AnglesTable:
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     try:
-        with _open_text(path) as f:
+        with open_text(path) as f:
             lines = f.read().splitlines()
     except (OSError, UnicodeDecodeError, EOFError) as exc:
         raise ValueError(f"{path}: cannot be read as UTF-8 text ({exc})") from exc
@@ -307,7 +308,7 @@ def write_exclusion(path: str | os.PathLike, stage: str, reason: str) -> None:
 def read_exclusion(path: str | os.PathLike) -> tuple[str, str] | None:
     """``(stage, reason)`` if ``path`` is an exclusion record, else None."""
     path = Path(path)
-    with _open_text(path) as f:
+    with open_text(path) as f:
         first = f.readline()
         if not first.startswith(EXCLUDED_PREFIX):
             return None

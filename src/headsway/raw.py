@@ -24,8 +24,6 @@ silently).
 
 from __future__ import annotations
 
-import gzip
-import io
 import math
 import os
 import zlib
@@ -34,6 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .io import open_text, parse_header
 
 __all__ = [
     "MARKERS",
@@ -157,12 +157,6 @@ class RawTrial:
     source: str
 
 
-def _open_text(path: Path) -> io.TextIOBase:
-    if path.suffix == ".gz":
-        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8")
-    return open(path, encoding="utf-8")
-
-
 def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
     """Read a raw trial file (format v1 TSV/TSV.gz, or ``.c3d``).
 
@@ -181,7 +175,7 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
     if path.suffix.lower() == ".c3d":
         return read_c3d(path, fmt)
     try:
-        with _open_text(path) as f:
+        with open_text(path) as f:
             text = f.read()
     except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot be read as (gzipped) UTF-8 text: {exc}") from exc
@@ -192,8 +186,6 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
         raise ValueError(
             f"{path}:{len(lines)}: the last line has no line end: the file is truncated"
         )
-    from .io import parse_header
-
     meta, i = parse_header(lines)
     if i >= len(lines):
         raise ValueError(f"{path}: no header row")

@@ -58,21 +58,6 @@ def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
     return None
 
 
-def _gen_one(args):
-    from .cohort import CohortSpec, synthetic_raw_trial
-    from .config import stimulus as build_stimulus
-    from .raw import write_raw_trial
-
-    spec_d, stim_d, s, vis, amp, tr, path = args
-    rt = synthetic_raw_trial(
-        CohortSpec.from_mapping(spec_d), s, vis, amp, tr, stimulus=build_stimulus(stim_d)
-    )
-    write_raw_trial(
-        path, rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.meta, command_deg=rt.command_deg
-    )
-    return rt.meta["subject"], vis, amp, tr, rt.truth
-
-
 def simulate_cohort(
     synthetic: Mapping,
     stimulus: Mapping,
@@ -81,39 +66,17 @@ def simulate_cohort(
     raw_dir: str,
     threads: int = 1,
 ) -> None:
-    """Generate a synthetic cohort's raw trials, sample sheet and ground truth.
+    """Generate a synthetic cohort (:func:`headsway.cohort.generate_cohort`) into the
+    workflow's layout: ``trials.tsv``, ``truth.tsv`` and ``raw/`` in one directory."""
+    from .cohort import CohortSpec, generate_cohort
+    from .config import stimulus as build_stimulus
 
-    Trials are independent (each has its own seed stream), so ``threads`` worker
-    processes give byte-identical files in any order.
-    """
-    from .cohort import TRUTH_COLUMNS, CohortSpec, _cell
-
-    spec = CohortSpec.from_mapping(synthetic)
-    Path(raw_dir).mkdir(parents=True, exist_ok=True)
-    jobs = []
-    for s in range(spec.n_subjects):
-        for vis, amp in spec.conditions():
-            for tr in range(1, spec.trials + 1):
-                name = f"S{s + 1:02d}_{vis}_{amp:g}_{tr}.tsv.gz"
-                jobs.append(
-                    (dict(synthetic), dict(stimulus), s, vis, amp, tr, str(Path(raw_dir) / name))
-                )
-    if threads > 1:
-        import multiprocessing as mp
-
-        with mp.get_context("fork").Pool(threads) as pool:
-            done = pool.map(_gen_one, jobs, chunksize=1)
-    else:
-        done = [_gen_one(j) for j in jobs]
-    with atomic_write(out_truth) as f:
-        f.write("\t".join(TRUTH_COLUMNS) + "\n")
-        for *_, truth in done:
-            f.write("\t".join(_cell(truth[c]) for c in TRUTH_COLUMNS) + "\n")
-    rel = Path(raw_dir).resolve().relative_to(Path(out_sheet).resolve().parent)
-    with atomic_write(out_sheet) as f:
-        f.write("subject\tvision\tamplitude_deg\ttrial\tpath\n")
-        for (sid, vis, amp, tr, _), job in zip(done, jobs, strict=True):
-            f.write(f"{sid}\t{vis}\t{amp:g}\t{tr}\t{rel / Path(job[-1]).name}\n")
+    out = Path(out_sheet).parent
+    if (Path(out_truth), Path(raw_dir)) != (out / "truth.tsv", out / "raw"):
+        raise ValueError(f"cohort outputs must be {out}/trials.tsv, truth.tsv and raw/")
+    generate_cohort(
+        CohortSpec.from_mapping(synthetic), out, stimulus=build_stimulus(stimulus), threads=threads
+    )
 
 
 def ingest_trial(

@@ -68,10 +68,18 @@ def _cells(rows: Sequence[Mapping], parameter: str, conditions: Sequence[tuple[s
     return {s: {c: float(np.mean(v)) for c, v in d.items()} for s, d in by.items()}
 
 
-def _complete(cells, conditions):
+def _complete(rows, parameter, conditions, what: str):
+    """Per-subject cell means of the subjects having every condition, those dropped, and
+    a result standing for the test when fewer than two subjects remain."""
+    cells = _cells(rows, parameter, conditions)
     keep = sorted(s for s, d in cells.items() if all(c in d for c in conditions))
     dropped = tuple(sorted(s for s in cells if s not in keep))
-    return keep, dropped
+    early = None
+    if len(keep) < 2:
+        early = AnovaResult(
+            parameter, len(keep), dropped, message=f"{len(keep)} subject(s) with {what}: no test"
+        )
+    return cells, keep, dropped, early
 
 
 def rm_anova(
@@ -90,15 +98,9 @@ def rm_anova(
         Column to test.
     """
     conditions = [(v, float(a)) for v in visions for a in amplitudes]
-    cells = _cells(rows, parameter, conditions)
-    keep, dropped = _complete(cells, conditions)
-    if len(keep) < 2:
-        return AnovaResult(
-            parameter,
-            len(keep),
-            dropped,
-            message=f"{len(keep)} subject(s) with all four conditions: no test",
-        )
+    cells, keep, dropped, early = _complete(rows, parameter, conditions, "all four conditions")
+    if early is not None:
+        return early
     vals = np.array([[cells[s][c] for c in conditions] for s in keep])
     if np.ptp(vals) == 0:
         return AnovaResult(
@@ -132,15 +134,9 @@ def amplitude_effect(
 ) -> AnovaResult:
     """Amplitude effect within one vision condition (paired, F = t^2)."""
     conditions = [(vision, float(a)) for a in amplitudes]
-    cells = _cells(rows, parameter, conditions)
-    keep, dropped = _complete(cells, conditions)
-    if len(keep) < 2:
-        return AnovaResult(
-            parameter,
-            len(keep),
-            dropped,
-            message=f"{len(keep)} subject(s) with both amplitudes: no test",
-        )
+    cells, keep, dropped, early = _complete(rows, parameter, conditions, "both amplitudes")
+    if early is not None:
+        return early
     d = np.array([cells[s][conditions[0]] - cells[s][conditions[1]] for s in keep])
     n = d.size
     sd = float(np.std(d, ddof=1))
