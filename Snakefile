@@ -15,6 +15,7 @@ wildcard_constraints:
     cohort=_alt(COHORTS),
     trial=_alt(t for _, t in TRIALS),
     variant=_alt(VARIANTS),
+    subject=_alt(s for c in COHORTS for s in subjects_of(c)),
 
 
 include: "workflow/rules/simulate.smk"
@@ -22,6 +23,9 @@ include: "workflow/rules/ingest.smk"
 include: "workflow/rules/angles.smk"
 include: "workflow/rules/frf.smk"
 include: "workflow/rules/fit.smk"
+include: "workflow/rules/recovery.smk"
+include: "workflow/rules/statistics.smk"
+include: "workflow/rules/figures.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -12,6 +12,8 @@ dependencies:
   - pandas=3.1.2
   - pyyaml=6.0.3
   - ezc3d=1.7.2
+  - matplotlib=3.11.2
+  - seaborn=0.13.2
   - pip
   - pip:
       - -e ../

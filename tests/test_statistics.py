@@ -126,3 +126,126 @@ def test_numerical_ties_are_not_a_finding():
     iii = {k: v - 2e-6 for k, v in ii.items()}  # the simulators' disagreement, nothing more
     rows = {r.variant: r for r in variant_audit({"ii": ii, "iii": iii}, {"ii": 6, "iii": 7}, "ii")}
     assert math.isnan(rows["iii"].wilcoxon_p) and "no paired differences" in rows["iii"].message
+
+
+# ------------------------------------------------------------ dispersion, recovery
+def test_dispersion_is_the_coefficient_of_variation_per_condition():
+    from headsway.statistics import dispersion
+
+    y = np.array([[1.0, 2.0, 4.0, 8.0], [3.0, 2.0, 4.0, 8.0], [5.0, 2.0, 4.0, 8.0]])
+    d = {(x.vision, x.amplitude_deg): x for x in dispersion(_rows(y), ["K_PP"])}
+    # EC 0.5: 1, 3, 5 -> mean 3, sd 2, CV 2/3; EC 1: constant -> CV 0
+    assert d[("EC", 0.5)].cv == pytest.approx(2 / 3, rel=1e-12)
+    assert d[("EC", 1.0)].cv == 0.0 and d[("EC", 1.0)].n == 3
+
+
+def test_recovery_metrics_by_hand():
+    from headsway.statistics import recovery
+
+    truth = [
+        {"subject": f"S{i}", "vision": "EC", "amplitude_deg": a, "trial": 1, "K_PP": t}
+        for i, (a, t) in enumerate(
+            [(0.5, 1.0), (0.5, 2.0), (0.5, 3.0), (1.0, 4.0), (1.0, 5.0), (1.0, 6.0)]
+        )
+    ]
+    fitted = [dict(r, K_PP=r["K_PP"] * 1.1) for r in truth]  # +10% everywhere
+    res = {r.subset: r for r in recovery(fitted, truth, ["K_PP"])}
+    allr = res["all"]
+    t = np.array([1.0, 2, 3, 4, 5, 6])
+    assert allr.n == 6
+    assert allr.bias == pytest.approx(0.1 * t.mean(), rel=1e-12)
+    assert allr.rmse == pytest.approx(math.sqrt(np.mean((0.1 * t) ** 2)), rel=1e-12)
+    assert allr.median_rel_error == pytest.approx(0.1, rel=1e-12)
+    assert allr.correlation == pytest.approx(1.0, abs=1e-12) and allr.identifiable
+    assert res["0.5 deg"].n == 3 and res["1 deg"].n == 3
+    # fits unrelated to the truth are not identifiable, however small the bias
+    noise = [dict(r, K_PP=3.5 + 0.01 * (-1) ** i) for i, r in enumerate(truth)]
+    assert not {r.subset: r for r in recovery(noise, truth, ["K_PP"])}["all"].identifiable
+    with pytest.raises(ValueError, match="not in the truth table"):
+        recovery([dict(truth[0], subject="S99")], truth, ["K_PP"])
+
+
+def test_recovery_of_identifiable_combinations():
+    from headsway.statistics import recovery
+
+    rng = np.random.default_rng(3)
+    truth, fitted = [], []
+    for i in range(12):
+        kp, kd, kg = rng.uniform(3, 12), rng.uniform(0.5, 2), rng.uniform(0.3, 1.5)
+        row = {"subject": f"S{i}", "vision": "EO", "amplitude_deg": 1.0, "trial": 1}
+        truth.append({**row, "K_P": kp, "K_D": kd, "K_G": kg})
+        # a degenerate fit: K_G anywhere, K_P and K_D such that the combinations hold
+        g = rng.uniform(0.0, 3.0)
+        fitted.append(
+            {**row, "K_P": kp * (1 + kg) / (1 + g), "K_D": kd * (1 + kg) / (1 + g), "K_G": g}
+        )
+    res = {r.parameter: r for r in recovery(fitted, truth, ["K_P", "K_P(1+K_G)", "K_D(1+K_G)"])}
+    assert res["K_P(1+K_G)"].median_rel_error < 1e-12 and res["K_P(1+K_G)"].identifiable
+    assert res["K_D(1+K_G)"].identifiable
+    assert not res["K_P"].identifiable
+
+
+def test_table2_check_counts_cells_within_three_standard_errors():
+    from headsway.statistics import table2_check
+
+    paper = {("EC", 0.5): {"K_PP": (10.0, 4.0), "K_G": (1.0, 0.5)}}
+    x = np.array([9.0, 10.0, 11.0, 12.0])  # mean 10.5, sd 1.29, se 0.645: z = 0.77
+    rows = [
+        {"vision": "EC", "amplitude_deg": 0.5, "K_PP": v, "K_G": 5.0 + 0.1 * i}
+        for i, v in enumerate(x)
+    ]
+    cells, share = table2_check(rows, paper, lambda k, a: k == "K_PP")
+    c = {c.parameter: c for c in cells}
+    se = np.std(x, ddof=1) / 2
+    assert c["K_PP"].z == pytest.approx((10.5 - 10.0) / se, rel=1e-12) and c["K_PP"].within
+    assert not c["K_G"].within and not c["K_G"].identifiable
+    assert share == 1.0  # only K_PP is identifiable
+
+
+# ------------------------------------------------------------ between cohorts
+def _cohort_rows(seed, shift, n=8):
+    rng = np.random.default_rng(seed)
+    rows = []
+    for c, d in (("healthy", 0.0), ("psp", shift)):
+        for s in range(n):
+            u = rng.normal(0, 1.0)
+            for v, a in CONDS:
+                rows.append(
+                    {
+                        "cohort": c,
+                        "subject": f"S{s:02d}",  # the same ids in both cohorts: kept apart
+                        "vision": v,
+                        "amplitude_deg": a,
+                        "K_PP": 10 + d + u + (0.8 if v == "EC" else 0) + rng.normal(0, 0.5),
+                    }
+                )
+    return rows
+
+
+def test_mixed_model_contrast_equals_the_difference_of_cohort_means_when_balanced():
+    from headsway.statistics import mixed_model
+
+    rows = _cohort_rows(1, 2.0)
+    r = mixed_model(rows, "K_PP", "healthy")
+    assert r.n_subjects == 16 and r.n_trials == 64
+    (c,) = r.contrasts
+    m = {k: np.mean([x["K_PP"] for x in rows if x["cohort"] == k]) for k in ("healthy", "psp")}
+    # balanced design, sum-coded conditions: the GLS estimate is the difference of means
+    assert c.cohort == "psp" and c.estimate == pytest.approx(m["psp"] - m["healthy"], rel=1e-6)
+    assert c.p < 0.01 and c.se > 0
+    # no difference: the estimate's confidence interval covers 0 (seeded, deterministic)
+    c0 = mixed_model(_cohort_rows(2, 0.0), "K_PP", "healthy").contrasts[0]
+    assert abs(c0.estimate) < 2.5 * c0.se
+
+
+def test_mixed_model_degenerate_input_gives_a_message():
+    from headsway.statistics import mixed_model
+
+    rows = _cohort_rows(1, 2.0)
+    one = [r for r in rows if r["cohort"] == "healthy"]
+    assert "one cohort" in mixed_model(one, "K_PP", "healthy").message
+    assert "reference cohort" in mixed_model(rows, "K_PP", "nobody").message
+    few = [r for r in rows if r["cohort"] == "healthy" or r["subject"] == "S00"]
+    assert "fewer than 2 subjects" in mixed_model(few, "K_PP", "healthy").message
+    flat = [dict(r, K_PP=1.0) for r in rows]
+    assert "constant" in mixed_model(flat, "K_PP", "healthy").message

@@ -137,11 +137,44 @@ def test_outputs_of_a_small_run(small_run):
     assert (wd / "results/trials/healthy/quality/S02_EO_0.5_1.json").exists()
     assert (wd / "logs/fit/healthy/iii/S01_EO_1_1.log").exists()
     assert (wd / "results/benchmarks/fit/healthy/iii/S01_EO_1_1.tsv").exists()
+    # statistics, recovery and figures
+    for c in ("healthy", "lab"):
+        for t in ("table2", "anova", "audit", "recovery", "table2_check"):
+            assert (wd / f"results/statistics/{c}/{t}.tsv").exists()
+        for f in ("fig6_head_frf", "paired_errors", "parameters_i", "parameters_iii"):
+            assert (wd / f"results/figures/{c}/{f}.png").stat().st_size > 10_000
+            assert (wd / f"results/figures/{c}/{f}.svg").exists()
+    assert len(list((wd / "results/figures/healthy/trials").glob("*.png"))) == 8
+    assert len(list((wd / "results/figures/lab/trials").glob("*.png"))) == 2  # 2 excluded
+    assert (wd / "results/figures/healthy/recovery_ii.png").exists()
+    assert not (wd / "results/figures/lab/recovery_ii.png").exists()  # not synthetic
+    refits = (wd / "results/recovery/healthy/refits.tsv").read_text().splitlines()
+    assert len(refits) == 1 + 2 * 8  # noise x0 and x3, 8 trials, variant ii
+    rec = (wd / "results/statistics/healthy/recovery.tsv").read_text()
+    assert "\n0.0\t0.0\tii\t" in rec and "\n3.0\t" in rec and "\n1.0\t0.05\tiii\t" in rec
+    assert (wd / "results/statistics/between_cohorts.tsv").read_text().count(
+        "\tlab\thealthy\t"
+    ) > 10
+    # degenerate statistics are messages in the report, not crashes: the lab cohort has one
+    # subject, its EC 0.5 deg trial is excluded in the sheet and its EO 1 deg trial damaged
+    assert "0 subject(s) with all four conditions: no test" in html
+    assert "0 subject(s) with both amplitudes: no test" in html
+    assert "fewer than 2 subjects" in html  # the mixed model against the lab cohort
+    assert "No fitted trials in EC 0.5&deg;, EO 1&deg;" in html
     # nesting: iii never fits worse than ii
     ii = (wd / "results/fits/healthy/ii.tsv").read_text().splitlines()[1:]
     iii = (wd / "results/fits/healthy/iii.tsv").read_text().splitlines()[1:]
     for a, b in zip(ii, iii, strict=True):
         assert float(b.split("\t")[11]) <= float(a.split("\t")[11])
+
+
+def test_snakemake_report_has_the_figures_with_captions(small_run):
+    wd, _, _ = small_run
+    out = wd / "results/snakemake-report.html"
+    _smk(wd, "--report", str(out))
+    text = out.read_text()
+    for s in ("Figures", "fig6_head_frf.png", "recovery_ii.png", "Fig. 5 analogue"):
+        assert s in text, s
 
 
 def test_second_run_does_nothing_and_is_fast(small_run):
@@ -183,11 +216,14 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
     tables = sorted(
         p.relative_to(runs[0])
         for p in (runs[0] / "results").rglob("*")
-        if p.is_file() and p.suffix in (".tsv", ".json", ".gz") and "benchmarks" not in p.parts
+        if p.is_file()
+        and p.suffix in (".tsv", ".json", ".gz", ".png", ".svg")
+        and "benchmarks" not in p.parts
     )
-    assert (
-        len(tables) == 43
-    )  # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 tables, excluded
+    # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 fit tables, excluded,
+    # recovery 2 + 1, statistics 5 + 1; figures: (fig5, fig6, errors, 4 parameters,
+    # 4 recovery) x 2 formats, trials 4 x 2
+    assert len(tables) == 43 + 9 + 22 + 8
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 
@@ -253,3 +289,105 @@ def test_lint_is_clean():
         cwd=REPO,
     )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+_PROBE = """<script>
+window.addEventListener('load', () => {
+  const imgs = [...document.images];
+  const bad = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.alt);
+  const secs = [...document.querySelectorAll('section[id]')].map(s => s.id);
+  const h3 = [...document.querySelectorAll('h3')].map(h => h.textContent);
+  const pre = document.createElement('pre');
+  pre.id = 'hs-probe';
+  pre.textContent = JSON.stringify({n: imgs.length, bad, secs, h3,
+                                    width: document.documentElement.scrollWidth});
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    if os.environ.get("HEADSWAY_REQUIRE_CHROMIUM"):
+        pytest.fail("HEADSWAY_REQUIRE_CHROMIUM is set but no chromium is installed")
+    pytest.skip("chromium is not installed (Debian: apt-get install chromium)")
+
+
+def _chrome_args(tmp: Path) -> list[str]:
+    return [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp / 'chrome-profile'}",
+    ]
+
+
+def test_report_renders_in_headless_chromium(small_run, tmp_path):
+    """The report opens without a server: every image loads, every section is there; a
+    screenshot of its first screen is kept in tests/artifacts/."""
+    import json
+
+    chrome = _chromium()
+    wd, _, _ = small_run
+    report = wd / "results/report.html"
+    probe = tmp_path / "probe.html"
+    probe.write_text(report.read_text().replace("</body>", _PROBE + "</body>"))
+    r = subprocess.run(
+        [
+            chrome,
+            *_chrome_args(tmp_path),
+            "--virtual-time-budget=10000",
+            "--dump-dom",
+            probe.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    dom = r.stdout
+    start = dom.find('<pre id="hs-probe">')
+    assert start >= 0, f"the probe did not run:\n{r.stderr[-2000:]}"
+    import html as _html
+
+    res = json.loads(
+        _html.unescape(dom[start + len('<pre id="hs-probe">') : dom.find("</pre>", start)])
+    )
+    assert res["bad"] == [], f"images that did not load: {res['bad']}"
+    # fig5, per cohort fig6 + errors + 4 parameter figures, healthy 4 recovery; trials 8 + 2
+    assert res["n"] == 1 + 2 * 6 + 4 + 8 + 2
+    for sec in ("summary", "provenance", "methods", "cohort-healthy", "cohort-lab", "between"):
+        assert sec in res["secs"]
+    for h in (
+        "What the data say",
+        "Variant audit",
+        "Recovery audit (fitted against true parameters)",
+        "Excluded trials",
+        "Every trial's fit",
+    ):
+        assert h in res["h3"], h
+    assert res["width"] <= 1300  # nothing wider than the window
+    art = Path(os.environ.get("HEADSWAY_ARTIFACTS", REPO / "tests/artifacts"))
+    art.mkdir(parents=True, exist_ok=True)
+    shot = art / "report-first-screen.png"
+    shot.unlink(missing_ok=True)
+    subprocess.run(
+        [
+            chrome,
+            *_chrome_args(tmp_path),
+            "--window-size=1280,900",
+            "--hide-scrollbars",
+            f"--screenshot={shot}",
+            report.as_uri(),
+        ],
+        capture_output=True,
+        timeout=180,
+        check=True,
+    )
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .model import PAPER_TABLE2 as TABLE2
 from .model import PARAM_NAMES, NeckParams, Variant, builtin_variant
 from .simulation import is_stable
 from .stimulus import PRTSStimulus, lab_stimulus
@@ -44,41 +45,6 @@ __all__ = [
     "synthetic_raw_trial",
 ]
 
-#: Paper Table 2 (variant ii): condition -> parameter -> (mean, std).
-TABLE2: dict[tuple[str, float], dict[str, tuple[float, float]]] = {
-    ("EC", 0.5): {
-        "K_P": (11.129, 10.34),
-        "K_D": (1.5208, 1.465),
-        "K_PP": (12.379, 9.8733),
-        "K_PD": (3.3978, 3.1578),
-        "K_G": (1.049, 0.49004),
-        "delay_s": (0.060489, 0.040352),
-    },
-    ("EC", 1.0): {
-        "K_P": (7.1597, 1.1701),
-        "K_D": (1.1701, 0.91631),
-        "K_PP": (6.9293, 4.6557),
-        "K_PD": (3.7765, 3.0908),
-        "K_G": (0.8516, 0.56258),
-        "delay_s": (0.085444, 0.061062),
-    },
-    ("EO", 0.5): {
-        "K_P": (8.4829, 5.2197),
-        "K_D": (1.5034, 0.85115),
-        "K_PP": (13.583, 11.079),
-        "K_PD": (2.3834, 1.1103),
-        "K_G": (0.90084, 0.45227),
-        "delay_s": (0.036357, 0.028749),
-    },
-    ("EO", 1.0): {
-        "K_P": (5.5033, 1.7324),
-        "K_D": (1.5213, 0.8278),
-        "K_PP": (10.139, 5.3557),
-        "K_PD": (2.4437, 0.85655),
-        "K_G": (0.96701, 0.36248),
-        "delay_s": (0.053899, 0.017607),
-    },
-}
 _FITTED = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
 
 

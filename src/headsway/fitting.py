@@ -561,7 +561,11 @@ def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_it
             J[:, i] = (res(dq) - r0) / h
         return J
 
-    r = levenberg_marquardt(res, jac, p, max_iter=max_iter)
+    # tolerances at the objective's own precision: the two simulators agree to ~1e-6 and
+    # the Jacobian is a forward difference, so a relative step below 1e-9 (in the
+    # transformed coordinates) or a cost reduction below 1e-10 is convergence; tighter
+    # tests only spend the iteration limit on rejected steps at a bound (K_PD -> 0).
+    r = levenberg_marquardt(res, jac, p, max_iter=max_iter, ftol=1e-10, xtol=1e-9)
     f1 = float(np.sqrt(2.0 * r.fun))
     if f1 < f0:
         return r.x, f1, r.success

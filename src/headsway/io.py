@@ -20,7 +20,7 @@ import io
 import math
 import os
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,9 +30,13 @@ __all__ = [
     "ANGLE_COLUMNS",
     "AnglesTable",
     "atomic_write",
+    "format_cell",
     "read_angles_table",
+    "read_comments",
+    "read_rows",
     "read_two_column_csv",
     "write_angles_table",
+    "write_rows",
     "write_two_column_csv",
 ]
 
@@ -286,8 +290,9 @@ def write_angles_table(
         for k, v in meta.items():
             f.write(f"# {k}: {_fmt(v)}\n")
         f.write("\t".join(names) + "\n")
-        for row in arr:
-            f.write("\t".join(_fmt(x) for x in row) + "\n")
+        # %r of a Python float is its shortest round-trip repr, as _fmt writes it
+        row = "\t".join(["%r"] * len(names))
+        f.write("".join([row % tuple(r) + "\n" for r in arr.tolist()]))
 
 
 def _fmt(v) -> str:
@@ -315,3 +320,62 @@ def read_exclusion(path: str | os.PathLike) -> tuple[str, str] | None:
         second = f.readline()
     stage = second.split(":", 1)[1].strip() if second.startswith("# stage:") else "?"
     return stage, first[len(EXCLUDED_PREFIX) :].strip()
+
+
+def format_cell(v) -> str:
+    """A table cell: floats as ``repr`` (exact, reproducible), booleans as true/false,
+    None as empty; tabs and newlines in text replaced by spaces."""
+    if isinstance(v, bool | np.bool_):
+        return "true" if v else "false"
+    if isinstance(v, float | np.floating):
+        return repr(float(v))
+    if v is None:
+        return ""
+    return str(v).replace("\t", " ").replace("\n", " ")
+
+
+def write_rows(
+    path: str | os.PathLike,
+    columns: Sequence[str],
+    rows: Iterable[Mapping],
+    comments: Sequence[str] = (),
+) -> None:
+    """Write rows (mappings) as a TSV with a header, atomically; ``# `` comment lines
+    first.  Missing keys are empty cells."""
+    with atomic_write(path) as f:
+        for c in comments:
+            f.write(f"# {c}\n")
+        f.write("\t".join(columns) + "\n")
+        for r in rows:
+            f.write("\t".join(format_cell(r.get(c)) for c in columns) + "\n")
+
+
+def read_rows(path: str | os.PathLike) -> list[dict[str, str]]:
+    """A TSV (header row, ``#`` comment lines skipped) as row dicts of strings.
+
+    Raises
+    ------
+    ValueError
+        If a row's number of fields differs from the header's (names file and line).
+    """
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    body = [(i + 1, ln) for i, ln in enumerate(lines) if ln and not ln.startswith("#")]
+    if not body:
+        return []
+    head = body[0][1].split("\t")
+    out = []
+    for no, ln in body[1:]:
+        cells = ln.split("\t")
+        if len(cells) != len(head):
+            raise ValueError(f"{path}, line {no}: {len(cells)} fields, the header has {len(head)}")
+        out.append(dict(zip(head, cells, strict=True)))
+    return out
+
+
+def read_comments(path: str | os.PathLike) -> list[str]:
+    """The ``# `` comment lines of a TSV, without the marker."""
+    return [
+        ln[2:] if ln.startswith("# ") else ln[1:]
+        for ln in Path(path).read_text(encoding="utf-8").splitlines()
+        if ln.startswith("#")
+    ]

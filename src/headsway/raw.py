@@ -343,7 +343,9 @@ def write_raw_trial(
         for k, v in meta.items():
             f.write(f"# {k}: {v}\n")
         f.write("\t".join(cols) + "\n")
-        np.savetxt(f, data, fmt=fmt, delimiter="\t", newline="\n")
+        # one %-format per row: the bytes of np.savetxt, in half its time
+        row = "\t".join(fmt)
+        f.write("".join([row % tuple(r) + "\n" for r in data.tolist()]))
 
 
 def _num(v: float, d: int) -> str:

@@ -1,14 +1,18 @@
 """The HTML report: one self-contained file a researcher reads.
 
-Sections: provenance (versions, the config and its hash, the code's content hash, the
-date), methods, then per cohort: the trials, Table 2 per variant (mean and std of every
-parameter per condition, as in the paper), the variant audit (fit errors, the nesting
-check), and the excluded trials with their reasons.  Built from the collected tables;
-the statistics and figures of issue 5 add their sections here.
+Sections: provenance (package versions, the config and its hash, the code's content
+hash, the date), methods (with the Fig. 5 analogue), then per cohort: what the data say
+(generated from the numbers), the Fig. 6 analogue, Table 2 and the ANOVA per variant with
+its parameter distributions, the variant audit, the recovery audit and the Table 2 check
+(synthetic cohorts), the excluded trials, and every trial's fit; then the between-cohort
+mixed models.  Everything shown is read from the workflow's TSV tables and PNG figures,
+so each number in the report is traceable to a file; figures are embedded (base64), so
+the file opens in a browser without a server.
 """
 
 from __future__ import annotations
 
+import base64
 import datetime as _dt
 import hashlib
 import html
@@ -17,14 +21,23 @@ import platform
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import numpy as np
+from .io import atomic_write, read_comments, read_rows
 
-from .io import atomic_write
-from .model import PARAM_NAMES, PARAM_UNITS
-
-__all__ = ["code_hash", "read_table", "table2", "write_report"]
+__all__ = ["code_hash", "read_table", "what_the_data_say", "write_report"]
 
 CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
+UNITS = {
+    "K_P": "N m/rad",
+    "K_D": "N m s/rad",
+    "K_PP": "N m/rad",
+    "K_PD": "N m s/rad",
+    "K_G": "-",
+    "delay_s": "s",
+    "theta_G_deg": "deg",
+    "K_P(1+K_G)": "N m/rad",
+    "K_D(1+K_G)": "N m s/rad",
+}
+read_table = read_rows
 
 
 def code_hash(root: str | Path | None = None) -> str:
@@ -37,37 +50,30 @@ def code_hash(root: str | Path | None = None) -> str:
     return h.hexdigest()
 
 
-def read_table(path: str | Path) -> list[dict]:
-    """A TSV (header row, ``#`` comments skipped) as a list of row dicts of strings."""
-    lines = [
-        ln
-        for ln in Path(path).read_text(encoding="utf-8").splitlines()
-        if ln and not ln.startswith("#")
-    ]
-    if not lines:
-        return []
-    head = lines[0].split("\t")
-    return [dict(zip(head, ln.split("\t"), strict=True)) for ln in lines[1:]]
+# ------------------------------------------------------------------ helpers
+def _num(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
 
 
-def table2(rows: Sequence[Mapping]) -> dict[tuple[str, float], dict[str, tuple[float, float, int]]]:
-    """Mean, standard deviation (n - 1) and n of every parameter per condition."""
-    out = {}
-    for vis, amp in CONDITIONS:
-        sel = [r for r in rows if r["vision"] == vis and float(r["amplitude_deg"]) == amp]
-        cell = {}
-        for k in PARAM_NAMES:
-            x = np.array([float(r[k]) for r in sel])
-            sd = float(np.std(x, ddof=1)) if x.size > 1 else math.nan
-            cell[k] = (float(np.mean(x)) if x.size else math.nan, sd, int(x.size))
-        out[(vis, amp)] = cell
-    return out
-
-
-def _f(x: float, digits: int = 4) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+def _f(x, digits: int = 4) -> str:
+    v = _num(x)
+    if not math.isfinite(v):
         return "&ndash;"
-    return f"{x:.{digits}g}"
+    return f"{v:.{digits}g}"
+
+
+def _p(x) -> str:
+    v = _num(x)
+    if not math.isfinite(v):
+        return "&ndash;"
+    return "&lt; 0.001" if v < 0.001 else f"{v:.3f}"
+
+
+def _e(s) -> str:
+    return html.escape(str(s))
 
 
 def _table(head: Sequence[str], rows: Sequence[Sequence[str]], cls: str = "") -> str:
@@ -76,161 +82,361 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]], cls: str = "") ->
     return f'<table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _table2_html(t2) -> str:
+def _img(path: str | Path, alt: str, cls: str = "fig") -> str:
+    data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+    return f'<img class="{cls}" alt="{_e(alt)}" src="data:image/png;base64,{data}">'
+
+
+def _true(x) -> bool:
+    return str(x).lower() == "true"
+
+
+# ------------------------------------------------------------------ tables
+def _table2_html(rows: Sequence[Mapping], variant: str) -> str:
+    sel = [r for r in rows if r["variant"] == variant]
+    params = list(dict.fromkeys(r["parameter"] for r in sel))
+    cell = {(r["parameter"], r["vision"], _num(r["amplitude_deg"])): r for r in sel}
     head = (
         ["parameter"]
         + [f"{v} {a:g}&deg; mean" for v, a in CONDITIONS]
         + [f"{v} {a:g}&deg; std" for v, a in CONDITIONS]
+        + [f"{v} {a:g}&deg; CV" for v, a in CONDITIONS]
     )
-    rows = []
-    for k in PARAM_NAMES:
-        means = [_f(t2[c][k][0]) for c in CONDITIONS]
-        stds = [_f(t2[c][k][1]) for c in CONDITIONS]
-        rows.append([f"{k} [{PARAM_UNITS[k]}]", *means, *stds])
-    ns = [str(t2[c]["K_P"][2]) for c in CONDITIONS]
-    rows.append(["n trials", *ns, *([""] * 4)])
-    return _table(head, rows, "t2")
-
-
-def _degenerate(spec: Mapping | None) -> bool:
-    """Variant i's structure: without the tilt term only K_P(1+K_G), K_D(1+K_G) count."""
-    spec = spec or {}
-    return (
-        float(spec.get("theta_fs_deg_s", 1.0)) == 0.0
-        and spec.get("controlled", "head_space") == "head_space"
-    )
-
-
-def _anova_html(rows: Sequence[Mapping], spec: Mapping | None) -> str:
-    """Two-way RM ANOVA per free parameter, the amplitude effect within EC and EO, Holm
-    across parameters; structurally non-identifiable parameters replaced by their
-    identifiable combinations."""
-    from .statistics import amplitude_effect, holm, rm_anova
-
-    spec = spec or {}
-    free = list(spec.get("free", ["K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s"]))
-    rows = [dict(r) for r in rows]
-    notes = []
-    if _degenerate(spec):
-        for r in rows:
-            g = 1.0 + float(r["K_G"])
-            r["K_P(1+K_G)"] = float(r["K_P"]) * g
-            r["K_D(1+K_G)"] = float(r["K_D"]) * g
-        free = [k for k in free if k not in ("K_P", "K_D", "K_G")] + ["K_P(1+K_G)", "K_D(1+K_G)"]
-        notes.append(
-            "K_P, K_D and K_G are not identifiable in this variant (no tilt term): only "
-            "K_P(1+K_G) and K_D(1+K_G) are tested; their individual spread says nothing "
-            "about the subjects."
-        )
-    res = [rm_anova(rows, k) for k in free]
-    within = {v: [amplitude_effect(rows, k, v) for k in free] for v in ("EC", "EO")}
-    p_amp = holm([r.effects["amplitude"].p if "amplitude" in r.effects else math.nan for r in res])
-    p_vis = holm([r.effects["vision"].p if "vision" in r.effects else math.nan for r in res])
-    p_w = {
-        v: holm([r.effects["amplitude"].p if r.effects else math.nan for r in within[v]])
-        for v in within
-    }
-
-    def cell(r, name):
-        e = r.effects.get(name)
-        if e is None:
-            return "&ndash;"
-        return f"F({e.df_num:g},{e.df_den:g}) = {e.F:.3g}, p = {e.p:.3g}, &eta;&sup2;<sub>p</sub> = {e.partial_eta2:.2f}"
-
     body = []
-    for i, (k, r) in enumerate(zip(free, res, strict=True)):
-        msg = r.message or (f"dropped {', '.join(r.dropped)}" if r.dropped else "")
-        w = [
-            f"p = {within[v][i].effects['amplitude'].p:.3g} (Holm {p_w[v][i]:.3g})"
-            if within[v][i].effects
-            else html.escape(within[v][i].message)
-            for v in ("EC", "EO")
-        ]
+    for k in params:
+        cs = [cell.get((k, v, a), {}) for v, a in CONDITIONS]
+        ident = cs[0].get("identifiable", "yes")
+        name = f"{_e(k)} [{_e(UNITS.get(k, ''))}]"
+        if ident != "yes":
+            name = f"<span class='ni'>{name} &dagger;</span>"
         body.append(
-            [
-                html.escape(k),
-                str(r.n_subjects),
-                cell(r, "vision"),
-                f"{p_vis[i]:.3g}",
-                cell(r, "amplitude"),
-                f"{p_amp[i]:.3g}",
-                cell(r, "vision:amplitude"),
-                *w,
-                html.escape(msg),
-            ]
+            [name]
+            + [_f(c.get("mean")) for c in cs]
+            + [_f(c.get("std")) for c in cs]
+            + [_f(c.get("cv"), 2) for c in cs]
         )
-    head = [
-        "parameter",
-        "subjects",
+    ns = (
+        [str(cell.get((params[0], v, a), {}).get("n", "0")) for v, a in CONDITIONS]
+        if params
+        else []
+    )
+    body.append(["n trials", *ns, *([""] * 8)])
+    out = _table(head, body, "t2")
+    if any(cell[c].get("identifiable", "yes") != "yes" for c in cell):
+        out += (
+            "<p class='note'>&dagger; not identifiable in this variant (no tilt term: the model "
+            "depends on K_P, K_D and K_G only through K_P(1+K_G) and K_D(1+K_G)); their means, "
+            "spreads and CVs are artefacts of the optimiser, not properties of the subjects.</p>"
+        )
+    empty = sorted({(r["vision"], r["amplitude_deg"]) for r in sel if r["n"] == "0"})
+    if empty:
+        out += (
+            "<p class='note'>No fitted trials in "
+            + ", ".join(f"{_e(v)} {_num(a):g}&deg;" for v, a in empty)
+            + " (all excluded or none recorded).</p>"
+        )
+    return out
+
+
+def _anova_html(rows: Sequence[Mapping], variant: str) -> str:
+    sel = [r for r in rows if r["variant"] == variant]
+    params = list(dict.fromkeys(r["parameter"] for r in sel))
+    by = {(r["parameter"], r["test"]): r for r in sel}
+    tests = [
         "vision",
-        "Holm p",
         "amplitude",
-        "Holm p",
-        "vision x amplitude",
+        "vision:amplitude",
         "amplitude within EC",
         "amplitude within EO",
-        "note",
     ]
-    text = "".join(f"<p class='note'>{html.escape(n)}</p>" for n in notes)
-    return text + _table(head, body)
 
-
-def _key(r: Mapping) -> tuple:
-    return (r["subject"], r["vision"], r["amplitude_deg"], r["trial"])
-
-
-def _audit_html(
-    rows_by_v: Mapping[str, Sequence[Mapping]], specs: Mapping, nests: Mapping[str, str | None]
-) -> str:
-    """Errors, AIC (22 real residuals per trial), paired Wilcoxon against variant ii (or
-    the first variant), converged share and the nesting check."""
-    from .statistics import variant_audit
-
-    errors = {v: {_key(r): float(r["error"]) for r in rows} for v, rows in rows_by_v.items()}
-    six = ["K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s"]
-    n_free = {v: len((specs.get(v) or {}).get("free", six)) for v in rows_by_v}
-    ref = "ii" if "ii" in rows_by_v else next(iter(rows_by_v), "")
-    audit = {a.variant: a for a in variant_audit(errors, n_free, ref)} if rows_by_v else {}
-    body = []
-    for v, rows in rows_by_v.items():
-        a = audit[v]
-        conv = sum(r["converged"] == "true" for r in rows)
-        nest = ""
-        if nests.get(v):
-            base = errors.get(nests[v], {})
-            pairs = [(e, base[k]) for k, e in errors[v].items() if k in base]
-            share = sum(x > y for x, y in pairs) / len(pairs) if pairs else math.nan
-            nest = f"{100 * share:.1f}% of {len(pairs)} worse than {html.escape(nests[v])}"
-        wil = (
-            f"median {a.median_difference:+.3g}, p = {a.wilcoxon_p:.3g} (n = {a.wilcoxon_n})"
-            if math.isfinite(a.wilcoxon_p)
-            else html.escape(a.message)
+    def cell(r):
+        if r is None or not math.isfinite(_num(r.get("F"))):
+            return f"<span class='msg'>{_e(r.get('message', '')) if r else ''}</span>" or "&ndash;"
+        sig = " class='sig'" if _num(r["p_holm"]) < 0.05 else ""
+        return (
+            f"<span{sig}>F({_f(r['df_num'], 3)},{_f(r['df_den'], 3)}) = {_f(r['F'], 3)}, "
+            f"p = {_p(r['p'])}, Holm {_p(r['p_holm'])}, &eta;&sup2;<sub>p</sub> = "
+            f"{_f(r['partial_eta2'], 2)}</span>"
         )
+
+    body = []
+    for k in params:
+        first = by.get((k, "vision"), {})
+        note = first.get("message", "")
+        if first.get("dropped"):
+            note = (
+                (note + "; " if note else "") + "dropped (a condition missing): " + first["dropped"]
+            )
+        body.append(
+            [_e(k), _e(first.get("n_subjects", ""))]
+            + [cell(by.get((k, t))) for t in tests]
+            + [_e(note)]
+        )
+    head = ["parameter", "subjects", *tests, "note"]
+    return _table(head, body, "anova")
+
+
+def _audit_html(rows: Sequence[Mapping]) -> str:
+    body = []
+    for r in rows:
+        if r["message"] == "reference":
+            wil = "reference"
+        elif math.isfinite(_num(r["wilcoxon_p"])):
+            wil = f"median {_num(r['median_difference']):+.3g}, p = {_p(r['wilcoxon_p'])} (n = {r['wilcoxon_n']})"
+        else:
+            wil = _e(r["message"])
+        nest = ""
+        if r["nests"]:
+            nest = (
+                f"{100 * _num(r['nesting_worse']):.1f}% of {r['nesting_n']} trials worse than "
+                f"{_e(r['nests'])}"
+            )
         body.append(
             [
-                html.escape(v),
-                str(a.n),
-                _f(a.mean_error),
-                _f(a.median_error),
-                _f(a.mean_aic),
+                _e(r["variant"]),
+                _e(r["n"]),
+                _f(r["mean_error"]),
+                _f(r["median_error"]),
+                _f(r["mean_aic"]),
                 wil,
-                f"{conv}/{len(rows)}",
+                f"{r['n_converged']}/{r['n']}",
                 nest,
             ]
         )
+    ref = rows[0]["reference"] if rows else ""
     head = [
         "variant",
         "trials",
         "mean error",
         "median error",
-        "mean AIC",
-        f"paired difference to {html.escape(ref)} (Wilcoxon)",
+        "mean AIC (22 residuals)",
+        f"paired error difference to {_e(ref)} (Wilcoxon)",
         "converged",
         "nesting check",
     ]
-    return _table(head, body)
+    return _table(head, body, "audit")
 
 
+def _recovery_html(rows: Sequence[Mapping], variant: str) -> str:
+    sel = [r for r in rows if r["variant"] == variant]
+    if not sel:
+        return ""
+    levels = sorted({(_num(r["noise_factor"]), _num(r["marker_noise_mm"])) for r in sel})
+    subsets = list(dict.fromkeys(r["subset"] for r in sel))
+    params = list(dict.fromkeys(r["parameter"] for r in sel))
+    by = {(r["parameter"], r["subset"], _num(r["noise_factor"])): r for r in sel}
+    head = ["parameter", "subset"]
+    for f, mm in levels:
+        lab = "noiseless" if f == 0 else f"x{f:g} ({mm:g} mm)" + (", own" if f == 1 else "")
+        head.append(f"{lab}: bias / RMSE / median rel. error / r")
+    body = []
+    for k in params:
+        for sub in subsets:
+            cells = [_e(k), _e(sub)]
+            for f, _ in levels:
+                r = by.get((k, sub, f))
+                if r is None:
+                    cells.append("&ndash;")
+                    continue
+                ok = _true(r["identifiable"])
+                txt = (
+                    f"{_f(r['bias'], 3)} / {_f(r['rmse'], 3)} / "
+                    f"{100 * _num(r['median_rel_error']):.0f}% / {_f(r['correlation'], 2)}"
+                    if math.isfinite(_num(r["rmse"]))
+                    else _e(r["message"])
+                )
+                mark = "&#10003;" if ok else "&#10007;"
+                cells.append(f"<span class='{'ok' if ok else 'bad'}'>{mark}</span> {txt}")
+            body.append(cells)
+    return _table(head, body, "rec")
+
+
+def _check_html(rows: Sequence[Mapping], n_se: float) -> tuple[str, float]:
+    if not rows:
+        return "", math.nan
+    ident = [r for r in rows if _true(r["identifiable"])]
+    share = sum(_true(r["within"]) for r in ident) / len(ident) if ident else math.nan
+    outside = [r for r in ident if not _true(r["within"])]
+    body = [
+        [
+            f"{_e(r['vision'])} {_num(r['amplitude_deg']):g}&deg;",
+            _e(r["parameter"]),
+            _e(r["n"]),
+            _f(r["mean"]),
+            _f(r["se"], 3),
+            _f(r["paper_mean"]),
+            _f(r["z"], 3),
+            "yes" if _true(r["within"]) else "<b>no</b>",
+            "yes" if _true(r["identifiable"]) else "no",
+        ]
+        for r in rows
+    ]
+    txt = (
+        f"<p>{len(ident)} of {len(rows)} cells are of parameters the recovery audit calls "
+        f"identifiable at that amplitude; of these, <b>{100 * share:.0f}%</b> lie within "
+        f"{n_se:g} standard errors (std / &radic;n) of the paper's mean"
+        if ident
+        else "<p>No cell is of a parameter the recovery audit calls identifiable"
+    )
+    txt += (
+        (
+            ". Outside: "
+            + ", ".join(
+                f"{_e(r['parameter'])} at {_e(r['vision'])} {_num(r['amplitude_deg']):g}&deg; "
+                f"(z = {_f(r['z'], 3)})"
+                for r in outside
+            )
+            + ".</p>"
+        )
+        if outside
+        else ".</p>"
+    )
+    head = [
+        "condition",
+        "parameter",
+        "n",
+        "mean",
+        "SE",
+        "paper",
+        "z",
+        f"within {n_se:g} SE",
+        "identifiable",
+    ]
+    return txt + "<details><summary>every cell</summary>" + _table(head, body) + "</details>", share
+
+
+def _between_html(rows: Sequence[Mapping], comments: Sequence[str]) -> str:
+    if not rows:
+        return "<p>" + _e("; ".join(comments) or "No between-cohort comparison.") + "</p>"
+    body = []
+    for r in rows:
+        ok = math.isfinite(_num(r["estimate"]))
+        body.append(
+            [
+                _e(r["variant"]),
+                _e(r["parameter"]),
+                f"{_e(r['cohort'])} &minus; {_e(r['reference'])}",
+                _f(r["estimate"]) if ok else "&ndash;",
+                _f(r["se"], 3) if ok else "&ndash;",
+                _p(r["p"]),
+                f"<span class='sig'>{_p(r['p_holm'])}</span>"
+                if _num(r["p_holm"]) < 0.05
+                else _p(r["p_holm"]),
+                _e(r["n_subjects"]),
+                _e(r["message"]),
+            ]
+        )
+    head = ["variant", "parameter", "contrast", "estimate", "SE", "p", "Holm p", "subjects", "note"]
+    return (
+        "<p>Per parameter a linear mixed model, cohort &times; vision &times; amplitude with a "
+        "random intercept per subject (statsmodels MixedLM, REML); vision and amplitude are "
+        "sum-coded, so a contrast is the cohort's difference to the reference averaged over the "
+        "four conditions. Holm's correction is across the parameters of a variant.</p>"
+        + _table(head, body, "between")
+    )
+
+
+# ------------------------------------------------------------------ the text
+def what_the_data_say(
+    cohort: str,
+    anova: Sequence[Mapping],
+    audit: Sequence[Mapping],
+    recovery: Sequence[Mapping],
+    check_share: float,
+    alpha: float = 0.05,
+    n_se: float = 3.0,
+    reference_variant: str = "ii",
+) -> list[str]:
+    """Sentences on one cohort generated from its tables: the significant effects after
+    Holm's correction (reference variant), the variant comparison, what the recovery audit
+    says, and the Table 2 check."""
+    out = []
+    ref = reference_variant
+    sel = [r for r in anova if r["variant"] == ref]
+    if not sel and anova:
+        ref = anova[0]["variant"]
+        sel = [r for r in anova if r["variant"] == ref]
+    sig = [r for r in sel if _num(r["p_holm"]) < alpha]
+    tested = [r for r in sel if math.isfinite(_num(r["p"]))]
+    if not tested:
+        msgs = sorted({r["message"] for r in sel if r["message"]})
+        out.append(
+            f"With variant {ref}, no repeated-measures test was possible"
+            + (f" ({'; '.join(msgs)})." if msgs else ".")
+        )
+    elif not sig:
+        out.append(
+            f"With variant {ref}, no effect of vision or amplitude on any parameter survives "
+            f"Holm's correction at &alpha; = {alpha:g} ({len(tested)} tests)."
+        )
+    else:
+        parts = [
+            f"{_e(r['parameter'])}: {_e(r['test'])} (F({_f(r['df_num'], 3)},{_f(r['df_den'], 3)}) = "
+            f"{_f(r['F'], 3)}, Holm p = {_p(r['p_holm'])})"
+            for r in sig
+        ]
+        out.append(
+            f"With variant {ref}, significant after Holm's correction at &alpha; = {alpha:g}: "
+            + "; ".join(parts)
+            + "."
+        )
+    by = {r["variant"]: r for r in audit}
+    for r in audit:
+        if r["variant"] == r["reference"] or not math.isfinite(_num(r["wilcoxon_p"])):
+            continue
+        d = _num(r["median_difference"])
+        word = "worse" if d > 0 else "better"
+        sigw = "" if _num(r["wilcoxon_p"]) < alpha else "not significantly "
+        out.append(
+            f"Variant {_e(r['variant'])} fits {sigw}{word} than {_e(r['reference'])} "
+            f"(mean error {_f(r['mean_error'], 3)} against {_f(by[r['reference']]['mean_error'], 3)}, "
+            f"Wilcoxon p = {_p(r['wilcoxon_p'])})."
+        )
+    for r in audit:
+        if r["nests"] and math.isfinite(_num(r["nesting_worse"])):
+            w = _num(r["nesting_worse"])
+            out.append(
+                f"Nesting check: variant {_e(r['variant'])} fits worse than {_e(r['nests'])} in "
+                f"{100 * w:.1f}% of {r['nesting_n']} trials"
+                + (" (must be 0: investigate)." if w > 0 else ", as it must.")
+            )
+    own = [
+        r
+        for r in recovery
+        if r["variant"] == ref and _num(r["noise_factor"]) == 1.0 and r["subset"] == "all"
+    ]
+    if own:
+        good = [r["parameter"] for r in own if _true(r["identifiable"])]
+        bad = [r["parameter"] for r in own if not _true(r["identifiable"])]
+        out.append(
+            f"Recovery at the cohort's own marker noise (variant {ref}): identifiable "
+            + (", ".join(good) if good else "none")
+            + "; not identifiable "
+            + (", ".join(bad) if bad else "none")
+            + "."
+        )
+        for f in sorted({_num(r["noise_factor"]) for r in recovery if r["variant"] == ref} - {1.0}):
+            lv = [
+                r
+                for r in recovery
+                if r["variant"] == ref and _num(r["noise_factor"]) == f and r["subset"] == "all"
+            ]
+            good = [r["parameter"] for r in lv if _true(r["identifiable"])]
+            lab = "noiseless" if f == 0 else f"at {f:g} x the noise"
+            out.append(
+                f"{lab.capitalize()}: {len(good)} of {len(lv)} parameters identifiable"
+                + (f" ({', '.join(good)})." if good else ".")
+            )
+    if math.isfinite(check_share):
+        out.append(
+            f"Table 2 check: {100 * check_share:.0f}% of the identifiable cell means lie within "
+            f"{n_se:g} standard errors of the paper's (target at least 90%)."
+        )
+    return out
+
+
+# ------------------------------------------------------------------ the report
 def write_report(
     out_html: str,
     *,
@@ -238,8 +444,12 @@ def write_report(
     config_text: str,
     fits: Mapping[str, Mapping[str, str]],
     excluded: str,
-    nests: Mapping[str, str | None],
-    extra_sections: Sequence[tuple[str, str]] = (),
+    statistics: Mapping[str, Mapping[str, str]],
+    between: str,
+    fig5: str,
+    figures: Mapping[str, Mapping[str, str]],
+    trial_figures: Mapping[str, str],
+    reference_variant: str = "ii",
 ) -> None:
     """Write ``results/report.html``.
 
@@ -248,14 +458,18 @@ def write_report(
     config, config_text
         The run's configuration and its YAML text (hashed and shown).
     fits
-        cohort -> variant -> path of ``results/fits/{cohort}/{variant}.tsv``.
+        cohort -> variant -> ``results/fits/{cohort}/{variant}.tsv``.
     excluded
-        Path of ``results/excluded.tsv``.
-    nests
-        variant -> the variant it nests (or None).
-    extra_sections
-        ``(title, html)`` pairs appended (statistics, figures).
+        ``results/excluded.tsv``.
+    statistics
+        cohort -> table name -> ``results/statistics/{cohort}/{table}.tsv``.
+    between
+        ``results/statistics/between_cohorts.tsv``.
+    fig5, figures, trial_figures
+        The Fig. 5 PNG; cohort -> figure name -> PNG; cohort -> per-trial figure directory.
     """
+    import numpy as np
+
     from . import __version__
 
     cfg_hash = hashlib.sha256(config_text.encode()).hexdigest()
@@ -264,70 +478,189 @@ def write_report(
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
+    for mod in ("scipy", "statsmodels", "numba", "pandas", "matplotlib", "seaborn"):
+        try:
+            from importlib.metadata import version
+
+            versions[mod] = version(mod)
+        except Exception:  # a missing distribution is shown as such
+            versions[mod] = "not installed"
+    stats_cfg = dict(config.get("statistics") or {})
+    alpha = float(stats_cfg.get("alpha", 0.05))
+    n_se = float(stats_cfg.get("table2_n_se", 3.0))
     now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = [
-        f"<h1>headsway report</h1><p class='sub'>Head sway during support-surface tilt: "
-        f"FRFs and DEC neck-model fits, {html.escape(now)}</p>"
+        "<h1>headsway report</h1><p class='sub'>Head sway during support-surface tilt: FRFs and "
+        f"DEC neck-model fits, {_e(now)}</p>"
     ]
+    toc = [
+        "<a href='#summary'>Summary</a>",
+        "<a href='#provenance'>Provenance</a>",
+        "<a href='#methods'>Methods</a>",
+    ]
+    toc += [f"<a href='#cohort-{_e(c)}'>Cohort {_e(c)}</a>" for c in fits]
+    toc.append("<a href='#between'>Between cohorts</a>")
+    parts.append("<nav>" + " &middot; ".join(toc) + "</nav>")
     prov = _table(
         ["item", "value"],
         [
-            ["date", html.escape(now)],
-            ["versions", html.escape(", ".join(f"{k} {v}" for k, v in versions.items()))],
+            ["date", _e(now)],
+            ["versions", _e(", ".join(f"{k} {v}" for k, v in versions.items()))],
             ["config sha256", f"<code>{cfg_hash}</code>"],
             ["code sha256", f"<code>{code_hash()}</code>"],
-            ["cohorts", html.escape(", ".join(fits))],
-            ["variants", html.escape(", ".join(next(iter(fits.values()), {})))],
+            ["cohorts", _e(", ".join(fits))],
+            ["variants", _e(", ".join(next(iter(fits.values()), {})))],
         ],
+        "prov",
     )
     parts.append(
         f"<section id='provenance'><h2>Provenance</h2>{prov}"
-        f"<details><summary>configuration</summary><pre>{html.escape(config_text)}</pre>"
+        f"<details><summary>configuration</summary><pre>{_e(config_text)}</pre>"
         "</details></section>"
     )
-    parts.append(_METHODS)
-    excl = read_table(excluded)
+    parts.append(
+        _METHODS.replace(
+            "<!--fig5-->",
+            "<figure>"
+            + _img(fig5, "Fig. 5 analogue: PRTS spectrum and one trial's FRF")
+            + "<figcaption>Fig. 5 analogue. (a) The PRTS has power only at the odd harmonics of "
+            "its 0.05 Hz fundamental. (b, c) One trial's head-in-space FRF at every stimulated "
+            "harmonic (light) and averaged over the 11 bands (dark; bands shaded alternately)."
+            "</figcaption></figure>",
+        )
+    )
+    excl = read_rows(excluded)
+    specs = config.get("variants", {})
+    summary = []
     for cohort, by_variant in fits.items():
-        sec = [f"<section id='cohort-{html.escape(cohort)}'><h2>Cohort {html.escape(cohort)}</h2>"]
-        rows_by_v = {v: read_table(p) for v, p in by_variant.items()}
+        st = {k: read_rows(p) for k, p in statistics[cohort].items()}
+        figs = figures.get(cohort, {})
+        sec = [f"<section id='cohort-{_e(cohort)}'><h2>Cohort {_e(cohort)}</h2>"]
+        rows_by_v = {v: read_rows(p) for v, p in by_variant.items()}
         n_fit = len(next(iter(rows_by_v.values()), []))
-        n_ex = sum(1 for r in excl if r["cohort"] == cohort)
-        sec.append(f"<p>{n_fit} trials fitted, {n_ex} excluded.</p>")
-        variant_specs = config.get("variants", {})
-        for v, rows in rows_by_v.items():
-            sec.append(f"<h3>Table 2, variant {html.escape(v)}</h3>")
-            if _degenerate(variant_specs.get(v)):
-                sec.append(
-                    "<p class='note'>Variant without the tilt term: K_P, K_D and K_G are "
-                    "individually not identifiable (MODEL_NOTES, Identifiability); their "
-                    "means and spreads below are not properties of the subjects.</p>"
-                )
-            sec.append(_table2_html(table2(rows)) if rows else "<p>No fitted trials.</p>")
+        ex_rows = [r for r in excl if r["cohort"] == cohort]
+        subjects = {r["subject"] for rs in rows_by_v.values() for r in rs}
+        sec.append(
+            f"<p>{n_fit} trials of {len(subjects)} subjects fitted, {len(ex_rows)} excluded.</p>"
+        )
+        check_txt, share = _check_html(st.get("table2_check", []), n_se)
+        say = what_the_data_say(
+            cohort,
+            st.get("anova", []),
+            st.get("audit", []),
+            st.get("recovery", []),
+            share,
+            alpha,
+            n_se,
+            reference_variant,
+        )
+        say_html = "<ul class='say'>" + "".join(f"<li>{s}</li>" for s in say) + "</ul>"
+        sec.append("<h3>What the data say</h3>" + say_html)
+        summary.append(
+            f"<h3>Cohort {_e(cohort)}</h3><p>{n_fit} trials of {len(subjects)} subjects "
+            f"fitted, {len(ex_rows)} excluded.</p>" + say_html
+        )
+        if "fig6_head_frf" in figs:
             sec.append(
-                f"<h4>ANOVA, variant {html.escape(v)} (vision x amplitude within subjects)</h4>"
+                "<h3>Head-in-space FRF (Fig. 6 analogue)</h3><figure>"
+                + _img(figs["fig6_head_frf"], f"Fig. 6 analogue, cohort {cohort}")
+                + "<figcaption>Mean head-in-space FRF per vision condition, averaged in the "
+                "complex domain; 0.5 deg blue, 1 deg vermillion; every trial as a faint line."
+                "</figcaption></figure>"
             )
-            sec.append(_anova_html(rows, variant_specs.get(v)) if rows else "")
-        sec.append("<h3>Variant audit: fit errors</h3>")
-        sec.append(_audit_html(rows_by_v, config.get("variants", {}), nests))
-        ex_rows = [
-            [
-                html.escape(r[k])
-                for k in ("subject", "vision", "amplitude_deg", "trial", "stage", "reason")
-            ]
-            for r in excl
-            if r["cohort"] == cohort
-        ]
+        for v in rows_by_v:
+            sec.append(f"<h3>Variant {_e(v)}: {_e(specs.get(v, {}).get('description', ''))}</h3>")
+            sec.append(f"<h4>Table 2, variant {_e(v)}</h4>")
+            sec.append(
+                _table2_html(st.get("table2", []), v)
+                if rows_by_v[v]
+                else "<p>No fitted trials.</p>"
+            )
+            sec.append(
+                f"<h4>ANOVA, variant {_e(v)} (vision &times; amplitude within subjects)</h4>"
+            )
+            sec.append(_anova_html(st.get("anova", []), v))
+            if f"parameters_{v}" in figs:
+                sec.append(
+                    "<figure>"
+                    + _img(figs[f"parameters_{v}"], f"parameters of variant {v}")
+                    + f"<figcaption>Variant {_e(v)}: every trial's parameters per condition "
+                    "(box: quartiles; points: trials).</figcaption></figure>"
+                )
+        sec.append("<h3>Variant audit</h3>")
+        sec.append(_audit_html(st.get("audit", [])))
+        sec.append(
+            "<p>The dispersion of each parameter is its coefficient of variation per condition "
+            "in the Table 2 of each variant above.</p>"
+        )
+        if "paired_errors" in figs:
+            sec.append(
+                "<figure>"
+                + _img(figs["paired_errors"], "paired errors")
+                + "<figcaption>Each trial's fit error under every variant (lines join a trial)."
+                "</figcaption></figure>"
+            )
+        if st.get("recovery"):
+            sec.append("<h3>Recovery audit (fitted against true parameters)</h3>")
+            rs = config.get("recovery", {})
+            sec.append(
+                "<p>A parameter is called identifiable (&#10003;) when its median relative "
+                f"error is at most {100 * float(rs.get('max_median_rel_error', 0.25)):.0f}% and "
+                f"the fits correlate with the truth at r &ge; {float(rs.get('min_correlation', 0.7)):g}. "
+                "The noiseless and larger-noise levels refit the same trials (same truth, same "
+                "body sway) made with the marker noise scaled.</p>"
+            )
+            for v in dict.fromkeys(r["variant"] for r in st["recovery"]):
+                sec.append(f"<h4>Variant {_e(v)}</h4>")
+                sec.append(_recovery_html(st["recovery"], v))
+                if f"recovery_{v}" in figs:
+                    sec.append(
+                        "<figure>"
+                        + _img(figs[f"recovery_{v}"], f"recovery of variant {v}")
+                        + "<figcaption>True against fitted parameters; the line is identity."
+                        "</figcaption></figure>"
+                    )
+        if check_txt:
+            sec.append(f"<h3>Table 2 against the paper (variant {_e(reference_variant)})</h3>")
+            sec.append(check_txt)
         sec.append("<h3>Excluded trials</h3>")
         sec.append(
-            _table(["subject", "vision", "amplitude", "trial", "stage", "reason"], ex_rows)
+            _table(
+                ["subject", "vision", "amplitude", "trial", "stage", "reason"],
+                [
+                    [
+                        _e(r[k])
+                        for k in ("subject", "vision", "amplitude_deg", "trial", "stage", "reason")
+                    ]
+                    for r in ex_rows
+                ],
+            )
             if ex_rows
             else "<p>None.</p>"
         )
+        tdir = trial_figures.get(cohort)
+        if tdir and Path(tdir).is_dir():
+            pngs = sorted(Path(tdir).glob("*.png"))
+            sec.append(
+                f"<h3>Every trial's fit</h3><details><summary>{len(pngs)} trials: data FRF "
+                "against each variant's fitted FRF</summary><div class='trials'>"
+                + "".join(_img(p, f"trial {p.stem}", "trial") for p in pngs)
+                + "</div></details>"
+            )
         sec.append("</section>")
         parts.append("".join(sec))
-    for title, body in extra_sections:
-        parts.append(f"<section><h2>{html.escape(title)}</h2>{body}</section>")
-    doc = f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>headsway report</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>\n"
+    parts.insert(2, "<section id='summary'><h2>Summary</h2>" + "".join(summary) + "</section>")
+    parts.append(
+        "<section id='between'><h2>Between cohorts</h2>"
+        + _between_html(read_rows(between), read_comments(between))
+        + "</section>"
+    )
+    doc = (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>headsway report</title><style>{_CSS}</style></head><body>{''.join(parts)}"
+        "</body></html>\n"
+    )
     with atomic_write(out_html) as f:
         f.write(doc)
 
@@ -338,8 +671,13 @@ h1{margin-bottom:0}.sub{color:#555;margin-top:.2em}
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.92em}
 th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right}th{background:#f2f2f2}
 td:first-child,th:first-child{text-align:left}
+table.prov td{text-align:left}
 pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.85em}
 code{font-size:.85em}section{margin-bottom:2.2em}.note{color:#7a4a00}
+nav{margin:1em 0;font-size:.95em}figure{margin:1em 0}img.fig{max-width:100%;height:auto}
+img.trial{width:49%;height:auto}figcaption{font-size:.88em;color:#444}
+.sig{font-weight:600}.msg{color:#7a4a00}.ni{color:#a33}.ok{color:#007a4d}.bad{color:#b3261e}
+table.anova td,table.rec td{text-align:left;font-size:.9em}ul.say li{margin:.3em 0}
 """
 
 _METHODS = """
@@ -360,5 +698,6 @@ driven by the trial's own leg and trunk sway and the tilt-estimate error <i>e<su
 (velocity dead zone <i>&theta;<sub>FS</sub></i>).  Each trial and variant is fitted by minimising
 ||<i>H</i><sub>data</sub> &minus; <i>H</i><sub>model</sub>||<sub>2</sub> over the 11 complex head-in-space FRF values
 (Nelder-Mead from several seeded starts, then Levenberg-Marquardt); a nesting variant starts from the
-optimum of the variant it nests and never ends with a larger error.</p></section>
+optimum of the variant it nests and never ends with a larger error.</p>
+<!--fig5--></section>
 """

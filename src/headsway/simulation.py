@@ -456,10 +456,49 @@ def prepare_td(
     )
 
 
+_KERNEL = None
+
+
+class _NoSciPy:
+    """Import hook refusing SciPy while numba loads its typing registries.
+
+    On its first dispatch numba imports ``numba.np.arraymath``, which imports
+    ``scipy.linalg`` only to learn whether ``np.dot`` can be supported (0.3 s, a third of
+    a fit job's start-up); the kernel uses no linear algebra.  Installed only for that
+    first call and only if SciPy is not yet imported.
+    """
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "scipy" or name.startswith("scipy."):
+            raise ImportError("scipy is not needed by the headsway kernel")
+        return None
+
+
+def _kernel():
+    """The compiled RK4 kernel, loaded (from numba's on-disk cache) on first use."""
+    global _KERNEL
+    if _KERNEL is None:
+        import sys
+
+        hook = _NoSciPy() if "scipy" not in sys.modules else None
+        if hook is not None:
+            sys.meta_path.insert(0, hook)
+        try:
+            from ._kernels import rk4_neck
+
+            z = np.zeros(4)
+            rk4_neck(z, z, z, True, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 1, 1.0,
+                     np.zeros(2))  # fmt: skip
+        finally:
+            if hook is not None:
+                sys.meta_path.remove(hook)
+        _KERNEL = rk4_neck
+    return _KERNEL
+
+
 def run_td(td: TDInputs, p: NeckParams) -> tuple[np.ndarray, int]:
     """Integrate prepared inputs: the head angle (rad) and the step of divergence (0: none)."""
-    from ._kernels import rk4_neck
-
+    rk4_neck = _kernel()
     out = np.zeros(td.n)
     a = td.anthro
     status = rk4_neck(

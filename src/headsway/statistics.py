@@ -16,19 +16,31 @@ can say why a test is missing.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 __all__ = [
+    "COMBINATIONS",
     "AnovaResult",
     "AuditRow",
+    "Dispersion",
+    "MixedResult",
+    "Recovery",
+    "Table2Cell",
     "aic",
     "amplitude_effect",
+    "dispersion",
     "holm",
+    "mixed_model",
+    "recovery",
+    "reported_parameters",
     "rm_anova",
+    "structurally_degenerate",
+    "table2_check",
     "variant_audit",
+    "with_combinations",
 ]
 
 
@@ -268,3 +280,366 @@ def variant_audit(
             )
         )
     return out
+
+
+# ------------------------------------------------------------ reported parameters
+#: Identifiable combinations that replace K_P, K_D and K_G in a variant without the tilt
+#: term (theta_FS = 0, head in space): there the gravity term only scales the PD gains.
+COMBINATIONS: dict[str, tuple[str, str]] = {
+    "K_P(1+K_G)": ("K_P", "K_G"),
+    "K_D(1+K_G)": ("K_D", "K_G"),
+}
+SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+
+
+def structurally_degenerate(spec: Mapping | None) -> bool:
+    """Whether a variant's K_P, K_D and K_G are individually not identifiable.
+
+    Without the tilt term (``theta_fs_deg_s = 0``, head in space) the model depends on
+    them only through ``K_P (1 + K_G)`` and ``K_D (1 + K_G)`` (MODEL_NOTES,
+    Identifiability).
+    """
+    spec = spec or {}
+    return (
+        float(spec.get("theta_fs_deg_s", 1.0)) == 0.0
+        and spec.get("controlled", "head_space") == "head_space"
+    )
+
+
+def reported_parameters(spec: Mapping | None) -> tuple[list[str], list[str]]:
+    """The parameters a summary of a variant reports, and those it must not.
+
+    Returns ``(reported, not_identifiable)``: the variant's free parameters with the
+    structurally non-identifiable ones replaced by :data:`COMBINATIONS`.
+    """
+    spec = spec or {}
+    free = list(spec.get("free", SIX))
+    if not structurally_degenerate(spec):
+        return free, []
+    bad = [k for k in free if k in ("K_P", "K_D", "K_G")]
+    return [k for k in free if k not in bad] + list(COMBINATIONS), bad
+
+
+def with_combinations(rows: Sequence[Mapping]) -> list[dict]:
+    """Rows with the :data:`COMBINATIONS` columns added (floats)."""
+    out = []
+    for r in rows:
+        d = dict(r)
+        for name, (a, g) in COMBINATIONS.items():
+            d[name] = float(r[a]) * (1.0 + float(r[g]))
+        out.append(d)
+    return out
+
+
+# ------------------------------------------------------------------ dispersion
+@dataclass(frozen=True)
+class Dispersion:
+    """Spread of one parameter in one condition: mean, std (n - 1), CV = std / |mean|."""
+
+    vision: str
+    amplitude_deg: float
+    parameter: str
+    n: int
+    mean: float
+    std: float
+    cv: float
+
+
+def dispersion(
+    rows: Sequence[Mapping],
+    parameters: Sequence[str],
+    conditions: Sequence[tuple[str, float]] = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0)),
+) -> list[Dispersion]:
+    """Coefficient of variation of each parameter per condition (NaN below two trials or
+    at a zero mean: nothing to divide by)."""
+    out = []
+    for vis, amp in conditions:
+        sel = [r for r in rows if r["vision"] == vis and float(r["amplitude_deg"]) == amp]
+        for k in parameters:
+            x = np.array([float(r[k]) for r in sel])
+            m = float(np.mean(x)) if x.size else math.nan
+            sd = float(np.std(x, ddof=1)) if x.size > 1 else math.nan
+            cv = sd / abs(m) if x.size > 1 and m != 0 else math.nan
+            out.append(Dispersion(vis, float(amp), k, int(x.size), m, sd, cv))
+    return out
+
+
+# ------------------------------------------------------------------ recovery
+@dataclass(frozen=True)
+class Recovery:
+    """Fitted against true values of one parameter over a set of trials.
+
+    ``bias`` and ``rmse`` are in the parameter's unit; ``median_rel_error`` is the median
+    of ``|fit - true| / |true|``; ``correlation`` is Pearson's r between fitted and true.
+    """
+
+    parameter: str
+    subset: str
+    n: int
+    bias: float
+    rmse: float
+    median_rel_error: float
+    correlation: float
+    identifiable: bool
+    message: str = ""
+
+
+def trial_key(r: Mapping) -> tuple[str, str, float, int]:
+    """(subject, vision, amplitude_deg, trial) of a table row, normalised."""
+    return (str(r["subject"]), str(r["vision"]), float(r["amplitude_deg"]), int(r["trial"]))
+
+
+def recovery(
+    fitted: Sequence[Mapping],
+    truth: Sequence[Mapping],
+    parameters: Sequence[str],
+    *,
+    max_median_rel_error: float = 0.25,
+    min_correlation: float = 0.7,
+) -> list[Recovery]:
+    """Bias, RMSE, median relative error and correlation of fitted against true values,
+    over all trials and per amplitude.
+
+    A parameter counts as *identifiable* by the design (in that subset) when its median
+    relative error is at most ``max_median_rel_error`` and the fits follow the true
+    between-trial variation (``correlation >= min_correlation``, i.e. the truth explains
+    about half the variance of the fits or more).  Combination columns
+    (:data:`COMBINATIONS`) are computed on both sides when asked for.
+
+    Raises
+    ------
+    ValueError
+        If a fitted trial has no true values (names the trial).
+    """
+    need_comb = any(k in COMBINATIONS for k in parameters)
+    if need_comb:
+        fitted, truth = with_combinations(fitted), with_combinations(truth)
+    true_by = {trial_key(r): r for r in truth}
+    pairs = []
+    for r in fitted:
+        k = trial_key(r)
+        if k not in true_by:
+            raise ValueError(f"recovery: fitted trial {k} is not in the truth table")
+        pairs.append((k, r, true_by[k]))
+    subsets = [("all", lambda k: True)]
+    for a in sorted({k[2] for k, _, _ in pairs}):
+        subsets.append((f"{a:g} deg", lambda k, a=a: k[2] == a))
+    out = []
+    for name, sel in subsets:
+        chosen = [(r, t) for k, r, t in pairs if sel(k)]
+        for p in parameters:
+            f = np.array([float(r[p]) for r, _ in chosen])
+            t = np.array([float(tt[p]) for _, tt in chosen])
+            n = int(f.size)
+            if n < 3:
+                out.append(
+                    Recovery(
+                        p,
+                        name,
+                        n,
+                        math.nan,
+                        math.nan,
+                        math.nan,
+                        math.nan,
+                        False,
+                        f"{n} trial(s): too few to judge",
+                    )
+                )
+                continue
+            err = f - t
+            nz = t != 0
+            rel = float(np.median(np.abs(err[nz]) / np.abs(t[nz]))) if nz.any() else math.nan
+            msg = ""
+            if np.ptp(t) == 0 or np.ptp(f) == 0:
+                r_ = math.nan
+                msg = "the same true or fitted value in every trial: no correlation"
+            else:
+                r_ = float(np.corrcoef(f, t)[0, 1])
+            ident = bool(
+                math.isfinite(rel)
+                and rel <= max_median_rel_error
+                and math.isfinite(r_)
+                and r_ >= min_correlation
+            )
+            out.append(
+                Recovery(
+                    p,
+                    name,
+                    n,
+                    float(np.mean(err)),
+                    float(np.sqrt(np.mean(err**2))),
+                    rel,
+                    r_,
+                    ident,
+                    msg,
+                )
+            )
+    return out
+
+
+# ------------------------------------------------------------------ Table 2 check
+@dataclass(frozen=True)
+class Table2Cell:
+    """One cell mean of a fitted Table 2 against the paper's."""
+
+    vision: str
+    amplitude_deg: float
+    parameter: str
+    n: int
+    mean: float
+    se: float
+    paper_mean: float
+    z: float
+    within: bool
+    identifiable: bool
+
+
+def table2_check(
+    rows: Sequence[Mapping],
+    paper: Mapping[tuple[str, float], Mapping[str, tuple[float, float]]],
+    identifiable: Callable[[str, float], bool],
+    n_se: float = 3.0,
+) -> tuple[list[Table2Cell], float]:
+    """Cell means against the paper's: ``|mean - paper| <= n_se * std / sqrt(n)``.
+
+    Parameters
+    ----------
+    rows
+        Fit-table rows.
+    paper
+        condition -> parameter -> (mean, std), e.g. :data:`headsway.model.PAPER_TABLE2`.
+    identifiable
+        ``(parameter, amplitude_deg) -> bool`` from the recovery audit.
+
+    Returns
+    -------
+    cells, share
+        Every cell, and the share within ``n_se`` standard errors among the identifiable
+        cells (NaN if none is identifiable).
+    """
+    cells = []
+    for (vis, amp), params in paper.items():
+        sel = [r for r in rows if r["vision"] == vis and float(r["amplitude_deg"]) == amp]
+        for k, (pm, _) in params.items():
+            x = np.array([float(r[k]) for r in sel])
+            n = int(x.size)
+            m = float(np.mean(x)) if n else math.nan
+            se = float(np.std(x, ddof=1)) / math.sqrt(n) if n > 1 else math.nan
+            z = (m - pm) / se if n > 1 and se > 0 else math.nan
+            cells.append(
+                Table2Cell(
+                    vis,
+                    amp,
+                    k,
+                    n,
+                    m,
+                    se,
+                    pm,
+                    z,
+                    bool(math.isfinite(z) and abs(z) <= n_se),
+                    bool(identifiable(k, amp)),
+                )
+            )
+    chosen = [c for c in cells if c.identifiable]
+    share = sum(c.within for c in chosen) / len(chosen) if chosen else math.nan
+    return cells, share
+
+
+# ------------------------------------------------------------------ between cohorts
+@dataclass(frozen=True)
+class Contrast:
+    """A cohort's difference to the reference cohort, averaged over the conditions."""
+
+    cohort: str
+    estimate: float
+    se: float
+    z: float
+    p: float
+
+
+@dataclass(frozen=True)
+class MixedResult:
+    """Linear mixed model of one parameter across cohorts."""
+
+    parameter: str
+    reference: str
+    n_subjects: int
+    n_trials: int
+    contrasts: tuple[Contrast, ...] = ()
+    converged: bool = True
+    message: str = ""
+
+
+def mixed_model(rows: Sequence[Mapping], parameter: str, reference: str) -> MixedResult:
+    """Cohort x vision x amplitude linear mixed model with a random intercept per subject.
+
+    ``y ~ C(cohort, Treatment(reference)) * C(vision, Sum) * C(amplitude, Sum)``, fitted
+    by REML (statsmodels ``MixedLM``).  Vision and amplitude are sum-coded, so a cohort
+    coefficient is that cohort's difference to ``reference`` averaged over the four
+    conditions.
+
+    Parameters
+    ----------
+    rows
+        Fit-table rows with ``cohort, subject, vision, amplitude_deg`` and the parameter.
+        Subjects are identified within their cohort.
+    """
+    import warnings
+
+    cohorts = list(dict.fromkeys(str(r["cohort"]) for r in rows))
+    n_trials = len(rows)
+    subjects = {(str(r["cohort"]), str(r["subject"])) for r in rows}
+    base = MixedResult(parameter, reference, len(subjects), n_trials)
+    if reference not in cohorts:
+        return replace(base, message=f"reference cohort {reference!r} has no fitted trials")
+    if len(cohorts) < 2:
+        return replace(base, message="one cohort only: no between-cohort comparison")
+    per = {c: sum(1 for s in subjects if s[0] == c) for c in cohorts}
+    small = [c for c, n in per.items() if n < 2]
+    if small:
+        return replace(base, message=f"cohort(s) {small} have fewer than 2 subjects: no model")
+    y = np.array([float(r[parameter]) for r in rows])
+    if np.ptp(y) == 0:
+        return replace(base, message=f"{parameter} is constant across trials: no model")
+    import pandas as pd
+    import statsmodels.formula.api as smf
+
+    df = pd.DataFrame(
+        {
+            "y": y,
+            "cohort": [str(r["cohort"]) for r in rows],
+            "vision": [str(r["vision"]) for r in rows],
+            "amplitude": [f"{float(r['amplitude_deg']):g}" for r in rows],
+            "subject": [f"{r['cohort']}/{r['subject']}" for r in rows],
+        }
+    )
+    levels = [reference] + [c for c in cohorts if c != reference]
+    df["cohort"] = pd.Categorical(df["cohort"], categories=levels)
+    one_level = [k for k in ("vision", "amplitude") if df[k].nunique() < 2]
+    terms = [f"C(cohort, Treatment({reference!r}))"] + [
+        f"C({k}, Sum)" for k in ("vision", "amplitude") if k not in one_level
+    ]
+    formula = "y ~ " + " * ".join(terms)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            fit = smf.mixedlm(formula, df, groups=df["subject"]).fit(reml=True)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            return replace(base, message=f"MixedLM failed: {exc}")
+    notes = sorted({str(w.message).splitlines()[0] for w in caught})
+    contrasts = []
+    for c in levels[1:]:
+        name = f"C(cohort, Treatment({reference!r}))[T.{c}]"
+        contrasts.append(
+            Contrast(
+                c,
+                float(fit.params[name]),
+                float(fit.bse[name]),
+                float(fit.tvalues[name]),
+                float(fit.pvalues[name]),
+            )
+        )
+    msg = "; ".join(notes)
+    if one_level:
+        msg = (f"only one level of {', '.join(one_level)}; " + msg).rstrip("; ")
+    return replace(base, contrasts=tuple(contrasts), converged=bool(fit.converged), message=msg)

@@ -161,3 +161,98 @@ def all_frfs(wildcards):
 
 def all_fit_tables(wildcards):
     return [f"results/fits/{c}/{v}.tsv" for c in COHORTS for v in VARIANTS]
+
+
+# ---------------------------------------------------------------- recovery audit
+RECOVERY = config.setdefault("recovery", {})
+RECOVERY.setdefault("noise_factors", [0, 3])
+RECOVERY.setdefault("variants", ["ii"])
+_unknown = [v for v in RECOVERY["variants"] if v not in VARIANTS]
+if _unknown:
+    raise WorkflowError(
+        f"config key recovery.variants: {_unknown} are not among the variants "
+        f"{sorted(VARIANTS)}"
+    )
+# the cohort's own level (factor 1) is its main fits
+NOISE = [f"{float(f):g}" for f in RECOVERY["noise_factors"] if float(f) != 1.0]
+config.setdefault("statistics", {})
+
+
+def subjects_of(cohort):
+    return list(
+        dict.fromkeys(TRIALS[(c, t)]["subject"] for (c, t) in TRIALS if c == cohort)
+    )
+
+
+def recovery_parts(wildcards):
+    return [
+        f"results/recovery/{wildcards.cohort}/x{n}/{s}.tsv"
+        for n in NOISE
+        for s in subjects_of(wildcards.cohort)
+    ]
+
+
+def recovery_variant_chain():
+    """Settings of the refitted variants and of the variants they nest."""
+    out = {}
+    for v in RECOVERY["variants"]:
+        out.update(variant_chain(v))
+    return out
+
+
+def statistics_inputs(wildcards):
+    c = wildcards.cohort
+    d = {"fits": [f"results/fits/{c}/{v}.tsv" for v in VARIANTS]}
+    if c in SYNTHETIC:
+        d["truth"] = f"results/cohorts/{c}/truth.tsv"
+        d["refits"] = f"results/recovery/{c}/refits.tsv"
+    return d
+
+
+def cohort_fit_tables(wildcards):
+    return {v: f"results/fits/{wildcards.cohort}/{v}.tsv" for v in VARIANTS}
+
+
+def frfs_of(wildcards):
+    return [
+        f"results/trials/{wildcards.cohort}/frf/{t}.tsv"
+        for t in trials_of(wildcards.cohort)
+    ]
+
+
+def trial_fit_jsons(wildcards):
+    return [
+        f"results/trials/{wildcards.cohort}/fits/{v}/{t}.json"
+        for t in trials_of(wildcards.cohort)
+        for v in VARIANTS
+    ]
+
+
+STAT_TABLES = ("table2", "anova", "audit", "recovery", "table2_check")
+
+
+def figure_files(cohort):
+    """The summary figures of a cohort (PNG), as the report embeds them."""
+    out = [
+        f"results/figures/{cohort}/fig6_head_frf.png",
+        f"results/figures/{cohort}/paired_errors.png",
+    ]
+    out += [f"results/figures/{cohort}/parameters_{v}.png" for v in VARIANTS]
+    if cohort in SYNTHETIC:
+        out += [f"results/figures/{cohort}/recovery_{v}.png" for v in VARIANTS]
+    return out
+
+
+def report_inputs(wildcards):
+    d = {
+        "fits": all_fit_tables(wildcards),
+        "excluded": "results/excluded.tsv",
+        "between": "results/statistics/between_cohorts.tsv",
+        "fig5": "results/figures/fig5_prts.png",
+        "stats": [
+            f"results/statistics/{c}/{t}.tsv" for c in COHORTS for t in STAT_TABLES
+        ],
+        "figures": [f for c in COHORTS for f in figure_files(c)],
+        "trial_figures": [f"results/figures/{c}/trials" for c in COHORTS],
+    }
+    return d

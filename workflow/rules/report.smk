@@ -22,8 +22,7 @@ rule excluded:
 
 rule report:
     input:
-        fits=all_fit_tables,
-        excluded="results/excluded.tsv",
+        unpack(report_inputs),
     output:
         report(
             "results/report.html",
@@ -32,12 +31,17 @@ rule report:
         ),
     log:
         "logs/report.log",
+    benchmark:
+        "results/benchmarks/report/report.tsv"
     conda:
         "../../envs/headsway.yaml"
     params:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
-        nests={v: VARIANTS[v].nests for v in VARIANTS},
+        statistics={
+            c: {t: f"results/statistics/{c}/{t}.tsv" for t in STAT_TABLES}
+            for c in COHORTS
+        },
         config=config,
-        code=code_hash("report", "statistics", "io", "model"),
+        code=code_hash("report", "io"),
     script:
         "../scripts/report.py"

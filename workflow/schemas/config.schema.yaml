@@ -149,4 +149,31 @@ properties:
         start: {type: object, additionalProperties: {type: number}}
         nests: {type: string}
         description: {type: string}
+  recovery:
+    type: object
+    default: {}
+    description: recovery audit of synthetic cohorts (refits at other marker-noise levels)
+    additionalProperties: false
+    properties:
+      noise_factors:
+        type: array
+        description: marker noise as multiples of the cohort's own (0 = noiseless); the own level (1) comes from the cohort's fits
+        items: {type: number, minimum: 0}
+        uniqueItems: true
+        default: [0, 3]
+      variants:
+        type: array
+        description: variants refitted at those levels (all variants are audited at the own level)
+        items: {type: string}
+        uniqueItems: true
+        default: [ii]
+      max_median_rel_error: {type: number, exclusiveMinimum: 0, default: 0.25}
+      min_correlation: {type: number, minimum: -1, maximum: 1, default: 0.7}
+  statistics:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
+      table2_n_se: {type: number, exclusiveMinimum: 0, default: 3.0}
 required: [cohorts, variants]

@@ -1,0 +1,399 @@
+"""Figures of the report (matplotlib, object API, no pyplot state; seaborn for the
+distributions).
+
+Every function takes plain arrays or table rows and returns a
+:class:`matplotlib.figure.Figure`; :func:`save` writes it as PNG (for the report) and SVG
+(vector), deterministically (no dates, a fixed SVG hash salt) and atomically.  Colours
+are the Okabe-Ito palette, safe for colour-blind readers; FRF axes are log-frequency.
+
+* :func:`prts_figure` -- the paper's Fig. 5: PRTS spectrum (power only at odd harmonics),
+  one trial's raw FRF at every stimulated harmonic and its band averages (bands shaded).
+* :func:`cohort_frf_figure` -- the paper's Fig. 6: mean head FRF per vision condition,
+  averaged in the complex domain, 0.5 and 1 deg in two colours, every trial behind.
+* :func:`trial_fit_figure` -- one trial's data FRF against each variant's fitted FRF.
+* :func:`parameter_figure`, :func:`paired_error_figure`, :func:`recovery_figure` --
+  parameter distributions per condition, per-trial errors per variant, true against
+  fitted parameters.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "OKABE_ITO",
+    "cohort_frf_figure",
+    "paired_error_figure",
+    "parameter_figure",
+    "prts_figure",
+    "recovery_figure",
+    "save",
+    "trial_fit_figure",
+]
+
+#: Okabe & Ito (2008) colour-blind-safe palette.
+OKABE_ITO = (
+    "#0072B2",  # blue
+    "#D55E00",  # vermillion
+    "#009E73",  # bluish green
+    "#CC79A7",  # reddish purple
+    "#E69F00",  # orange
+    "#56B4E9",  # sky blue
+    "#F0E442",  # yellow
+    "#000000",
+)
+AMP_COLOURS = {0.5: OKABE_ITO[0], 1.0: OKABE_ITO[1]}
+CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
+UNITS = {
+    "K_P": "N m/rad",
+    "K_D": "N m s/rad",
+    "K_PP": "N m/rad",
+    "K_PD": "N m s/rad",
+    "K_G": "-",
+    "delay_s": "s",
+    "theta_G_deg": "deg",
+    "K_P(1+K_G)": "N m/rad",
+    "K_D(1+K_G)": "N m s/rad",
+}
+
+
+def _figure(w_in: float, h_in: float):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    matplotlib.rcParams.update(
+        {
+            "svg.hashsalt": "headsway",
+            "svg.fonttype": "none",
+            "font.size": 9,
+            "axes.titlesize": 9,
+            "axes.labelsize": 9,
+            "legend.fontsize": 8,
+            "axes.spines.top": False,
+            "axes.spines.right": False,
+        }
+    )
+    return Figure(figsize=(w_in, h_in), layout="constrained")
+
+
+def save(fig, stem: str | os.PathLike, dpi: int = 110) -> list[Path]:
+    """Write ``stem.png`` and ``stem.svg`` (atomically; no time stamps)."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+        if out:  # the layout of the first format holds for the second: do not redo it
+            fig.set_layout_engine("none")
+        path = stem.with_name(stem.name + "." + ext)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            fig.savefig(tmp, format=ext, dpi=dpi, metadata=meta)
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        out.append(path)
+    return out
+
+
+def _unwrap_deg(H: np.ndarray) -> np.ndarray:
+    """Phase in degrees, unwrapped along frequency, starting within (-180, 180]."""
+    return np.degrees(np.unwrap(np.angle(H)))
+
+
+def _log(ax, which: str = "x") -> None:
+    """A log axis with plain ``%g`` labels (the default scientific labels go through
+    mathtext, which costs most of a figure's drawing time)."""
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
+
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FormatStrFormatter("%g"))
+    axis.set_minor_locator(NullLocator())
+
+
+def _log_freq(ax, f: np.ndarray) -> None:
+    _log(ax, "x")
+    ax.set_xlim(f.min() / 1.25, f.max() * 1.25)
+    ax.grid(True, which="major", alpha=0.25, lw=0.5)
+
+
+# ------------------------------------------------------------------ Fig. 5
+def prts_figure(stimulus, amplitude_deg: float, frf_result, title: str = ""):
+    """Fig. 5 analogue.
+
+    Parameters
+    ----------
+    stimulus
+        The configured :class:`~headsway.stimulus.PRTSStimulus`.
+    amplitude_deg
+        The trial's peak-to-peak amplitude.
+    frf_result
+        The trial's head-in-space :class:`~headsway.frf.FRFResult` (its per-harmonic
+        ``harmonic_H`` and band values).
+    """
+    st = stimulus.with_amplitude(amplitude_deg)
+    cyc = st.cycle()
+    n = cyc.size
+    spec = np.abs(np.fft.rfft(cyc - cyc.mean())) * 2.0 / n
+    f = np.arange(spec.size) * st.f0_hz
+    top = int(np.searchsorted(f, 3.0))
+    k = np.arange(top)
+    fig = _figure(7.2, 6.2)
+    axs = fig.subplots(3, 1)
+    ax = axs[0]
+    odd = (k % 2 == 1) & (k > 0)
+    ax.vlines(f[k[odd]], 0, spec[k[odd]], color=OKABE_ITO[0], lw=1.2, label="odd harmonics")
+    ax.plot(
+        f[k[~odd & (k > 0)]],
+        spec[k[~odd & (k > 0)]],
+        "x",
+        color=OKABE_ITO[1],
+        ms=3,
+        label="even harmonics (zero)",
+    )
+    ax.set_xlim(0, f[top - 1])
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("amplitude [deg]")
+    ax.set_title(
+        f"(a) PRTS tilt, {st.n_states} states x {st.state_duration_s:g} s "
+        f"({st.period_s:g} s cycle), {amplitude_deg:g} deg peak-to-peak"
+    )
+    ax.legend(loc="upper right", frameon=False)
+    fh = frf_result.harmonic_freq_hz
+    fb = frf_result.freq_hz
+    groups = st.band_groups
+    for a, label in ((axs[1], "gain [deg/deg]"), (axs[2], "phase [deg]")):
+        for b, (lo, hi) in enumerate(groups):
+            if b % 2 == 0:
+                a.axvspan(fh[lo - 1] / 1.04, fh[hi - 1] * 1.04, color="#000000", alpha=0.07, lw=0)
+        a.set_ylabel(label)
+        _log_freq(a, fh)
+    hh = frf_result.harmonic_H
+    axs[1].plot(fh, np.abs(hh), "o", ms=3, color=OKABE_ITO[5], label="each stimulated harmonic")
+    axs[1].plot(fb, np.abs(frf_result.H), "-o", ms=4, color=OKABE_ITO[0], label="band average")
+    _log(axs[1], "y")
+    axs[1].set_title("(b) head-in-space FRF of one trial: gain (bands shaded alternately)")
+    axs[1].legend(loc="lower left", frameon=False)
+    axs[2].plot(fh, _unwrap_deg(hh), "o", ms=3, color=OKABE_ITO[5])
+    axs[2].plot(fb, _unwrap_deg(frf_result.H), "-o", ms=4, color=OKABE_ITO[0])
+    axs[2].set_title("(c) phase")
+    axs[2].set_xlabel("frequency [Hz]")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+# ------------------------------------------------------------------ Fig. 6
+def cohort_frf_figure(trials: Sequence[Mapping], title: str = ""):
+    """Fig. 6 analogue: head-in-space gain, phase and coherence per vision condition.
+
+    Parameters
+    ----------
+    trials
+        One mapping per trial: ``vision``, ``amplitude_deg``, ``freq_hz``, ``H``
+        (complex band FRF) and ``coherence``.  Means are taken in the complex domain
+        (``|mean H|``, ``arg mean H``); coherence is averaged as a number.
+    """
+    fig = _figure(7.2, 7.0)
+    axs = fig.subplots(3, 2, sharex=True, sharey="row")
+    visions = ("EC", "EO")
+    f_all = None
+    for j, vis in enumerate(visions):
+        for amp in (0.5, 1.0):
+            sel = [t for t in trials if t["vision"] == vis and float(t["amplitude_deg"]) == amp]
+            if not sel:
+                continue
+            col = AMP_COLOURS[amp]
+            f = np.asarray(sel[0]["freq_hz"])
+            f_all = f
+            H = np.array([t["H"] for t in sel])
+            C = np.array([t["coherence"] for t in sel])
+            for h, c in zip(H, C, strict=True):
+                axs[0, j].plot(f, np.abs(h), color=col, alpha=0.3, lw=0.6)
+                axs[1, j].plot(f, _unwrap_deg(h), color=col, alpha=0.3, lw=0.6)
+                axs[2, j].plot(f, c, color=col, alpha=0.3, lw=0.6)
+            m = H.mean(axis=0)
+            lab = f"{amp:g} deg (n = {len(sel)})"
+            axs[0, j].plot(f, np.abs(m), "-o", color=col, ms=3.5, lw=1.6, label=lab)
+            axs[1, j].plot(f, _unwrap_deg(m), "-o", color=col, ms=3.5, lw=1.6)
+            axs[2, j].plot(f, C.mean(axis=0), "-o", color=col, ms=3.5, lw=1.6)
+        axs[0, j].set_title(f"eyes {'closed' if vis == 'EC' else 'open'} ({vis})")
+        axs[0, j].legend(loc="lower left", frameon=False)
+        axs[2, j].set_xlabel("frequency [Hz]")
+    if f_all is not None:
+        for a in axs.ravel():
+            _log_freq(a, f_all)
+    _log(axs[0, 0], "y")
+    axs[0, 0].set_ylabel("gain [deg/deg]")
+    axs[1, 0].set_ylabel("phase [deg]")
+    axs[2, 0].set_ylabel("coherence")
+    axs[2, 0].set_ylim(0, 1.02)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+# ------------------------------------------------------------------ per trial
+def trial_fit_figure(
+    freq_hz: np.ndarray,
+    H_data: np.ndarray,
+    H_models: Mapping[str, np.ndarray],
+    errors: Mapping[str, float],
+    title: str,
+    gain_ci: np.ndarray | None = None,
+):
+    """One trial: data FRF (with its 95% gain bound) against each variant's fit."""
+    fig = _figure(6.4, 4.6)
+    axs = fig.subplots(2, 1, sharex=True)
+    f = np.asarray(freq_hz)
+    Hd = np.asarray(H_data)
+    if gain_ci is not None:
+        lo = np.maximum(np.abs(Hd) - gain_ci, np.abs(Hd) * 0.05)
+        axs[0].fill_between(
+            f, lo, np.abs(Hd) + gain_ci, color="#000000", alpha=0.1, lw=0, label="data 95% bound"
+        )
+    axs[0].plot(f, np.abs(Hd), "o", color="#000000", ms=4, label="data")
+    axs[1].plot(f, _unwrap_deg(Hd), "o", color="#000000", ms=4)
+    styles = ("-", "--", "-.", ":")
+    for i, (v, Hm) in enumerate(H_models.items()):
+        col = OKABE_ITO[i % 6]
+        lab = f"{v} (error {errors.get(v, math.nan):.3f})"
+        axs[0].plot(f, np.abs(Hm), styles[i % 4], color=col, lw=1.3, label=lab)
+        axs[1].plot(f, _unwrap_deg(np.asarray(Hm)), styles[i % 4], color=col, lw=1.3)
+    for a in axs:
+        _log_freq(a, f)
+    _log(axs[0], "y")
+    axs[0].set_ylabel("gain [deg/deg]")
+    axs[1].set_ylabel("phase [deg]")
+    axs[1].set_xlabel("frequency [Hz]")
+    axs[0].legend(loc="lower left", frameon=False, ncol=2)
+    fig.suptitle(title)
+    return fig
+
+
+# ------------------------------------------------------------------ distributions
+def parameter_figure(
+    rows: Sequence[Mapping], parameters: Sequence[str], title: str, not_identifiable=()
+):
+    """Box plus points per condition for every parameter (one panel each)."""
+    import pandas as pd
+    import seaborn as sns
+
+    n = len(parameters)
+    ncol = min(4, n)
+    nrow = math.ceil(n / ncol)
+    fig = _figure(1.9 * ncol + 0.6, 2.2 * nrow + 0.5)
+    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+    order = [f"{v} {a:g}" for v, a in CONDITIONS]
+    df = pd.DataFrame(
+        {
+            "condition": [f"{r['vision']} {float(r['amplitude_deg']):g}" for r in rows],
+            "amplitude": [float(r["amplitude_deg"]) for r in rows],
+            **{p: [float(r[p]) for r in rows] for p in parameters},
+        }
+    )
+    pal = {c: AMP_COLOURS[float(c.split()[1])] for c in order}
+    for a, p in zip(axs, parameters, strict=False):
+        sns.boxplot(
+            data=df,
+            x="condition",
+            y=p,
+            order=order,
+            ax=a,
+            hue="condition",
+            palette=pal,
+            legend=False,
+            fliersize=0,
+            width=0.6,
+            boxprops={"alpha": 0.35},
+            linewidth=0.8,
+        )
+        sns.stripplot(
+            data=df,
+            x="condition",
+            y=p,
+            order=order,
+            ax=a,
+            hue="condition",
+            palette=pal,
+            legend=False,
+            size=2.6,
+            jitter=0.18,
+            alpha=0.85,
+        )
+        a.set_xlabel("")
+        a.set_ylabel(f"{p} [{UNITS.get(p, '')}]")
+        a.tick_params(axis="x", labelrotation=30, labelsize=7)
+        if p in not_identifiable:
+            a.set_title("not identifiable here", color=OKABE_ITO[1], fontsize=8)
+    for a in axs[n:]:
+        a.set_visible(False)
+    fig.suptitle(title)
+    return fig
+
+
+def paired_error_figure(errors: Mapping[str, Mapping[tuple, float]], title: str):
+    """Each trial's fit error under every variant, joined by a faint line."""
+    variants = list(errors)
+    keys = sorted(set.intersection(*(set(e) for e in errors.values()))) if errors else []
+    fig = _figure(1.3 * len(variants) + 2.0, 3.4)
+    ax = fig.subplots()
+    x = np.arange(len(variants))
+    if keys:
+        E = np.array([[errors[v][k] for v in variants] for k in keys])
+        for row in E:
+            ax.plot(x, row, "-", color="#777777", alpha=0.25, lw=0.6)
+        ax.boxplot(
+            E, positions=x, widths=0.45, showfliers=False, medianprops={"color": OKABE_ITO[1]}
+        )
+        ax.plot(x, np.median(E, axis=0), "D", color=OKABE_ITO[1], ms=4, label="median")
+        ax.legend(frameon=False, loc="upper right")
+    ax.set_xticks(x, variants)
+    ax.set_xlabel("model variant")
+    ax.set_ylabel("fit error ||H_data - H_model|| [deg/deg]")
+    ax.set_title(f"{title} ({len(keys)} trials fitted by every variant)")
+    return fig
+
+
+def recovery_figure(
+    pairs: Mapping[str, tuple[Mapping[str, np.ndarray], Mapping[str, np.ndarray]]],
+    parameters: Sequence[str],
+    title: str,
+):
+    """True against fitted values per parameter, one colour per noise level.
+
+    ``pairs`` maps a level's label to ``(true, fitted)``, each parameter -> values.
+    """
+    n = len(parameters)
+    ncol = min(4, n)
+    nrow = math.ceil(n / ncol)
+    fig = _figure(1.9 * ncol + 0.6, 2.0 * nrow + 0.6)
+    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+    for a, p in zip(axs, parameters, strict=False):
+        lo, hi = math.inf, -math.inf
+        for i, (label, (tru, fit)) in enumerate(pairs.items()):
+            t, f = np.asarray(tru[p], float), np.asarray(fit[p], float)
+            if t.size == 0:
+                continue
+            a.plot(t, f, "o", ms=2.4, alpha=0.7, color=OKABE_ITO[i % 6], label=label)
+            lo, hi = min(lo, t.min(), f.min()), max(hi, t.max(), f.max())
+        if math.isfinite(lo):
+            a.plot([lo, hi], [lo, hi], "-", color="#000000", lw=0.7)
+        a.set_xlabel(f"true {p}")
+        a.set_ylabel("fitted")
+        a.set_title(f"{p} [{UNITS.get(p, '')}]")
+    if n:
+        axs[0].legend(frameon=False, fontsize=7, loc="upper left")
+    for a in axs[n:]:
+        a.set_visible(False)
+    fig.suptitle(title)
+    return fig

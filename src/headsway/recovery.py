@@ -1,0 +1,116 @@
+"""Recovery audit: refit a synthetic cohort's trials at other marker-noise levels.
+
+The cohort's own fits show what the design recovers at the cohort's noise.  To show how
+identifiability degrades with noise (MODEL_NOTES, "Identifiability"), the same trials
+(same truth, same body sway, same noise *stream*) are made again with the marker noise
+scaled by a factor, and run through the same chain in memory: ingestion
+(:func:`headsway.ingest.ingest`), angles (:func:`headsway.angles.trial_angles`), the
+data FRF and the fits (:func:`headsway.analysis.fit_variants`).  Factor 0 is the
+noiseless trial (no marker or platform noise, no dropouts, no time-stamp jitter).
+
+Only the text round trip of the per-trial files is skipped, so the result is what the
+workflow would give for such a recording.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+
+from .analysis import fit_variants, prepare_trial
+from .angles import trial_angles
+from .cohort import CohortSpec, synthetic_raw_trial
+from .fitting import FitSettings
+from .ingest import IngestSettings, QualityError, ingest
+from .model import Anthropometrics, Variant
+from .raw import RawTrial
+from .stimulus import PRTSStimulus
+
+__all__ = ["refit_subject"]
+
+
+def refit_subject(
+    spec: CohortSpec,
+    subject: int,
+    noise_factor: float,
+    *,
+    stimulus: PRTSStimulus,
+    variants: Mapping[str, Variant],
+    names: Sequence[str],
+    settings: FitSettings = FitSettings(),
+    anthro: Anthropometrics = Anthropometrics(),
+    ingest_settings: IngestSettings = IngestSettings(),
+    discard_cycles: int = 1,
+    lowpass_hz: float | None = 10.0,
+) -> list[dict]:
+    """Fit every trial of one synthetic subject made at ``noise_factor`` x its marker noise.
+
+    Parameters
+    ----------
+    spec
+        The cohort's generator settings.
+    subject
+        Subject index (0-based; ``S01`` is 0).
+    noise_factor
+        Marker noise as a multiple of ``spec.marker_noise_mm`` (0: noiseless trial).
+    variants, names
+        The configured variants and those to fit (nested ones are fitted as needed).
+
+    Returns
+    -------
+    list of dict
+        One row per trial and variant: ``variant, subject, vision, amplitude_deg, trial``,
+        the edge parameters, ``error, n_evals, converged``; a trial that fails a quality
+        check gets ``excluded`` with the reason instead of parameters.
+    """
+    if not noise_factor >= 0:
+        raise ValueError(f"recovery noise factor must be >= 0, got {noise_factor}")
+    noisy = noise_factor > 0
+    sp = replace(spec, marker_noise_mm=spec.marker_noise_mm * noise_factor) if noisy else spec
+    rows = []
+    for vis, amp in spec.conditions():
+        for tr in range(1, spec.trials + 1):
+            rt = synthetic_raw_trial(sp, subject, vis, amp, tr, noise=noisy, stimulus=stimulus)
+            ident = {
+                "subject": rt.truth["subject"],
+                "vision": vis,
+                "amplitude_deg": amp,
+                "trial": tr,
+            }
+            src = f"{rt.truth['subject']}_{vis}_{amp:g}_{tr} (noise x{noise_factor:g})"
+            raw = RawTrial(
+                rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.command_deg, dict(rt.meta), src
+            )
+            try:
+                uni, _ = ingest(raw, ingest_settings)
+                ang = trial_angles(uni, stimulus, amp)
+            except QualityError as exc:
+                rows.extend({"variant": n, **ident, "excluded": str(exc)} for n in names)
+                continue
+            c = ang.columns
+            trial = prepare_trial(
+                uni.fs_hz,
+                amp,
+                ang.alignment.onset_s - float(c["time_s"][0]),
+                c["stimulus_deg"],
+                c["legs_deg"],
+                c["trunk_deg"],
+                c["head_deg"],
+                stimulus,
+                discard_cycles=discard_cycles,
+                lowpass_hz=lowpass_hz,
+                source=src,
+            )
+            fits = fit_variants(trial, variants, names, settings, anthro)
+            for n, res in fits.items():
+                rows.append(
+                    {
+                        "variant": n,
+                        **ident,
+                        **res.params,
+                        "error": res.error,
+                        "n_evals": res.n_evals,
+                        "converged": res.converged,
+                    }
+                )
+    return rows

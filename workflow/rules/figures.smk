@@ -1,0 +1,165 @@
+# Figures (PNG for the report, SVG vector): Fig. 5 and Fig. 6 analogues, parameter
+# distributions, paired errors, true against fitted, and one figure per trial.
+
+FIG_CODE = code_hash(
+    "figures",
+    "stages_summary",
+    "stages",
+    "statistics",
+    "io",
+    "config",
+    "frf",
+    "stimulus",
+)
+
+
+rule figure_prts:
+    input:
+        lambda w: [
+            f"results/trials/{config['reference_cohort']}/angles/{t}.tsv.gz"
+            for t in trials_of(config["reference_cohort"])
+        ],
+    output:
+        png=report(
+            "results/figures/fig5_prts.png",
+            caption="../report/fig5.rst",
+            category="Figures",
+            subcategory="Method",
+        ),
+        svg="results/figures/fig5_prts.svg",
+    log:
+        "logs/figures/fig5.log",
+    benchmark:
+        "results/benchmarks/figure_prts/fig5.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        stimulus=config["stimulus"],
+        frf=config["frf"],
+        code=FIG_CODE,
+    script:
+        "../scripts/figure_prts.py"
+
+
+rule figure_frf:
+    input:
+        frfs_of,
+    output:
+        png=report(
+            "results/figures/{cohort}/fig6_head_frf.png",
+            caption="../report/fig6.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        svg="results/figures/{cohort}/fig6_head_frf.svg",
+    log:
+        "logs/figures/{cohort}/fig6.log",
+    benchmark:
+        "results/benchmarks/figure_frf/{cohort}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        code=FIG_CODE,
+    script:
+        "../scripts/figure_frf.py"
+
+
+rule figure_parameters:
+    input:
+        "results/fits/{cohort}/{variant}.tsv",
+    output:
+        png=report(
+            "results/figures/{cohort}/parameters_{variant}.png",
+            caption="../report/parameters.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        svg="results/figures/{cohort}/parameters_{variant}.svg",
+    log:
+        "logs/figures/{cohort}/parameters_{variant}.log",
+    benchmark:
+        "results/benchmarks/figure_parameters/{cohort}/{variant}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        spec=lambda w: config["variants"][w.variant],
+        code=FIG_CODE,
+    script:
+        "../scripts/figure_parameters.py"
+
+
+rule figure_errors:
+    input:
+        unpack(cohort_fit_tables),
+    output:
+        png=report(
+            "results/figures/{cohort}/paired_errors.png",
+            caption="../report/errors.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        svg="results/figures/{cohort}/paired_errors.svg",
+    log:
+        "logs/figures/{cohort}/paired_errors.log",
+    benchmark:
+        "results/benchmarks/figure_errors/{cohort}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        code=FIG_CODE,
+    script:
+        "../scripts/figure_errors.py"
+
+
+rule figure_recovery:
+    input:
+        fits="results/fits/{cohort}/{variant}.tsv",
+        truth="results/cohorts/{cohort}/truth.tsv",
+        refits="results/recovery/{cohort}/refits.tsv",
+    output:
+        png=report(
+            "results/figures/{cohort}/recovery_{variant}.png",
+            caption="../report/recovery.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        svg="results/figures/{cohort}/recovery_{variant}.svg",
+    log:
+        "logs/figures/{cohort}/recovery_{variant}.log",
+    benchmark:
+        "results/benchmarks/figure_recovery/{cohort}/{variant}.tsv"
+    wildcard_constraints:
+        cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        spec=lambda w: config["variants"][w.variant],
+        code=FIG_CODE,
+    script:
+        "../scripts/figure_recovery.py"
+
+
+rule figures_trials:
+    input:
+        fits=trial_fit_jsons,
+        frfs=frfs_of,
+    output:
+        directory("results/figures/{cohort}/trials"),
+    log:
+        "logs/figures/{cohort}/trials.log",
+    benchmark:
+        "results/benchmarks/figures_trials/{cohort}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    threads: 2
+    params:
+        trials=lambda w: {
+            t: {v: f"results/trials/{w.cohort}/fits/{v}/{t}.json" for v in VARIANTS}
+            for t in trials_of(w.cohort)
+        },
+        frfs=lambda w: {
+            t: f"results/trials/{w.cohort}/frf/{t}.tsv" for t in trials_of(w.cohort)
+        },
+        code=FIG_CODE,
+    script:
+        "../scripts/figures_trials.py"

@@ -1,0 +1,67 @@
+# Recovery audit of synthetic cohorts: each subject's trials made again at other
+# marker-noise levels and refitted (the cohort's own level is its main fits).
+
+
+rule recovery_fit:
+    output:
+        "results/recovery/{cohort}/x{noise}/{subject}.tsv",
+    log:
+        "logs/recovery/{cohort}/x{noise}/{subject}.log",
+    benchmark:
+        "results/benchmarks/recovery/{cohort}/x{noise}/{subject}.tsv"
+    wildcard_constraints:
+        cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
+        noise=_alt(NOISE) if NOISE else "$^",
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        synthetic=lambda w: COHORTS[w.cohort].synthetic,
+        variants=recovery_variant_chain(),
+        names=RECOVERY["variants"],
+        fit=config["fit"],
+        anthropometrics=config["anthropometrics"],
+        stimulus=config["stimulus"],
+        ingest=config["ingest"],
+        frf=config["frf"],
+        code=code_hash(
+            "recovery",
+            "cohort",
+            "synthetic",
+            "stimulus",
+            "frf",
+            "model",
+            "simulation",
+            "_kernels",
+            "fitting",
+            "optimize",
+            "analysis",
+            "ingest",
+            "angles",
+            "alignment",
+            "kinematics",
+            "raw",
+            "io",
+            "numerics",
+            "stages_summary",
+            "stages",
+            "config",
+        ),
+    script:
+        "../scripts/recovery_fit.py"
+
+
+rule collect_recovery:
+    input:
+        recovery_parts,
+    output:
+        "results/recovery/{cohort}/refits.tsv",
+    log:
+        "logs/collect_recovery/{cohort}.log",
+    wildcard_constraints:
+        cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        code=code_hash("stages_summary", "io"),
+    script:
+        "../scripts/collect_rows.py"

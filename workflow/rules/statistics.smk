@@ -1,0 +1,55 @@
+# Statistics tables per cohort (Table 2, ANOVA, variant and recovery audits) and the
+# between-cohort mixed models.
+
+
+rule statistics:
+    input:
+        unpack(statistics_inputs),
+    output:
+        expand("results/statistics/{{cohort}}/{table}.tsv", table=STAT_TABLES),
+    log:
+        "logs/statistics/{cohort}.log",
+    benchmark:
+        "results/benchmarks/statistics/{cohort}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        fits=cohort_fit_tables,
+        variants=config["variants"],
+        synthetic=lambda w: COHORTS[w.cohort].synthetic,
+        recovery=RECOVERY,
+        statistics=config["statistics"],
+        code=code_hash(
+            "stages_summary",
+            "stages",
+            "tables",
+            "statistics",
+            "model",
+            "cohort",
+            "config",
+            "io",
+        ),
+    script:
+        "../scripts/statistics.py"
+
+
+rule between_cohorts:
+    input:
+        all_fit_tables,
+    output:
+        "results/statistics/between_cohorts.tsv",
+    log:
+        "logs/between_cohorts.log",
+    benchmark:
+        "results/benchmarks/between_cohorts/all.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
+        variants=config["variants"],
+        reference=config["reference_cohort"],
+        code=code_hash(
+            "stages_summary", "stages", "tables", "statistics", "model", "io"
+        ),
+    script:
+        "../scripts/between_cohorts.py"

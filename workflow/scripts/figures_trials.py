@@ -1,0 +1,15 @@
+"""Rule figures_trials: one figure per trial, data FRF against every variant's fit."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
+
+from headsway.stages_summary import figures_trials  # noqa: E402
+
+p = snakemake.params  # noqa: F821
+figures_trials(
+    p.trials,
+    p.frfs,
+    snakemake.output[0],  # noqa: F821
+    threads=snakemake.threads,  # noqa: F821
+)
