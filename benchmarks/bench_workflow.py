@@ -37,7 +37,7 @@ def _copy(dst: Path) -> None:
             shutil.copy2(s, dst / item)
 
 
-def run(n_subjects: int, cores: int) -> tuple[float, dict, int]:
+def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, dict, int]:
     wd = Path(tempfile.mkdtemp(prefix=f"hs-bench-{n_subjects}-"))
     _copy(wd)
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
@@ -58,6 +58,9 @@ def run(n_subjects: int, cores: int) -> tuple[float, dict, int]:
         lines = f.read_text().splitlines()
         per_rule[rule].append(float(lines[1].split("\t")[0]))
     n_jobs = sum(len(v) for v in per_rule.values())
+    if keep:
+        shutil.rmtree(keep, ignore_errors=True)
+        shutil.copytree(wd / "results", keep)
     shutil.rmtree(wd, ignore_errors=True)
     return wall, per_rule, n_jobs
 
@@ -91,8 +94,9 @@ def main() -> None:
     ap.add_argument("--subjects", type=int, default=19)
     ap.add_argument("--scale", type=int, default=4)
     ap.add_argument("--cores", type=int, default=2)
+    ap.add_argument("--keep", help="copy the first run's results/ to this directory")
     a = ap.parse_args()
-    wall, per_rule, n_jobs = run(a.subjects, a.cores)
+    wall, per_rule, n_jobs = run(a.subjects, a.cores, a.keep)
     start = startup_cost(a.cores)
     busy = sum(sum(v) for v in per_rule.values())
     print(

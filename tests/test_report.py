@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -12,6 +13,7 @@ from headsway.model import builtin_variant
 from headsway.stimulus import lab_stimulus
 
 SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+REPO = Path(__file__).resolve().parents[1]
 
 
 def test_noiseless_refits_recover_the_truth_and_noise_degrades_them():
@@ -230,3 +232,66 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     assert "No fitted trials in EC 0.5" in html
     assert "0 subject(s) with all four conditions: no test" in html  # EC 0.5 missing for all
     assert "one cohort: no between-cohort comparison" in html
+
+
+def _refit_default(subject: int) -> list[dict]:
+    import yaml
+
+    from headsway.config import fit_settings, variants
+    from headsway.recovery import refit_subject
+
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    spec = CohortSpec.from_mapping(cfg["cohorts"]["healthy"]["synthetic"])
+    return refit_subject(
+        spec,
+        subject,
+        1.0,  # the cohort's own noise: the workflow's trials, without the text round trip
+        stimulus=lab_stimulus(),
+        variants=variants(cfg["variants"]),
+        names=["ii"],
+        settings=fit_settings(cfg["fit"]),
+    )
+
+
+def test_default_cohort_table2_lies_near_the_papers():
+    """The default config's variant-ii Table 2: at least 90% of the cell means of the
+    parameters the recovery audit calls identifiable within 3 SE of the paper's means."""
+    import multiprocessing as mp
+
+    import yaml
+
+    from headsway.tables import cohort_tables
+
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    spec = CohortSpec.from_mapping(cfg["cohorts"]["healthy"]["synthetic"])
+    with mp.get_context("fork").Pool(2) as pool:
+        rows = [r for part in pool.map(_refit_default, range(spec.n_subjects)) for r in part]
+    assert len(rows) == 4 * spec.n_subjects and not any("excluded" in r for r in rows)
+    truth = [
+        synthetic_raw_trial(
+            spec,
+            int(r["subject"][1:]) - 1,
+            r["vision"],
+            r["amplitude_deg"],
+            1,
+            stimulus=lab_stimulus(),
+        ).truth
+        for r in rows
+    ]
+    tabs = cohort_tables(
+        {"ii": rows},
+        cfg["variants"],
+        {"ii": None},
+        truth=truth,
+        own_noise_mm=spec.marker_noise_mm,
+    )
+    cells = tabs["table2_check"]
+    ident = [c for c in cells if c["identifiable"]]
+    share = sum(c["within"] for c in ident) / len(ident)
+    outside = [
+        (c["parameter"], c["vision"], c["amplitude_deg"], round(c["z"], 2))
+        for c in ident
+        if not c["within"]
+    ]
+    assert len(ident) >= 18, "the recovery audit should call most cells identifiable"
+    assert share >= 0.9, f"only {share:.0%} within 3 SE; outside: {outside}"

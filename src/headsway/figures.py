@@ -62,7 +62,7 @@ UNITS = {
 }
 
 
-def _figure(w_in: float, h_in: float):
+def _figure(w_in: float, h_in: float, constrained: bool = True):
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -80,7 +80,7 @@ def _figure(w_in: float, h_in: float):
             "axes.spines.right": False,
         }
     )
-    return Figure(figsize=(w_in, h_in), layout="constrained")
+    return Figure(figsize=(w_in, h_in), layout="constrained" if constrained else None)
 
 
 def save(fig, stem: str | os.PathLike, dpi: int = 110) -> list[Path]:
@@ -252,7 +252,9 @@ def trial_fit_figure(
     gain_ci: np.ndarray | None = None,
 ):
     """One trial: data FRF (with its 95% gain bound) against each variant's fit."""
-    fig = _figure(6.4, 4.6)
+    # fixed margins: one of these per trial, and constrained layout costs half the drawing
+    fig = _figure(6.4, 4.6, constrained=False)
+    fig.subplots_adjust(left=0.11, right=0.98, top=0.92, bottom=0.1, hspace=0.1)
     axs = fig.subplots(2, 1, sharex=True)
     f = np.asarray(freq_hz)
     Hd = np.asarray(H_data)

@@ -13,6 +13,7 @@ a :class:`PRTSStimulus`; no frequency list is hard-coded anywhere.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,6 +102,13 @@ def prts_states(n_stages: int, feedback: tuple[int, ...], initial: tuple[int, ..
             "choose a primitive feedback polynomial"
         )
     return out
+
+
+@functools.lru_cache(maxsize=16)
+def _states_cached(n_stages: int, feedback: tuple[int, ...], initial: tuple[int, ...]):
+    # a stimulus asks for its states many times (profile, spectrum, windows); the register
+    # loop is pure Python
+    return prts_states(n_stages, feedback, initial)
 
 
 def lab_cycle(
@@ -218,7 +226,7 @@ class PRTSStimulus:
 
     def states(self) -> np.ndarray:
         """Velocity states in {-1, 0, 1} (one cycle)."""
-        return prts_states(self.n_stages, self.feedback, self.initial)
+        return _states_cached(self.n_stages, tuple(self.feedback), tuple(self.initial)).copy()
 
     def odd_harmonics(self) -> np.ndarray:
         """Harmonic numbers ``1, 3, 5, ...`` of the FRF (``n_odd_harmonics`` of them)."""
