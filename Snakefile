@@ -15,7 +15,6 @@ wildcard_constraints:
     cohort=_alt(COHORTS),
     trial=_alt(t for _, t in TRIALS),
     variant=_alt(VARIANTS),
-    subject=_alt(s for c in COHORTS for s in subjects_of(c)),
 
 
 include: "workflow/rules/simulate.smk"

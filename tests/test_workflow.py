@@ -139,7 +139,7 @@ def test_outputs_of_a_small_run(small_run):
     assert (wd / "results/benchmarks/fit/healthy/iii/S01_EO_1_1.tsv").exists()
     # statistics, recovery and figures
     for c in ("healthy", "lab"):
-        for t in ("table2", "anova", "audit", "recovery", "table2_check"):
+        for t in ("table2", "table2_paper", "anova", "audit", "recovery", "table2_check"):
             assert (wd / f"results/statistics/{c}/{t}.tsv").exists()
         for f in ("fig6_head_frf", "paired_errors", "parameters_i", "parameters_iii"):
             assert (wd / f"results/figures/{c}/{f}.png").stat().st_size > 10_000
@@ -221,9 +221,9 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
         and "benchmarks" not in p.parts
     )
     # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 fit tables, excluded,
-    # recovery 2 + 1, statistics 5 + 1; figures: (fig5, fig6, errors, 4 parameters,
+    # recovery 2 + 1, statistics 6 + 1; figures: (fig5, fig6, errors, 4 parameters,
     # 4 recovery) x 2 formats, trials 4 x 2
-    assert len(tables) == 43 + 9 + 22 + 8
+    assert len(tables) == 43 + 10 + 22 + 8
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 

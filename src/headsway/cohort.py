@@ -374,6 +374,9 @@ def generate_cohort(
     if threads > 1:
         import multiprocessing as mp
 
+        from .simulation import time_domain_kernel
+
+        time_domain_kernel()  # loaded once here; the forked workers inherit it
         with mp.get_context("fork").Pool(threads) as pool:
             truth = pool.map(_write_one, jobs, chunksize=1)
     else:

@@ -72,6 +72,14 @@ def _p(x) -> str:
     return "&lt; 0.001" if v < 0.001 else f"{v:.3f}"
 
 
+def _peq(x) -> str:
+    """``p = 0.012`` or ``p < 0.001``."""
+    v = _num(x)
+    if not math.isfinite(v):
+        return "p = &ndash;"
+    return "p &lt; 0.001" if v < 0.001 else f"p = {v:.3f}"
+
+
 def _e(s) -> str:
     return html.escape(str(s))
 
@@ -156,7 +164,7 @@ def _anova_html(rows: Sequence[Mapping], variant: str) -> str:
         sig = " class='sig'" if _num(r["p_holm"]) < 0.05 else ""
         return (
             f"<span{sig}>F({_f(r['df_num'], 3)},{_f(r['df_den'], 3)}) = {_f(r['F'], 3)}, "
-            f"p = {_p(r['p'])}, Holm {_p(r['p_holm'])}, &eta;&sup2;<sub>p</sub> = "
+            f"{_peq(r['p'])}, Holm {_p(r['p_holm'])}, &eta;&sup2;<sub>p</sub> = "
             f"{_f(r['partial_eta2'], 2)}</span>"
         )
 
@@ -183,7 +191,7 @@ def _audit_html(rows: Sequence[Mapping]) -> str:
         if r["message"] == "reference":
             wil = "reference"
         elif math.isfinite(_num(r["wilcoxon_p"])):
-            wil = f"median {_num(r['median_difference']):+.3g}, p = {_p(r['wilcoxon_p'])} (n = {r['wilcoxon_n']})"
+            wil = f"median {_num(r['median_difference']):+.3g}, {_peq(r['wilcoxon_p'])} (n = {r['wilcoxon_n']})"
         else:
             wil = _e(r["message"])
         nest = ""
@@ -373,7 +381,7 @@ def what_the_data_say(
     else:
         parts = [
             f"{_e(r['parameter'])}: {_e(r['test'])} (F({_f(r['df_num'], 3)},{_f(r['df_den'], 3)}) = "
-            f"{_f(r['F'], 3)}, Holm p = {_p(r['p_holm'])})"
+            f"{_f(r['F'], 3)}, Holm {_peq(r['p_holm'])})"
             for r in sig
         ]
         out.append(
@@ -391,7 +399,8 @@ def what_the_data_say(
         out.append(
             f"Variant {_e(r['variant'])} fits {sigw}{word} than {_e(r['reference'])} "
             f"(mean error {_f(r['mean_error'], 3)} against {_f(by[r['reference']]['mean_error'], 3)}, "
-            f"Wilcoxon p = {_p(r['wilcoxon_p'])})."
+            f"Wilcoxon {_peq(r['wilcoxon_p'])}; mean AIC {_f(r['mean_aic'], 4)} against "
+            f"{_f(by[r['reference']]['mean_aic'], 4)})."
         )
     for r in audit:
         if r["nests"] and math.isfinite(_num(r["nesting_worse"])):
@@ -610,8 +619,16 @@ def write_report(
                 "The noiseless and larger-noise levels refit the same trials (same truth, same "
                 "body sway) made with the marker noise scaled.</p>"
             )
+            syn = (config.get("cohorts", {}).get(cohort) or {}).get("synthetic") or {}
+            made_by = str(syn.get("head_variant", "ii"))
             for v in dict.fromkeys(r["variant"] for r in st["recovery"]):
                 sec.append(f"<h4>Variant {_e(v)}</h4>")
+                if v != made_by:
+                    sec.append(
+                        f"<p class='note'>The truth is made by variant {_e(made_by)}; for "
+                        f"variant {_e(v)} this audit shows what fitting another model does to "
+                        "the parameters it shares, not the design's identifiability.</p>"
+                    )
                 sec.append(_recovery_html(st["recovery"], v))
                 if f"recovery_{v}" in figs:
                     sec.append(

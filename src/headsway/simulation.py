@@ -474,7 +474,7 @@ class _NoSciPy:
         return None
 
 
-def _kernel():
+def time_domain_kernel():
     """The compiled RK4 kernel, loaded (from numba's on-disk cache) on first use."""
     global _KERNEL
     if _KERNEL is None:
@@ -498,7 +498,7 @@ def _kernel():
 
 def run_td(td: TDInputs, p: NeckParams) -> tuple[np.ndarray, int]:
     """Integrate prepared inputs: the head angle (rad) and the step of divergence (0: none)."""
-    rk4_neck = _kernel()
+    rk4_neck = time_domain_kernel()
     out = np.zeros(td.n)
     a = td.anthro
     status = rk4_neck(

@@ -24,7 +24,7 @@ __all__ = [
     "figure_prts",
     "figure_recovery",
     "figures_trials",
-    "recovery_subject",
+    "recovery_level",
     "statistics_between",
     "statistics_cohort",
 ]
@@ -34,9 +34,16 @@ __all__ = [
 RECOVERY_COLUMNS = ("noise_factor", "marker_noise_mm", "variant", *FIT_COLUMNS, "excluded")
 
 
-def recovery_subject(
+def _refit(args) -> list[dict]:
+    """One subject at one noise level (a worker of :func:`recovery_level`)."""
+    from .recovery import refit_subject
+
+    spec, subject, factor, kw = args
+    return refit_subject(spec, subject, factor, **kw)
+
+
+def recovery_level(
     synthetic: Mapping,
-    subject: str,
     noise_factor: float,
     out_tsv: str,
     *,
@@ -47,26 +54,21 @@ def recovery_subject(
     stimulus: Mapping,
     ingest: Mapping,
     frf: Mapping,
+    threads: int = 1,
 ) -> None:
-    """Refit one synthetic subject's trials at ``noise_factor`` x its marker noise
-    (:func:`headsway.recovery.refit_subject`); one row per trial and variant."""
+    """Refit every subject of a synthetic cohort at ``noise_factor`` x its marker noise
+    (:func:`headsway.recovery.refit_subject`); one row per trial and variant, in subject
+    order whatever ``threads`` (worker processes)."""
     from .cohort import CohortSpec
     from .config import anthropometrics as build_anthro
     from .config import fit_settings, ingest_settings
     from .config import stimulus as build_stimulus
     from .config import variants as build_variants
-    from .recovery import refit_subject
+    from .io import write_rows
 
     spec = CohortSpec.from_mapping(synthetic)
-    if not (subject.startswith("S") and subject[1:].isdigit()):
-        raise ValueError(f"recovery: subject {subject!r} is not a synthetic subject id (S01...)")
-    idx = int(subject[1:]) - 1
-    if not 0 <= idx < spec.n_subjects:
-        raise ValueError(f"recovery: subject {subject} is not in a cohort of {spec.n_subjects}")
-    rows = refit_subject(
-        spec,
-        idx,
-        float(noise_factor),
+    factor = float(noise_factor)
+    kw = dict(
         stimulus=build_stimulus(stimulus),
         variants=build_variants(variants),
         names=list(names),
@@ -76,12 +78,19 @@ def recovery_subject(
         discard_cycles=int(frf.get("discard_cycles", 1)),
         lowpass_hz=frf.get("lowpass_hz", 10.0),
     )
-    from .io import write_rows
+    jobs = [(spec, s, factor, kw) for s in range(spec.n_subjects)]
+    if threads > 1 and len(jobs) > 1:
+        import multiprocessing as mp
 
-    mm = spec.marker_noise_mm * float(noise_factor)
-    for r in rows:
-        r["noise_factor"] = float(noise_factor)
-        r["marker_noise_mm"] = mm
+        from .simulation import time_domain_kernel
+
+        time_domain_kernel()  # load the compiled simulator once; the forked workers inherit it
+        with mp.get_context("fork").Pool(threads) as pool:
+            parts = pool.map(_refit, jobs, chunksize=1)
+    else:
+        parts = [_refit(j) for j in jobs]
+    mm = spec.marker_noise_mm * factor
+    rows = [dict(r, noise_factor=factor, marker_noise_mm=mm) for part in parts for r in part]
     write_rows(out_tsv, RECOVERY_COLUMNS, rows)
 
 

@@ -61,6 +61,11 @@ COLUMNS: dict[str, tuple[str, ...]] = {
         "noise_factor", "marker_noise_mm", "variant", "parameter", "subset", "n", "bias",
         "rmse", "median_rel_error", "correlation", "identifiable", "message",
     ),
+    "table2_paper": (
+        "variant", "parameter", "unit",
+        "EC 0.5 mean", "EC 0.5 std", "EC 1 mean", "EC 1 std",
+        "EO 0.5 mean", "EO 0.5 std", "EO 1 mean", "EO 1 std", "identifiable",
+    ),
     "table2_check": (
         "variant", "vision", "amplitude_deg", "parameter", "n", "mean", "se", "paper_mean",
         "z", "within", "identifiable",
@@ -118,6 +123,28 @@ def _table2_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[d
             }
         )
     return out
+
+
+def _paper_layout(rows: list[dict]) -> list[dict]:
+    """Table 2 as the paper prints it: a row per variant and parameter, mean and std per
+    condition in columns."""
+    from .model import PARAM_UNITS
+
+    units = {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
+    out: dict[tuple[str, str], dict] = {}
+    for r in rows:
+        d = out.setdefault(
+            (r["variant"], r["parameter"]),
+            {
+                "variant": r["variant"],
+                "parameter": r["parameter"],
+                "unit": units.get(r["parameter"], ""),
+                "identifiable": r["identifiable"],
+            },
+        )
+        c = f"{r['vision']} {r['amplitude_deg']:g}"
+        d[f"{c} mean"], d[f"{c} std"] = r["mean"], r["std"]
+    return list(out.values())
 
 
 def _anova_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[dict]:
@@ -261,6 +288,7 @@ def cohort_tables(
     for v, rows in fl.items():
         out["table2"].extend(_table2_rows(v, rows, specs.get(v)))
         out["anova"].extend(_anova_rows(v, rows, specs.get(v)))
+    out["table2_paper"] = _paper_layout(out["table2"])
     out["audit"] = _audit_rows(fl, specs, nests)
     rs = dict(recovery_settings or {})
     if truth is not None:

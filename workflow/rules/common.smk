@@ -178,18 +178,8 @@ NOISE = [f"{float(f):g}" for f in RECOVERY["noise_factors"] if float(f) != 1.0]
 config.setdefault("statistics", {})
 
 
-def subjects_of(cohort):
-    return list(
-        dict.fromkeys(TRIALS[(c, t)]["subject"] for (c, t) in TRIALS if c == cohort)
-    )
-
-
 def recovery_parts(wildcards):
-    return [
-        f"results/recovery/{wildcards.cohort}/x{n}/{s}.tsv"
-        for n in NOISE
-        for s in subjects_of(wildcards.cohort)
-    ]
+    return [f"results/recovery/{wildcards.cohort}/x{n}.tsv" for n in NOISE]
 
 
 def recovery_variant_chain():
@@ -228,7 +218,7 @@ def trial_fit_jsons(wildcards):
     ]
 
 
-STAT_TABLES = ("table2", "anova", "audit", "recovery", "table2_check")
+STAT_TABLES = ("table2", "table2_paper", "anova", "audit", "recovery", "table2_check")
 
 
 def figure_files(cohort):

@@ -1,17 +1,19 @@
-# Recovery audit of synthetic cohorts: each subject's trials made again at other
-# marker-noise levels and refitted (the cohort's own level is its main fits).
+# Recovery audit of synthetic cohorts: every trial made again at other marker-noise levels
+# and refitted (the cohort's own level is its main fits); one job per level, its subjects
+# spread over the job's threads (a job per subject would pay start-up 19 times).
 
 
 rule recovery_fit:
     output:
-        "results/recovery/{cohort}/x{noise}/{subject}.tsv",
+        "results/recovery/{cohort}/x{noise}.tsv",
     log:
-        "logs/recovery/{cohort}/x{noise}/{subject}.log",
+        "logs/recovery/{cohort}/x{noise}.log",
     benchmark:
-        "results/benchmarks/recovery/{cohort}/x{noise}/{subject}.tsv"
+        "results/benchmarks/recovery/{cohort}/x{noise}.tsv"
     wildcard_constraints:
         cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
         noise=_alt(NOISE) if NOISE else "$^",
+    threads: 2
     conda:
         "../../envs/headsway.yaml"
     params:

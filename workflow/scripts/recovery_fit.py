@@ -1,17 +1,20 @@
-"""Rule recovery_fit: one synthetic subject's trials refitted at another noise level."""
+"""Rule recovery_fit: a synthetic cohort's trials refitted at another noise level."""
 
+import os
 import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
+# this job's threads are worker processes: one BLAS thread each, so that the numbers do
+# not depend on the core count (Snakemake sets OPENBLAS_NUM_THREADS to the job's threads)
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
 
-from headsway.stages_summary import recovery_subject  # noqa: E402
+from headsway.stages_summary import recovery_level  # noqa: E402
 
 p = snakemake.params  # noqa: F821
-w = snakemake.wildcards  # noqa: F821
-recovery_subject(
+recovery_level(
     p.synthetic,
-    w.subject,
-    float(w.noise),
+    float(snakemake.wildcards.noise),  # noqa: F821
     snakemake.output[0],  # noqa: F821
     variants=p.variants,
     names=p.names,
@@ -20,4 +23,5 @@ recovery_subject(
     stimulus=p.stimulus,
     ingest=p.ingest,
     frf=p.frf,
+    threads=snakemake.threads,  # noqa: F821
 )
