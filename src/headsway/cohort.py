@@ -371,16 +371,10 @@ def generate_cohort(
                 name = f"S{s + 1:02d}_{vis}_{amp:g}_{tr}.tsv.gz"
                 jobs.append((spec, stimulus, s, vis, amp, tr, str(out / "raw" / name)))
                 rows.append((f"S{s + 1:02d}", vis, f"{amp:g}", str(tr), f"raw/{name}"))
-    if threads > 1:
-        import multiprocessing as mp
+    from .parallel import map_processes
+    from .simulation import time_domain_kernel
 
-        from .simulation import time_domain_kernel
-
-        time_domain_kernel()  # loaded once here; the forked workers inherit it
-        with mp.get_context("fork").Pool(threads) as pool:
-            truth = pool.map(_write_one, jobs, chunksize=1)
-    else:
-        truth = [_write_one(j) for j in jobs]
+    truth = map_processes(_write_one, jobs, threads, preload=time_domain_kernel)
     with atomic_write(out / "truth.tsv") as f:
         f.write("\t".join(TRUTH_COLUMNS) + "\n")
         for r in truth:

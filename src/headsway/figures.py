@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .statistics import UNITS
+
 __all__ = [
     "OKABE_ITO",
     "cohort_frf_figure",
@@ -49,17 +51,6 @@ OKABE_ITO = (
 )
 AMP_COLOURS = {0.5: OKABE_ITO[0], 1.0: OKABE_ITO[1]}
 CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
-UNITS = {
-    "K_P": "N m/rad",
-    "K_D": "N m s/rad",
-    "K_PP": "N m/rad",
-    "K_PD": "N m s/rad",
-    "K_G": "-",
-    "delay_s": "s",
-    "theta_G_deg": "deg",
-    "K_P(1+K_G)": "N m/rad",
-    "K_D(1+K_G)": "N m s/rad",
-}
 
 
 def _figure(w_in: float, h_in: float, constrained: bool = True):
@@ -305,33 +296,12 @@ def parameter_figure(
     )
     pal = {c: AMP_COLOURS[float(c.split()[1])] for c in order}
     for a, p in zip(axs, parameters, strict=False):
-        sns.boxplot(
-            data=df,
-            x="condition",
-            y=p,
-            order=order,
-            ax=a,
-            hue="condition",
-            palette=pal,
+        common = dict(
+            data=df, x="condition", y=p, order=order, ax=a, hue="condition", palette=pal,
             legend=False,
-            fliersize=0,
-            width=0.6,
-            boxprops={"alpha": 0.35},
-            linewidth=0.8,
-        )
-        sns.stripplot(
-            data=df,
-            x="condition",
-            y=p,
-            order=order,
-            ax=a,
-            hue="condition",
-            palette=pal,
-            legend=False,
-            size=2.6,
-            jitter=0.18,
-            alpha=0.85,
-        )
+        )  # fmt: skip
+        sns.boxplot(**common, fliersize=0, width=0.6, boxprops={"alpha": 0.35}, linewidth=0.8)
+        sns.stripplot(**common, size=2.6, jitter=0.18, alpha=0.85)
         a.set_xlabel("")
         a.set_ylabel(f"{p} [{UNITS.get(p, '')}]")
         a.tick_params(axis="x", labelrotation=30, labelsize=7)

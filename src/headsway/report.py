@@ -22,21 +22,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from .io import atomic_write, read_comments, read_rows
+from .statistics import UNITS
 
 __all__ = ["code_hash", "read_table", "what_the_data_say", "write_report"]
 
 CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
-UNITS = {
-    "K_P": "N m/rad",
-    "K_D": "N m s/rad",
-    "K_PP": "N m/rad",
-    "K_PD": "N m s/rad",
-    "K_G": "-",
-    "delay_s": "s",
-    "theta_G_deg": "deg",
-    "K_P(1+K_G)": "N m/rad",
-    "K_D(1+K_G)": "N m s/rad",
-}
 read_table = read_rows
 
 

@@ -78,17 +78,12 @@ def recovery_level(
         discard_cycles=int(frf.get("discard_cycles", 1)),
         lowpass_hz=frf.get("lowpass_hz", 10.0),
     )
+    from .parallel import map_processes
+    from .simulation import time_domain_kernel
+
     jobs = [(spec, s, factor, kw) for s in range(spec.n_subjects)]
-    if threads > 1 and len(jobs) > 1:
-        import multiprocessing as mp
-
-        from .simulation import time_domain_kernel
-
-        time_domain_kernel()  # load the compiled simulator once; the forked workers inherit it
-        with mp.get_context("fork").Pool(threads) as pool:
-            parts = pool.map(_refit, jobs, chunksize=1)
-    else:
-        parts = [_refit(j) for j in jobs]
+    # the compiled simulator is loaded once, before the workers fork
+    parts = map_processes(_refit, jobs, threads, preload=time_domain_kernel)
     mm = spec.marker_noise_mm * factor
     rows = [dict(r, noise_factor=factor, marker_noise_mm=mm) for part in parts for r in part]
     write_rows(out_tsv, RECOVERY_COLUMNS, rows)
@@ -328,12 +323,7 @@ def figures_trials(
     against every variant's fit.  ``trials``: trial -> variant -> fit JSON."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(t, js, frfs.get(t), str(out / t)) for t, js in trials.items()]
-    if threads > 1 and len(jobs) > 1:
-        import multiprocessing as mp
+    from .parallel import map_processes
 
-        with mp.get_context("fork").Pool(threads) as pool:
-            pool.map(_trial_figure, jobs, chunksize=4)
-    else:
-        for j in jobs:
-            _trial_figure(j)
+    jobs = [(t, js, frfs.get(t), str(out / t)) for t, js in trials.items()]
+    map_processes(_trial_figure, jobs, threads, chunksize=4)

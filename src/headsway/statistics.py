@@ -23,6 +23,7 @@ import numpy as np
 
 __all__ = [
     "COMBINATIONS",
+    "UNITS",
     "AnovaResult",
     "AuditRow",
     "Dispersion",
@@ -290,6 +291,16 @@ COMBINATIONS: dict[str, tuple[str, str]] = {
     "K_D(1+K_G)": ("K_D", "K_G"),
 }
 SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+
+
+def _units() -> dict[str, str]:
+    from .model import PARAM_UNITS
+
+    return {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
+
+
+#: Units of every reported parameter: the edge parameters and :data:`COMBINATIONS`.
+UNITS: dict[str, str] = _units()
 
 
 def structurally_degenerate(spec: Mapping | None) -> bool:

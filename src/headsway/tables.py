@@ -128,9 +128,8 @@ def _table2_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[d
 def _paper_layout(rows: list[dict]) -> list[dict]:
     """Table 2 as the paper prints it: a row per variant and parameter, mean and std per
     condition in columns."""
-    from .model import PARAM_UNITS
+    from .statistics import UNITS as units
 
-    units = {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
     out: dict[tuple[str, str], dict] = {}
     for r in rows:
         d = out.setdefault(

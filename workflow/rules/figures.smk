@@ -5,6 +5,7 @@ FIG_CODE = code_hash(
     "figures",
     "stages_summary",
     "stages",
+    "parallel",
     "statistics",
     "io",
     "config",

@@ -13,9 +13,9 @@ rule recovery_fit:
     wildcard_constraints:
         cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
         noise=_alt(NOISE) if NOISE else "$^",
-    threads: 2
     conda:
         "../../envs/headsway.yaml"
+    threads: 2
     params:
         synthetic=lambda w: COHORTS[w.cohort].synthetic,
         variants=recovery_variant_chain(),
@@ -27,6 +27,7 @@ rule recovery_fit:
         frf=config["frf"],
         code=code_hash(
             "recovery",
+            "parallel",
             "cohort",
             "synthetic",
             "stimulus",

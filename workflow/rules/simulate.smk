@@ -25,6 +25,7 @@ rule simulate_cohort:
             "_kernels",
             "synthetic",
             "cohort",
+            "parallel",
             "raw",
             "io",
             "numerics",

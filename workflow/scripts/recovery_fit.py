@@ -1,13 +1,11 @@
 """Rule recovery_fit: a synthetic cohort's trials refitted at another noise level."""
 
-import os
 import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
-# this job's threads are worker processes: one BLAS thread each, so that the numbers do
-# not depend on the core count (Snakemake sets OPENBLAS_NUM_THREADS to the job's threads)
-for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_v] = "1"
+from headsway.parallel import one_blas_thread  # noqa: E402
+
+one_blas_thread()  # before numpy: the job's threads are worker processes
 
 from headsway.stages_summary import recovery_level  # noqa: E402
 

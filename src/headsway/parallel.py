@@ -1,0 +1,50 @@
+"""Process parallelism of the workflow's multi-threaded jobs.
+
+A job with ``threads: 2`` (cohort generation, recovery refits, per-trial figures) spreads
+independent items over forked worker processes.  Its numbers must not depend on the core
+count, so each process uses one BLAS thread (Snakemake sets ``OPENBLAS_NUM_THREADS`` to the
+job's threads, and two BLAS threads change some sums in their last digit).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable
+from typing import TypeVar
+
+__all__ = ["BLAS_VARIABLES", "map_processes", "one_blas_thread"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: Environment variables that set the thread count of the BLAS libraries numpy may use.
+BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def one_blas_thread() -> None:
+    """One BLAS thread in this process and its children; call before importing numpy."""
+    for v in BLAS_VARIABLES:
+        os.environ[v] = "1"
+
+
+def map_processes(
+    fn: Callable[[T], R],
+    items: Iterable[T],
+    processes: int,
+    chunksize: int = 1,
+    preload: Callable[[], object] | None = None,
+) -> list[R]:
+    """``[fn(x) for x in items]``, in order, over ``processes`` forked workers.
+
+    ``preload`` runs once in the parent before forking (for example loading a compiled
+    kernel, which the workers then inherit).  One process, or one item, runs inline.
+    """
+    items = list(items)
+    if processes <= 1 or len(items) <= 1:
+        return [fn(x) for x in items]
+    import multiprocessing as mp
+
+    if preload is not None:
+        preload()
+    with mp.get_context("fork").Pool(processes) as pool:
+        return pool.map(fn, items, chunksize=chunksize)
