@@ -24,10 +24,9 @@ from pathlib import Path
 from .io import atomic_write, read_comments, read_rows
 from .statistics import UNITS
 
-__all__ = ["code_hash", "read_table", "what_the_data_say", "write_report"]
+__all__ = ["code_hash", "what_the_data_say", "write_report"]
 
 CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
-read_table = read_rows
 
 
 def code_hash(root: str | Path | None = None) -> str:
@@ -337,7 +336,6 @@ def _between_html(rows: Sequence[Mapping], comments: Sequence[str]) -> str:
 
 # ------------------------------------------------------------------ the text
 def what_the_data_say(
-    cohort: str,
     anova: Sequence[Mapping],
     audit: Sequence[Mapping],
     recovery: Sequence[Mapping],
@@ -544,7 +542,6 @@ def write_report(
         )
         check_txt, share = _check_html(st.get("table2_check", []), n_se)
         say = what_the_data_say(
-            cohort,
             st.get("anova", []),
             st.get("audit", []),
             st.get("recovery", []),

@@ -22,12 +22,14 @@ from .io import atomic_write, read_exclusion, write_exclusion
 
 __all__ = [
     "FIT_COLUMNS",
+    "FRF_COLUMNS",
     "angles_trial",
     "collect_excluded",
     "collect_fits",
     "fit_trial_file",
     "frf_trial",
     "ingest_trial",
+    "read_frf_table",
     "simulate_cohort",
 ]
 
@@ -48,6 +50,18 @@ FIT_COLUMNS = (
     "converged",
 )
 SEGMENTS = ("legs", "trunk", "head", "head_trunk")
+#: Columns of a trial's FRF table (``results/trials/{cohort}/frf/{trial}.tsv``).
+FRF_COLUMNS = (
+    "segment",
+    "freq_hz",
+    "re",
+    "im",
+    "gain",
+    "phase_deg",
+    "coherence",
+    "gain_ci95",
+    "phase_ci95_deg",
+)
 
 
 def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
@@ -158,21 +172,10 @@ def frf_trial(angles: str, out_frf: str, *, stimulus: Mapping, frf: Mapping) -> 
         "head": tab["head_deg"],
         "head_trunk": tab["head_deg"] - tab["trunk_deg"],
     }
-    cols = (
-        "segment",
-        "freq_hz",
-        "re",
-        "im",
-        "gain",
-        "phase_deg",
-        "coherence",
-        "gain_ci95",
-        "phase_ci95_deg",
-    )
     with atomic_write(out_frf) as f:
         for k, v in tab.meta.items():
             f.write(f"# {k}: {v}\n")
-        f.write("\t".join(cols) + "\n")
+        f.write("\t".join(FRF_COLUMNS) + "\n")
         for seg in SEGMENTS:
             r = plan.frf(sig[seg])
             ph = np.degrees(r.phase_rad)
@@ -188,6 +191,29 @@ def frf_trial(angles: str, out_frf: str, *, stimulus: Mapping, frf: Mapping) -> 
                     math.degrees(r.phase_bound_rad[b]),
                 )
                 f.write(seg + "\t" + "\t".join(repr(float(x)) for x in vals) + "\n")
+
+
+def read_frf_table(path: str) -> tuple[dict, dict[str, dict[str, np.ndarray]]]:
+    """An FRF table: its header keys and segment -> column -> values (``H`` complex)."""
+    from .io import parse_header
+
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    meta, i = parse_header(lines)
+    head = lines[i].split("\t")
+    if tuple(head) != FRF_COLUMNS:
+        raise ValueError(f"{path}: columns {head}, expected {list(FRF_COLUMNS)}")
+    segs: dict[str, dict[str, list]] = {}
+    for ln in lines[i + 1 :]:
+        cells = ln.split("\t")
+        d = segs.setdefault(cells[0], {k: [] for k in head[1:]})
+        for k, c in zip(head[1:], cells[1:], strict=True):
+            d[k].append(float(c))
+    out = {}
+    for s, d in segs.items():
+        arr = {k: np.array(v) for k, v in d.items()}
+        arr["H"] = arr["re"] + 1j * arr["im"]
+        out[s] = arr
+    return meta, out
 
 
 def fit_trial_file(

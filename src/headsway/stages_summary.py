@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .io import read_exclusion
-from .stages import FIT_COLUMNS
+from .stages import FIT_COLUMNS, read_frf_table
 
 __all__ = [
     "RECOVERY_COLUMNS",
@@ -160,27 +160,6 @@ def statistics_between(
 
 
 # ------------------------------------------------------------------ figures
-def _read_frf(path: str) -> tuple[dict, dict[str, dict[str, np.ndarray]]]:
-    """An FRF table: its header keys and segment -> column -> values (``H`` complex)."""
-    from .io import parse_header
-
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
-    meta, i = parse_header(lines)
-    head = lines[i].split("\t")
-    segs: dict[str, dict[str, list]] = {}
-    for ln in lines[i + 1 :]:
-        cells = ln.split("\t")
-        d = segs.setdefault(cells[0], {k: [] for k in head[1:]})
-        for k, c in zip(head[1:], cells[1:], strict=True):
-            d[k].append(float(c))
-    out = {}
-    for s, d in segs.items():
-        arr = {k: np.array(v) for k, v in d.items()}
-        arr["H"] = arr["re"] + 1j * arr["im"]
-        out[s] = arr
-    return meta, out
-
-
 def figure_prts(angles: Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping) -> None:
     """Fig. 5 analogue from the first trial that was not excluded."""
     from .config import stimulus as build_stimulus
@@ -213,7 +192,7 @@ def figure_frf(cohort: str, frfs: Sequence[str], out_stem: str) -> None:
     for p in frfs:
         if read_exclusion(p) is not None:
             continue
-        meta, segs = _read_frf(p)
+        meta, segs = read_frf_table(p)
         h = segs["head"]
         trials.append(
             {
@@ -305,7 +284,7 @@ def _trial_figure(args) -> None:
         f = np.array(d["freq_hz"])
     ci = None
     if frf_path and read_exclusion(frf_path) is None:
-        ci = _read_frf(frf_path)[1]["head"]["gain_ci95"]
+        ci = read_frf_table(frf_path)[1]["head"]["gain_ci95"]
     save(
         trial_fit_figure(f, H_data, H_models, errors, f"Trial {name}: data and fitted FRFs", ci),
         stem,

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .model import PARAM_UNITS
+
 __all__ = [
     "COMBINATIONS",
     "UNITS",
@@ -293,14 +295,8 @@ COMBINATIONS: dict[str, tuple[str, str]] = {
 SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
 
 
-def _units() -> dict[str, str]:
-    from .model import PARAM_UNITS
-
-    return {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
-
-
 #: Units of every reported parameter: the edge parameters and :data:`COMBINATIONS`.
-UNITS: dict[str, str] = _units()
+UNITS: dict[str, str] = {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
 
 
 def structurally_degenerate(spec: Mapping | None) -> bool:
