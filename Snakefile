@@ -28,6 +28,10 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/report.smk"
 
 
+onstart:
+    compile_package()
+
+
 rule all:
     input:
         "results/report.html",

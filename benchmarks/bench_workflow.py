@@ -14,8 +14,11 @@ for 4 x the subjects).  Run it in the README's virtual environment.
 from __future__ import annotations
 
 import argparse
+import compileall
+import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from collections import defaultdict
@@ -27,7 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _copy(dst: Path) -> None:
-    for item in ("Snakefile", "workflow", "src", "envs", "config"):
+    for item in ("Snakefile", "workflow", "src", "envs", "config", "profiles"):
         s = REPO / item
         if s.is_dir():
             shutil.copytree(
@@ -37,19 +40,39 @@ def _copy(dst: Path) -> None:
             shutil.copy2(s, dst / item)
 
 
-def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, dict, int]:
+# Snakemake run in this process, reporting its own CPU time (not its jobs') at exit
+_SNAKEMAKE = """
+import atexit, resource, sys
+out = sys.argv.pop(1)
+def _cpu():
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    open(out, "w").write(repr(r.ru_utime + r.ru_stime))
+atexit.register(_cpu)
+sys.argv[0] = "snakemake"
+from snakemake.cli import main
+main()
+"""
+
+
+def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, dict, int, float]:
+    """Wall time, per-rule job times, number of jobs and Snakemake's own CPU seconds of
+    a clean run on a copy of the repository (its jobs import the copy's package)."""
     wd = Path(tempfile.mkdtemp(prefix=f"hs-bench-{n_subjects}-"))
     _copy(wd)
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg["cohorts"] = {"healthy": {"synthetic": {"n_subjects": n_subjects, "seed": 2024}}}
     (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    env = dict(os.environ, PYTHONPATH=str(wd / "src"))
     t0 = time.perf_counter()
+    args = ["-c", str(cores), "-q", "-d", str(wd), "-s", str(wd / "Snakefile")]
     subprocess.run(
-        ["snakemake", "-c", str(cores), "-q", "-d", str(wd), "-s", str(wd / "Snakefile")],
+        [sys.executable, "-c", _SNAKEMAKE, str(wd / "cpu.txt"), *args],
         check=True,
         capture_output=True,
+        env=env,
     )
     wall = time.perf_counter() - t0
+    main_cpu = float((wd / "cpu.txt").read_text())
     per_rule = defaultdict(list)
     for f in (wd / "results/benchmarks").rglob("*.tsv"):
         rule = f.relative_to(wd / "results/benchmarks").parts[0]
@@ -62,12 +85,15 @@ def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, di
         shutil.rmtree(keep, ignore_errors=True)
         shutil.copytree(wd / "results", keep)
     shutil.rmtree(wd, ignore_errors=True)
-    return wall, per_rule, n_jobs
+    return wall, per_rule, n_jobs, main_cpu
 
 
 def startup_cost(cores: int, n: int = 40) -> float:
-    """Seconds of one empty script job importing what a fit job imports."""
+    """Seconds of one empty script job importing what a fit job imports (from a
+    byte-compiled copy of the package, as the workflow's jobs do)."""
     wd = Path(tempfile.mkdtemp(prefix="hs-start-"))
+    shutil.copytree(REPO / "src", wd / "src", ignore=shutil.ignore_patterns("__pycache__"))
+    compileall.compile_dir(str(wd / "src"), quiet=2)
     (wd / "s.py").write_text(
         "import headsway.stages, headsway.fitting, headsway.analysis, headsway.angles\n"
         "open(snakemake.output[0], 'w').write('x')\n"
@@ -77,10 +103,11 @@ def startup_cost(cores: int, n: int = 40) -> float:
         "rule one:\n    output: 'o/{i}.txt'\n    benchmark: 'b/{i}.tsv'\n    script: 's.py'\n"
     )
     subprocess.run(
-        ["snakemake", "-c", str(cores), "-q", "-d", str(wd)],
+        ["snakemake", "-c", str(cores), "-q", "-d", str(wd), "--scheduler", "greedy"],
         check=True,
         capture_output=True,
         cwd=wd,
+        env=dict(os.environ, PYTHONPATH=str(wd / "src")),
     )
     times = [
         float((wd / "b" / f"{i}.tsv").read_text().splitlines()[1].split("\t")[0]) for i in range(n)
@@ -96,7 +123,7 @@ def main() -> None:
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--keep", help="copy the first run's results/ to this directory")
     a = ap.parse_args()
-    wall, per_rule, n_jobs = run(a.subjects, a.cores, a.keep)
+    wall, per_rule, n_jobs, main_cpu = run(a.subjects, a.cores, a.keep)
     start = startup_cost(a.cores)
     busy = sum(sum(v) for v in per_rule.values())
     print(
@@ -112,8 +139,12 @@ def main() -> None:
         f"process start + imports of one script job: {start:.2f} s -> "
         f"{100 * start * n_jobs / busy:.0f}% of the job time"
     )
+    print(
+        f"Snakemake's own process (DAG, scheduling, job set-up): {main_cpu:.1f} core-s "
+        f"= {main_cpu / n_jobs:.3f} s a job"
+    )
     if a.scale > 1:
-        wall_k, _, _ = run(a.scale * a.subjects, a.cores)
+        wall_k, _, _, _ = run(a.scale * a.subjects, a.cores)
         print(
             f"{a.scale} x the subjects: {wall_k:.1f} s = {wall_k / wall:.2f} x the time "
             f"(target <= {1.125 * a.scale:.1f} x)"

@@ -12,6 +12,8 @@ from headsway.numerics import (
     f_quantile_dfn2,
     golden_minimize,
     lowpass_zero_phase,
+    median,
+    nanmedian,
     next_fast_len,
     pchip_interp,
 )
@@ -127,3 +129,43 @@ def test_levenberg_marquardt_finds_the_least_squares_solution():
     ref = least_squares(res, [1.0, 0.5, 0.0], jac=jac, method="lm", xtol=1e-14, ftol=1e-14)
     assert ours.success
     np.testing.assert_allclose(ours.x, ref.x, rtol=1e-8)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(1, 9),
+    st.integers(1, 4),
+    st.integers(0, 1),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.0, 0.5),
+)
+def test_median_equals_numpys_bit_for_bit(n, m, axis, seed, p_nan):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(n, m)) * 10.0 ** rng.integers(-3, 4)
+    x[rng.random(x.shape) < p_nan] = np.nan
+    x[rng.random(x.shape) < 0.2] = 1.5  # ties
+    got, want = median(x, axis=axis), np.median(x, axis=axis)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(median(x), np.median(x))
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+            ref = np.nanmedian(x, axis=axis)
+    np.testing.assert_array_equal(nanmedian(x, axis=axis), ref)
+
+
+def test_median_does_not_import_numpy_ma():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np; from headsway.numerics import median, nanmedian; "
+        "median(np.arange(6.0).reshape(3, 2), axis=0); nanmedian(np.ones((3, 2))); "
+        "print('numpy.ma' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    with pytest.raises(ValueError, match="empty"):
+        median(np.array([]))

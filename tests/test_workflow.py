@@ -19,7 +19,7 @@ pytestmark = pytest.mark.skipif(shutil.which("snakemake") is None, reason="snake
 
 def _copy_repo(dst: Path) -> Path:
     dst.mkdir(parents=True, exist_ok=True)
-    for item in ("Snakefile", "workflow", "src", "envs", "config"):
+    for item in ("Snakefile", "workflow", "src", "envs", "config", "profiles"):
         src = REPO / item
         if src.is_dir():
             shutil.copytree(
@@ -137,6 +137,13 @@ def test_outputs_of_a_small_run(small_run):
     assert (wd / "results/trials/healthy/quality/S02_EO_0.5_1.json").exists()
     assert (wd / "logs/fit/healthy/iii/S01_EO_1_1.log").exists()
     assert (wd / "results/benchmarks/fit/healthy/iii/S01_EO_1_1.tsv").exists()
+    # the package was byte-compiled before the jobs (the copy had no __pycache__), so
+    # each job loads its modules instead of compiling them
+    import importlib.util
+
+    for m in ("stages", "fitting", "simulation", "ingest", "angles", "figures"):
+        src = wd / "src" / "headsway" / f"{m}.py"
+        assert Path(importlib.util.cache_from_source(str(src))).exists(), m
     # statistics, recovery and figures
     for c in ("healthy", "lab"):
         for t in ("table2", "table2_paper", "anova", "audit", "recovery", "table2_check"):

@@ -63,7 +63,7 @@ def align_stimulus(
         ``max_relative_residual``) or its amplitude differs from the stimulus' by more
         than ``amplitude_tolerance`` (both numbers in the message).
     """
-    from .numerics import correlate_valid, golden_minimize
+    from .numerics import correlate_valid, golden_minimize, median
 
     t = np.asarray(t_s, dtype=float)
     y = np.asarray(track_deg, dtype=float)
@@ -77,7 +77,7 @@ def align_stimulus(
             f"stimulus ({n_prof / fs:.2f} s)"
         )
     # coarse: integer lag maximising the correlation with the (zero-mean) profile
-    yc = y - np.median(y)
+    yc = y - median(y)
     corr = correlate_valid(yc, ideal)
     k = int(np.argmax(corr))
 

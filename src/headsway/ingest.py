@@ -158,7 +158,7 @@ def marker_noise_mm(
     most ``max_windows`` evenly spread windows are used.  ``projectors`` are those of
     :func:`_window_projectors` for ``t`` when the caller has them already.
     """
-    from .numerics import CHI2_MEDIAN_3
+    from .numerics import CHI2_MEDIAN_3, nanmedian
 
     if window != 7:
         raise ValueError("the noise estimate uses windows of 7 samples (3 residual dof)")
@@ -169,7 +169,7 @@ def marker_noise_mm(
     ok = np.all(np.isfinite(Y), axis=1)  # (n, c)
     R = np.einsum("nwv,nvc->nwc", P, np.where(np.isfinite(Y), Y, 0.0))
     rss = np.where(ok, np.sum(R**2, axis=1), np.nan)
-    med = np.nanmedian(rss, axis=0) if ok.any() else np.full(X.shape[1], np.nan)
+    med = nanmedian(rss, axis=0) if ok.any() else np.full(X.shape[1], np.nan)
     return np.sqrt(med / CHI2_MEDIAN_3)
 
 
@@ -186,7 +186,7 @@ def ingest(
     DataError
         Segment lengths implausible for the declared units (names both numbers).
     """
-    from .numerics import cubic_interp, pchip_interp
+    from .numerics import cubic_interp, median, pchip_interp
 
     src = raw.source
     t = raw.t_s
@@ -248,8 +248,8 @@ def ingest(
 
     hip = markers[:, list(MARKERS).index(7), :]
     chest = markers[:, [list(MARKERS).index(k) for k in (4, 5, 6)], :].mean(axis=1)
-    leg_m = float(np.median(np.hypot(hip[:, 0], hip[:, 2]))) / 1000.0
-    trunk_m = float(np.median(np.linalg.norm(chest - hip, axis=1))) / 1000.0
+    leg_m = median(np.hypot(hip[:, 0], hip[:, 2])) / 1000.0
+    trunk_m = median(np.linalg.norm(chest - hip, axis=1)) / 1000.0
     _check_units(src, raw.meta.get("units", "mm"), leg_m, trunk_m, settings)
 
     per_coord = marker_noise_mm(
@@ -284,14 +284,14 @@ def _check_outliers(
     window: int = 7,
 ) -> None:
     """Raise QualityError at the first sample that leaves the local cubic fit by far."""
-    from .numerics import CHI2_MEDIAN_3
+    from .numerics import CHI2_MEDIAN_3, median
 
     names = list(channels)
     X = np.column_stack([channels[c] for c in names])
     idx, P = projectors
     R = np.einsum("nwv,nvc->nwc", P, X[idx])  # residual of each sample in each window
     # robust noise level per channel from the windows' residual sums of squares
-    sigma = np.sqrt(np.median(np.sum(R**2, axis=1), axis=0) / CHI2_MEDIAN_3)
+    sigma = np.sqrt(median(np.sum(R**2, axis=1), axis=0) / CHI2_MEDIAN_3)
     centre = window // 2
     r = np.abs(R[:, centre, :])  # each sample judged in the window centred on it
     for c, name in enumerate(names):

@@ -41,15 +41,12 @@ def kabsch(ref: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """
     r = ref - ref.mean(axis=0)
     p = pts - pts.mean(axis=1, keepdims=True)
-    H = np.einsum("ki,nkj->nij", r, p)  # cross-covariance ref -> sample
+    H = r.T @ p  # cross-covariance ref -> sample, (n, 3, 3)
     U, _, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(np.einsum("nij,njk->nik", U, Vt)))
-    D = np.zeros((pts.shape[0], 3, 3))
-    D[:, 0, 0] = 1.0
-    D[:, 1, 1] = 1.0
-    D[:, 2, 2] = d
-    # R = V D U^T
-    return np.einsum("nji,njk,nlk->nil", Vt, D, U)
+    # R = V D U^T with D = diag(1, 1, sign det(U V^T)): a rotation, never a reflection
+    V = Vt.transpose(0, 2, 1).copy()
+    V[:, :, 2] *= np.sign(np.linalg.det(U) * np.linalg.det(Vt))[:, None]
+    return V @ U.transpose(0, 2, 1)
 
 
 def head_pitch_deg(head_mm: np.ndarray, quiet: slice | np.ndarray) -> np.ndarray:

@@ -19,12 +19,52 @@ __all__ = [
     "f_quantile_dfn2",
     "golden_minimize",
     "lowpass_zero_phase",
+    "median",
+    "nanmedian",
     "next_fast_len",
     "pchip_interp",
 ]
 
 #: Median of the chi-square distribution with 3 degrees of freedom.
 CHI2_MEDIAN_3 = 2.3659738843753377
+
+
+def median(x: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """Median along ``axis`` (all elements when None), equal to :func:`numpy.median`
+    bit for bit (NaN where a NaN is among the values).
+
+    ``numpy.median`` (and ``nanmedian``, ``quantile``) imports ``numpy.ma`` on its first
+    call, 0.03 s of a per-trial job; this partitions the same way without it.
+    """
+    a = np.asarray(x, dtype=float)
+    if axis is None:
+        a, axis = a.ravel(), 0
+    a = np.moveaxis(a, axis, 0)
+    n = a.shape[0]
+    if n == 0:
+        raise ValueError("median of an empty array")
+    k = n // 2
+    if n % 2:
+        m = np.partition(a, k, axis=0)[k]
+    else:
+        part = np.partition(a, (k - 1, k), axis=0)
+        m = (part[k - 1] + part[k]) / 2.0
+    m = np.where(np.isnan(a).any(axis=0), np.nan, m)
+    return float(m) if m.ndim == 0 else m
+
+
+def nanmedian(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Median along ``axis`` of the values that are not NaN (NaN where all are), as
+    :func:`numpy.nanmedian`, without importing ``numpy.ma`` (see :func:`median`)."""
+    a = np.moveaxis(np.asarray(x, dtype=float), axis, 0)
+    flat = a.reshape(a.shape[0], -1)
+    out = np.full(flat.shape[1], np.nan)
+    for j in range(flat.shape[1]):
+        v = flat[:, j]
+        v = v[~np.isnan(v)]
+        if v.size:
+            out[j] = median(v)
+    return out.reshape(a.shape[1:])
 
 
 def next_fast_len(n: int) -> int:

@@ -207,20 +207,22 @@ def figure_frf(cohort: str, frfs: Sequence[str], out_stem: str) -> None:
 
 
 def figure_parameters(
-    cohort: str, variant: str, fits: str, out_stem: str, *, spec: Mapping | None
+    cohort: str, fits: Mapping[str, str], out_stems: Mapping[str, str], *, specs: Mapping
 ) -> None:
-    """Parameter distributions per condition of one variant; a structurally degenerate
-    variant shows its raw K_P, K_D, K_G (marked) beside their identifiable combinations."""
+    """Parameter distributions per condition of every variant (``fits``, ``out_stems``
+    and ``specs`` keyed by variant); a structurally degenerate variant shows its raw
+    K_P, K_D, K_G (marked) beside their identifiable combinations."""
     from .figures import parameter_figure, save
     from .io import read_rows
     from .statistics import reported_parameters, with_combinations
 
-    rows = read_rows(fits)
-    reported, bad = reported_parameters(spec)
-    shown = list(dict.fromkeys([*bad, *reported]))
-    data = with_combinations(rows) if bad else rows
-    title = f"Cohort {cohort}, variant {variant}: parameters per condition"
-    save(parameter_figure(data, shown, title, bad), out_stem)
+    for variant, path in fits.items():
+        rows = read_rows(path)
+        reported, bad = reported_parameters(specs.get(variant))
+        shown = list(dict.fromkeys([*bad, *reported]))
+        data = with_combinations(rows) if bad else rows
+        title = f"Cohort {cohort}, variant {variant}: parameters per condition"
+        save(parameter_figure(data, shown, title, bad), out_stems[variant])
 
 
 def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
@@ -235,37 +237,39 @@ def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
 
 def figure_recovery(
     cohort: str,
-    variant: str,
-    fits: str,
+    fits: Mapping[str, str],
     truth: str,
     refits: str,
-    out_stem: str,
+    out_stems: Mapping[str, str],
     *,
-    spec: Mapping | None,
+    specs: Mapping,
 ) -> None:
-    """True against fitted parameters of one variant at every noise level it was fitted at
-    (the cohort's own fits are level x1)."""
+    """True against fitted parameters of every variant (``fits``, ``out_stems`` and
+    ``specs`` keyed by variant) at every noise level it was fitted at (the cohort's own
+    fits are level x1)."""
     from .figures import recovery_figure, save
     from .io import read_rows
     from .statistics import reported_parameters, trial_key, with_combinations
 
     true_by = {trial_key(r): r for r in with_combinations(read_rows(truth))}
-    reported = [k for k in reported_parameters(spec)[0] if k != "theta_G_deg"]
-    levels = {1.0: read_rows(fits)}
-    for r in read_rows(refits):
-        if r["variant"] == variant and not r.get("excluded"):
-            levels.setdefault(float(r["noise_factor"]), []).append(r)
-    pairs = {}
-    for f in sorted(levels):
-        lr = with_combinations(levels[f])
-        keys = [trial_key(r) for r in lr]
-        lab = "noiseless" if f == 0 else f"noise x{f:g}" + (" (own)" if f == 1 else "")
-        pairs[lab] = (
-            {k: [float(true_by[t][k]) for t in keys] for k in reported},
-            {k: [float(r[k]) for r in lr] for k in reported},
-        )
-    title = f"Cohort {cohort}, variant {variant}: true against fitted"
-    save(recovery_figure(pairs, reported, title), out_stem)
+    refit_rows = read_rows(refits)
+    for variant, path in fits.items():
+        reported = [k for k in reported_parameters(specs.get(variant))[0] if k != "theta_G_deg"]
+        levels = {1.0: read_rows(path)}
+        for r in refit_rows:
+            if r["variant"] == variant and not r.get("excluded"):
+                levels.setdefault(float(r["noise_factor"]), []).append(r)
+        pairs = {}
+        for f in sorted(levels):
+            lr = with_combinations(levels[f])
+            keys = [trial_key(r) for r in lr]
+            lab = "noiseless" if f == 0 else f"noise x{f:g}" + (" (own)" if f == 1 else "")
+            pairs[lab] = (
+                {k: [float(true_by[t][k]) for t in keys] for k in reported},
+                {k: [float(r[k]) for r in lr] for k in reported},
+            )
+        title = f"Cohort {cohort}, variant {variant}: true against fitted"
+        save(recovery_figure(pairs, reported, title), out_stems[variant])
 
 
 def _trial_figure(args) -> None:

@@ -34,6 +34,17 @@ if config["reference_cohort"] not in COHORTS:
 SRC = Path(headsway.__file__).parent
 
 
+def compile_package():
+    """Byte-compile the package once before the jobs start.  Every script job is a new
+    Python process, and where Python writes no ``.pyc`` files itself (an editable
+    install under ``PYTHONDONTWRITEBYTECODE``) each job compiled the modules it imports
+    again (0.03 s of a fit job).  Only stale or missing files are written; a directory
+    that cannot be written is left as it is."""
+    import compileall
+
+    compileall.compile_dir(str(SRC), quiet=2)
+
+
 def code_hash(*modules):
     """Content hash of the package modules that a step uses. Snakemake does not track
     what a script imports, so a change of their code reruns the rule (via params)."""

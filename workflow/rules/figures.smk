@@ -65,25 +65,33 @@ rule figure_frf:
         "../scripts/figure_frf.py"
 
 
+# One job per cohort draws every variant's figure: seaborn's import (scipy.stats) costs
+# 2-3 s, more than drawing all of them.
 rule figure_parameters:
     input:
-        "results/fits/{cohort}/{variant}.tsv",
+        unpack(cohort_fit_tables),
     output:
-        png=report(
-            "results/figures/{cohort}/parameters_{variant}.png",
-            caption="../report/parameters.rst",
-            category="Figures",
-            subcategory="{cohort}",
-        ),
-        svg="results/figures/{cohort}/parameters_{variant}.svg",
+        **{
+            f"png_{v}": report(
+                f"results/figures/{{cohort}}/parameters_{v}.png",
+                caption="../report/parameters.rst",
+                category="Figures",
+                subcategory="{cohort}",
+            )
+            for v in VARIANTS
+        },
+        **{
+            f"svg_{v}": f"results/figures/{{cohort}}/parameters_{v}.svg"
+            for v in VARIANTS
+        },
     log:
-        "logs/figures/{cohort}/parameters_{variant}.log",
+        "logs/figures/{cohort}/parameters.log",
     benchmark:
-        "results/benchmarks/figure_parameters/{cohort}/{variant}.tsv"
+        "results/benchmarks/figure_parameters/{cohort}.tsv"
     conda:
         "../../envs/headsway.yaml"
     params:
-        spec=lambda w: config["variants"][w.variant],
+        specs={v: config["variants"][v] for v in VARIANTS},
         code=FIG_CODE,
     script:
         "../scripts/figure_parameters.py"
@@ -114,27 +122,30 @@ rule figure_errors:
 
 rule figure_recovery:
     input:
-        fits="results/fits/{cohort}/{variant}.tsv",
+        unpack(cohort_fit_tables),
         truth="results/cohorts/{cohort}/truth.tsv",
         refits="results/recovery/{cohort}/refits.tsv",
     output:
-        png=report(
-            "results/figures/{cohort}/recovery_{variant}.png",
-            caption="../report/recovery.rst",
-            category="Figures",
-            subcategory="{cohort}",
-        ),
-        svg="results/figures/{cohort}/recovery_{variant}.svg",
+        **{
+            f"png_{v}": report(
+                f"results/figures/{{cohort}}/recovery_{v}.png",
+                caption="../report/recovery.rst",
+                category="Figures",
+                subcategory="{cohort}",
+            )
+            for v in VARIANTS
+        },
+        **{f"svg_{v}": f"results/figures/{{cohort}}/recovery_{v}.svg" for v in VARIANTS},
     log:
-        "logs/figures/{cohort}/recovery_{variant}.log",
+        "logs/figures/{cohort}/recovery.log",
     benchmark:
-        "results/benchmarks/figure_recovery/{cohort}/{variant}.tsv"
+        "results/benchmarks/figure_recovery/{cohort}.tsv"
     wildcard_constraints:
         cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
     conda:
         "../../envs/headsway.yaml"
     params:
-        spec=lambda w: config["variants"][w.variant],
+        specs={v: config["variants"][v] for v in VARIANTS},
         code=FIG_CODE,
     script:
         "../scripts/figure_recovery.py"

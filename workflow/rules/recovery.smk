@@ -13,6 +13,10 @@ rule recovery_fit:
     wildcard_constraints:
         cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
         noise=_alt(NOISE) if NOISE else "$^",
+    # early, while both cores are free between the cohort's simulation and its per-trial
+    # jobs; left to the end, the two-thread jobs wait for both cores and the run's tail
+    # grows by their length
+    priority: 50
     conda:
         "../../envs/headsway.yaml"
     threads: 2

@@ -12,6 +12,8 @@ rule simulate_cohort:
         "results/benchmarks/simulate/{cohort}.tsv"
     wildcard_constraints:
         cohort=_alt(SYNTHETIC) if SYNTHETIC else "$^",
+    # first: every per-trial job waits for it
+    priority: 100
     conda:
         "../../envs/headsway.yaml"
     threads: 2

@@ -1,4 +1,4 @@
-"""Rule figure_parameters: one variant's parameter distributions per condition."""
+"""Rule figure_parameters: every variant's parameter distributions per condition."""
 
 import sys
 
@@ -6,11 +6,11 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
 from headsway.stages_summary import figure_parameters  # noqa: E402
 
-w = snakemake.wildcards  # noqa: F821
+specs = snakemake.params.specs  # noqa: F821
+out = snakemake.output  # noqa: F821
 figure_parameters(
-    w.cohort,
-    w.variant,
-    snakemake.input[0],  # noqa: F821
-    snakemake.output.png[: -len(".png")],  # noqa: F821
-    spec=snakemake.params.spec,  # noqa: F821
+    snakemake.wildcards.cohort,  # noqa: F821
+    {v: snakemake.input[v] for v in specs},  # noqa: F821
+    {v: out[f"png_{v}"][: -len(".png")] for v in specs},
+    specs=specs,
 )

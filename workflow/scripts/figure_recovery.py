@@ -1,4 +1,5 @@
-"""Rule figure_recovery: true against fitted parameters at every noise level."""
+"""Rule figure_recovery: true against fitted parameters at every noise level, every
+variant."""
 
 import sys
 
@@ -6,14 +7,14 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
 from headsway.stages_summary import figure_recovery  # noqa: E402
 
-w = snakemake.wildcards  # noqa: F821
+specs = snakemake.params.specs  # noqa: F821
 i = snakemake.input  # noqa: F821
+out = snakemake.output  # noqa: F821
 figure_recovery(
-    w.cohort,
-    w.variant,
-    i.fits,
+    snakemake.wildcards.cohort,  # noqa: F821
+    {v: i[v] for v in specs},
     i.truth,
     i.refits,
-    snakemake.output.png[: -len(".png")],  # noqa: F821
-    spec=snakemake.params.spec,  # noqa: F821
+    {v: out[f"png_{v}"][: -len(".png")] for v in specs},
+    specs=specs,
 )
