@@ -143,6 +143,11 @@ def main() -> None:
         f"Snakemake's own process (DAG, scheduling, job set-up): {main_cpu:.1f} core-s "
         f"= {main_cpu / n_jobs:.3f} s a job"
     )
+    fixed = n_jobs * start + main_cpu
+    print(
+        f"fixed cost of {n_jobs} jobs (start-up + Snakemake): {fixed:.0f} core-s = "
+        f"{fixed / a.cores:.0f} s of wall time on {a.cores} cores before any science"
+    )
     if a.scale > 1:
         wall_k, _, _, _ = run(a.scale * a.subjects, a.cores)
         print(

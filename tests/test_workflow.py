@@ -279,6 +279,22 @@ def test_config_errors_stop_before_any_job(tmp_path, mutate, match):
     assert not (wd / "results").exists()
 
 
+def test_a_different_copy_of_the_package_stops_the_run(tmp_path):
+    # the jobs would import REPO/src while the code hashes read the copy's src/
+    wd = _copy_repo(tmp_path)
+    (wd / "config.yaml").write_text(yaml.safe_dump(_config()))
+    r = subprocess.run(
+        ["snakemake", "-n", "-s", str(wd / "Snakefile"), "-d", str(wd)],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(REPO / "src")),
+    )
+    assert r.returncode != 0
+    out = r.stdout + r.stderr
+    assert "the jobs would import headsway from" in out and "pip install -e ." in out
+    assert str((wd / "src" / "headsway").resolve()) in out
+
+
 def test_lint_is_clean():
     r = subprocess.run(
         [

@@ -1,5 +1,6 @@
 # Helpers, validation and input functions shared by the rule files.
 import hashlib
+import importlib.util
 import re
 import sys
 from pathlib import Path
@@ -8,7 +9,19 @@ import pandas as pd
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
-sys.path.insert(0, str(Path(workflow.basedir) / "src"))
+# The jobs import the package as Python finds it (the editable install, PYTHONPATH); the
+# code hashes below read this workflow's src/.  Another copy would run code they do not
+# track, so refuse it.
+_OWN = (Path(workflow.basedir) / "src" / "headsway").resolve()
+_found = importlib.util.find_spec("headsway")
+if _found is not None and _found.origin is not None:
+    if Path(_found.origin).resolve().parent != _OWN:
+        raise WorkflowError(
+            f"the jobs would import headsway from {Path(_found.origin).parent}, not from "
+            f"this workflow's {_OWN}: run `pip install -e .` in {workflow.basedir} (or "
+            f"set PYTHONPATH={_OWN.parent})"
+        )
+sys.path.insert(0, str(_OWN.parent))
 
 import headsway  # noqa: E402
 from headsway import config as hcfg  # noqa: E402
