@@ -5,12 +5,18 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from headsway.frf import FRFPlan
 from headsway.model import Anthropometrics, NeckParams
 from headsway.simulation import (
     FrequencyDomainModel,
     TrialInputs,
+    _crossings,
+    _families,
+    _unstable_since,
+    instability,
     is_stable,
     prepare_inputs,
     simulate_fd,
@@ -84,6 +90,57 @@ def test_stability_test_agrees_with_the_argument_principle():
         n_unstable += unstable
         assert is_stable(p) == (not unstable), p
     assert 10 < n_unstable < 90  # both kinds were exercised
+
+
+def _listed(J, a, b, c, d, tau):
+    """Root count and last destabilising delay by walking the listed crossings (the
+    definition :func:`instability` uses for few crossings)."""
+    n, since = 0, 0.0
+    for tk, direction in _crossings(J, a, b, c, d, tau):
+        before = n
+        n += 2 * direction
+        if before <= 0 < n:
+            since = tk
+    return n, since
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(0.0, 9.0),  # log10 of the gain scale: up to 10^9
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.floats(0.0, 3.0),
+    st.floats(0.0, 3.0),
+    st.floats(0.001, 0.4),
+)
+def test_counted_crossings_equal_the_listed_ones(scale, la, lb, lc, ld, tau):
+    J = 0.4797
+    g = 10.0**scale
+    a, b = g * 10.0**la, g**0.5 * 10.0**lb  # b ~ sqrt(a J): crossings at high frequency
+    c, d = 10.0**lc - 1.0, 10.0**ld
+    fams = _families(J, a, b, c, d)
+    listed = _crossings(J, a, b, c, d, tau) if len(fams) else []
+    if len(listed) > 20000:
+        return  # the reference itself would be slow
+    n_ref, since_ref = _listed(J, a, b, c, d, tau)
+    n, since = _unstable_since(fams, tau)
+    assert n == n_ref
+    if n > 0:
+        assert since == since_ref
+
+
+def test_absurd_gains_from_a_search_step_are_graded_quickly():
+    """A Levenberg-Marquardt trial step once reached K_P (1 + K_G) = 3e11 (recovery audit,
+    76 subjects): listing its crossings below the delay took 24 GB and the refit's worker
+    was killed.  Counted in closed form, it is graded at once."""
+    import time
+
+    t0 = time.perf_counter()
+    for a_gain, b_gain in [(333787828370.2, 94516272.7), (1e150, 1e140), (1e300, 1e150)]:
+        p = NeckParams(a_gain, b_gain, 1886.96 + 4.5 * 9.81 * 0.2053, 3832.5, 0.0, 0.0872)
+        m = instability(p)
+        assert 0.0 <= m <= 2.0 and math.isfinite(m)
+    assert time.perf_counter() - t0 < 0.5
 
 
 @pytest.fixture(scope="module")

@@ -38,13 +38,29 @@ def map_processes(
 
     ``preload`` runs once in the parent before forking (for example loading a compiled
     kernel, which the workers then inherit).  One process, or one item, runs inline.
+
+    Raises
+    ------
+    RuntimeError
+        When a worker process dies (killed for lack of memory, say).  A
+        ``multiprocessing.Pool`` would replace the worker and wait for its lost items
+        for ever; the executor used here notices.
     """
     items = list(items)
     if processes <= 1 or len(items) <= 1:
         return [fn(x) for x in items]
     import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
     if preload is not None:
         preload()
-    with mp.get_context("fork").Pool(processes) as pool:
-        return pool.map(fn, items, chunksize=chunksize)
+    try:
+        with ProcessPoolExecutor(processes, mp_context=mp.get_context("fork")) as pool:
+            return list(pool.map(fn, items, chunksize=chunksize))
+    except BrokenProcessPool as exc:
+        raise RuntimeError(
+            f"a worker process died while working on {len(items)} items of "
+            f"{getattr(fn, '__qualname__', fn)!r} (killed by the system, for example for "
+            "lack of memory: see the kernel log, `dmesg`)"
+        ) from exc
