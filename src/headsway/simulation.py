@@ -204,14 +204,20 @@ def _n_below(phi: float, w: float, t: float, strict: bool = True) -> int:
 _LISTED_CROSSINGS = 64
 
 
+def _listed(fams: list[tuple[float, float, int]], counts: list[int]):
+    """The first ``counts`` crossings of each family as ``(delay, direction)``, sorted."""
+    out = []
+    for (phi, w, direction), n in zip(fams, counts, strict=True):
+        for k in range(n):
+            out.append(((phi + 2 * math.pi * k) / w, direction))
+    return sorted(out)
+
+
 def _crossings(J: float, a: float, b: float, c: float, d: float, tau_max: float):
     """Delays below ``tau_max`` at which a root pair crosses the imaginary axis, with the
     direction (+1 into the right half-plane), sorted by delay."""
-    out = []
-    for phi, w, direction in _families(J, a, b, c, d):
-        for k in range(_n_below(phi, w, tau_max)):
-            out.append(((phi + 2 * math.pi * k) / w, direction))
-    return sorted(out)
+    fams = _families(J, a, b, c, d)
+    return _listed(fams, [_n_below(phi, w, tau_max) for phi, w, _ in fams])
 
 
 def _unstable_since(fams: list[tuple[float, float, int]], tau: float) -> tuple[int, float]:
@@ -279,11 +285,12 @@ def instability(p: NeckParams, anthro: Anthropometrics = Anthropometrics()) -> f
         return 1.0 + (-(b + d)) / max(abs(a + c), 1e-9)
     tau = p.delay_s
     fams = _families(J, a, b, c, d)
-    if sum(_n_below(phi, w, tau) for phi, w, _ in fams) > _LISTED_CROSSINGS:
+    counts = [_n_below(phi, w, tau) for phi, w, _ in fams]
+    if sum(counts) > _LISTED_CROSSINGS:
         n_rhp, since = _unstable_since(fams, tau)
     else:
         since = 0.0
-        for tk, direction in _crossings(J, a, b, c, d, tau):
+        for tk, direction in _listed(fams, counts):
             before = n_rhp
             n_rhp += 2 * direction
             if before <= 0 < n_rhp:

@@ -12,16 +12,16 @@ from snakemake.utils import validate
 # The jobs import the package as Python finds it (the editable install, PYTHONPATH); the
 # code hashes below read this workflow's src/.  Another copy would run code they do not
 # track, so refuse it.
-_OWN = (Path(workflow.basedir) / "src" / "headsway").resolve()
+SRC = (Path(workflow.basedir) / "src" / "headsway").resolve()
 _found = importlib.util.find_spec("headsway")
 if _found is not None and _found.origin is not None:
-    if Path(_found.origin).resolve().parent != _OWN:
+    if Path(_found.origin).resolve().parent != SRC:
         raise WorkflowError(
             f"the jobs would import headsway from {Path(_found.origin).parent}, not from "
-            f"this workflow's {_OWN}: run `pip install -e .` in {workflow.basedir} (or "
-            f"set PYTHONPATH={_OWN.parent})"
+            f"this workflow's {SRC}: run `pip install -e .` in {workflow.basedir} (or "
+            f"set PYTHONPATH={SRC.parent})"
         )
-sys.path.insert(0, str(_OWN.parent))
+sys.path.insert(0, str(SRC.parent))
 
 import headsway  # noqa: E402
 from headsway import config as hcfg  # noqa: E402
@@ -44,7 +44,6 @@ if config["reference_cohort"] not in COHORTS:
         f"config key reference_cohort: {config['reference_cohort']!r} is not among the "
         f"cohorts {sorted(COHORTS)}"
     )
-SRC = Path(headsway.__file__).parent
 
 
 def compile_package():
