@@ -9,8 +9,8 @@ from headsway.angles import angles_file, trial_angles
 from headsway.cohort import CohortSpec, generate_cohort, synthetic_raw_trial
 from headsway.frf import frf
 from headsway.ingest import DataError, IngestSettings, QualityError, ingest, ingest_file
-from headsway.io import read_angles_table
-from headsway.raw import RawFormat, read_raw_trial, read_sample_sheet, write_raw_trial
+from headsway.io import read_angles_table, read_sample_sheet
+from headsway.raw import RawFormat, read_raw_trial, write_raw_trial
 from headsway.stimulus import lab_stimulus
 
 SPEC = CohortSpec(n_subjects=4, seed=11)

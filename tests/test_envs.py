@@ -36,3 +36,9 @@ def test_conda_env_pins_the_declared_dependencies():
     extra = set(pinned) - {CONDA_NAMES.get(n, n) for n in lower} - {"python", "pip"}
     assert not extra, f"envs/headsway.yaml pins undeclared packages {extra}"
     assert any(isinstance(d, dict) and "pip" in d for d in env["dependencies"])
+
+
+def test_the_licence_file_is_the_declared_licence():
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    text = (REPO / "LICENSE").read_text()
+    assert meta["license"]["text"] == "MIT" and text.startswith("MIT License")

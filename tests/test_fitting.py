@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from headsway.analysis import fit_variants, prepare_trial, variant_order
+from headsway.analysis import fit_variants, prepare_trial
 from headsway.fitting import UNSTABLE_COST, FitSettings, fit_trial
-from headsway.model import BUILTIN_VARIANTS, NeckParams, Variant, builtin_variant
+from headsway.model import BUILTIN_VARIANTS, NeckParams, Variant, builtin_variant, variant_order
 from headsway.stimulus import lab_stimulus
 from headsway.synthetic import synthetic_trial
 from table2 import MEAN, PARAMS, STD, condition

@@ -183,14 +183,14 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     no_ec05 = [
         r for r in _cohort_rows(5) if not (r["vision"] == "EC" and r["amplitude_deg"] == 0.5)
     ]
-    specs = {"ii": {"theta_fs_deg_s": 0.065}}
+    specs = {"ii": builtin_variant("ii")}
     png = tmp_path / "x.png"
     from headsway.figures import _figure, save
 
     save(_figure(1, 1), tmp_path / "x")
     fits, stats = {}, {}
     for name, rows in (("one", one), ("flat", flat), ("noec", no_ec05)):
-        tabs = cohort_tables({"ii": rows}, specs, {"ii": None})
+        tabs = cohort_tables({"ii": rows}, specs)
         fits[name] = {"ii": str(tmp_path / f"{name}_fit.tsv")}
         write_rows(fits[name]["ii"], list(rows[0]), rows)
         stats[name] = {}
@@ -199,13 +199,13 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
             write_rows(stats[name][t], COLUMNS[t], rs)
     a = {
         r["parameter"]: r
-        for r in cohort_tables({"ii": one}, specs, {"ii": None})["anova"]
+        for r in cohort_tables({"ii": one}, specs)["anova"]
         if r["test"] == "vision"
     }
     assert "no test" in a["K_P"]["message"]
     a = {
         r["parameter"]: r
-        for r in cohort_tables({"ii": flat}, specs, {"ii": None})["anova"]
+        for r in cohort_tables({"ii": flat}, specs)["anova"]
         if r["test"] == "vision"
     }
     assert "constant" in a["K_PD"]["message"] and math.isfinite(a["K_P"]["F"])
@@ -216,8 +216,7 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     out = tmp_path / "report.html"
     write_report(
         str(out),
-        config={"variants": specs},
-        config_text="variants: {}",
+        config={"variants": {"ii": {"theta_fs_deg_s": 0.065}}},
         fits=fits,
         excluded=str(ex),
         statistics=stats,
@@ -237,7 +236,7 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
 def _refit_default(subject: int) -> list[dict]:
     import yaml
 
-    from headsway.config import fit_settings, variants
+    from headsway.config import build, variants
     from headsway.recovery import refit_subject
 
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
@@ -249,7 +248,7 @@ def _refit_default(subject: int) -> list[dict]:
         stimulus=lab_stimulus(),
         variants=variants(cfg["variants"]),
         names=["ii"],
-        settings=fit_settings(cfg["fit"]),
+        settings=build(FitSettings, cfg["fit"], "fit"),
     )
 
 
@@ -278,10 +277,11 @@ def test_default_cohort_table2_lies_near_the_papers():
         ).truth
         for r in rows
     ]
+    from headsway.config import variants
+
     tabs = cohort_tables(
         {"ii": rows},
-        cfg["variants"],
-        {"ii": None},
+        variants(cfg["variants"]),
         truth=truth,
         own_noise_mm=spec.marker_noise_mm,
     )
@@ -295,3 +295,66 @@ def test_default_cohort_table2_lies_near_the_papers():
     ]
     assert len(ident) >= 18, "the recovery audit should call most cells identifiable"
     assert share >= 0.9, f"only {share:.0%} within 3 SE; outside: {outside}"
+
+
+def _anova_row(parameter, test, p_holm, variant="ii"):
+    return {
+        "variant": variant,
+        "parameter": parameter,
+        "test": test,
+        "n_subjects": "19",
+        "F": "6.0",
+        "df_num": "1.0",
+        "df_den": "18.0",
+        "p": str(p_holm / 3),
+        "p_holm": str(p_holm),
+        "partial_eta2": "0.25",
+        "dropped": "",
+        "message": "",
+    }
+
+
+def test_sentences_are_data_and_follow_the_configured_alpha():
+    from headsway.report import anova_table, what_the_data_say
+
+    anova = [
+        _anova_row("K_PP", "amplitude within EC", 0.03),
+        _anova_row("K_P", "vision", 0.4),
+    ]
+    audit = [
+        {"variant": "ii", "reference": "ii", "wilcoxon_p": "nan", "median_difference": "nan",
+         "mean_error": "2.1", "mean_aic": "10", "nests": "", "nesting_worse": "nan",
+         "nesting_n": "0"},
+        {"variant": "iii", "reference": "ii", "wilcoxon_p": "0.2", "median_difference": "-0.01",
+         "mean_error": "2.0", "mean_aic": "11", "nests": "ii", "nesting_worse": "0.0",
+         "nesting_n": "76"},
+    ]  # fmt: skip
+    at5 = what_the_data_say(anova, audit, [], math.nan, alpha=0.05, n_se=3.0)
+    kinds = [s.kind for s in at5]
+    assert kinds == ["effects", "variant_comparison", "nesting"]
+    assert at5[0].values["effects"] == [("K_PP", "amplitude within EC", 0.03)]
+    assert "α = 0.05" in at5[0].text and "K_PP: amplitude within EC" in at5[0].text
+    assert at5[1].values["significant"] is False
+    assert "not significantly better" in at5[1].text
+    at1 = what_the_data_say(anova, audit, [], math.nan, alpha=0.01, n_se=3.0)
+    assert at1[0].kind == "no_effect" and at1[0].values["n_tests"] == 2
+    assert "α = 0.01" in at1[0].text
+    # the table marks significance at the same alpha, not at 0.05
+    cls = {a: [c["cls"] for c in anova_table(anova, "ii", a).rows[0][2:7] if isinstance(c, dict)]
+           for a in (0.05, 0.01)}  # fmt: skip
+    assert "sig" in cls[0.05] and "sig" not in cls[0.01]
+
+
+def test_methods_text_comes_from_the_settings():
+    from headsway.report import methods
+
+    m = methods({})
+    assert (m["n_bands"], m["period_s"], m["discard_cycles"], m["n_starts"]) == (11, 20.0, 1, 3)
+    m = methods(
+        {
+            "stimulus": {"band_groups": [[1, 1], [2, 3], [4, 25]]},
+            "frf": {"discard_cycles": 0},
+            "fit": {"n_starts": 5},
+        }
+    )
+    assert (m["n_bands"], m["n_residuals"], m["discard_cycles"], m["n_starts"]) == (3, 6, 0, 5)

@@ -13,15 +13,11 @@ from headsway.model import Anthropometrics, NeckParams
 from headsway.simulation import (
     FrequencyDomainModel,
     TrialInputs,
-    _crossings,
-    _families,
-    _unstable_since,
-    instability,
-    is_stable,
     prepare_inputs,
     simulate_fd,
     simulate_td,
 )
+from headsway.stability import _crossings, _families, _unstable_since, instability, is_stable
 from headsway.stimulus import PiecewiseLinear, lab_stimulus
 from headsway.synthetic import synthetic_trial
 from reference_solver import simulate_reference
@@ -253,3 +249,42 @@ def test_prepare_inputs_rejects_bad_input():
         prepare_inputs(0.0, stim, np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="one length"):
         prepare_inputs(100.0, stim, np.zeros(3), np.zeros(4))
+
+
+def test_the_scipy_hook_still_matters_and_still_works():
+    """``simulation._NoSciPy`` relies on a numba internal: its first dispatch imports
+    SciPy (``numba.np.arraymath`` asks ``scipy.linalg`` whether ``np.dot`` works).  If a
+    numba release stops doing that, the hook is dead code (remove it); if numba stops
+    tolerating the refused import, the kernel breaks.  Both fail here, loudly."""
+    import subprocess
+    import sys
+
+    plain = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys\nfrom numba import njit\nnjit(lambda x: x + 1)(1.0)\n"
+            "print('scipy' in sys.modules)",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert plain.stdout.strip() == "True", (
+        "numba's first dispatch no longer imports SciPy: headsway.simulation._NoSciPy is "
+        "no longer needed; remove it"
+    )
+    hooked = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, numpy as np\nfrom headsway.simulation import time_domain_kernel\n"
+            "k = time_domain_kernel()\nout = np.zeros(4)\n"
+            "k(out, out, out, True, 1.0, 0.0, 0, 0, 0, 0, 0, 0, 0, 0.01, 1, 1.0, out)\n"
+            "print('scipy' in sys.modules)",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert hooked.returncode == 0, f"the kernel failed behind the hook:\n{hooked.stderr}"
+    assert hooked.stdout.strip() == "False", "the hook let SciPy in"

@@ -36,8 +36,10 @@ def _config(**over) -> dict:
     return cfg
 
 
-def _smk(wd: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(wd / "src"))
+def _smk(
+    wd: Path, *args: str, check: bool = True, env: dict | None = None
+) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(wd / "src"), **(env or {})}
     r = subprocess.run(
         ["snakemake", "-s", str(wd / "Snakefile"), "-d", str(wd), *args],
         capture_output=True,
@@ -96,8 +98,15 @@ def small_run(tmp_path_factory):
         }
     )
     (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    # every job records the package modules it imports (tests/import_recorder)
+    log = wd / "import-log"
+    log.mkdir()
+    rec = {
+        "PYTHONPATH": f"{wd / 'src'}{os.pathsep}{REPO / 'tests' / 'import_recorder'}",
+        "HEADSWAY_IMPORT_LOG": str(log),
+    }
     t0 = time.perf_counter()
-    run = _smk(wd, "-c2")
+    run = _smk(wd, "-c2", env=rec)
     return wd, run, time.perf_counter() - t0
 
 
@@ -167,7 +176,7 @@ def test_outputs_of_a_small_run(small_run):
     assert "0 subject(s) with all four conditions: no test" in html
     assert "0 subject(s) with both amplitudes: no test" in html
     assert "fewer than 2 subjects" in html  # the mixed model against the lab cohort
-    assert "No fitted trials in EC 0.5&deg;, EO 1&deg;" in html
+    assert "No fitted trials in EC 0.5°, EO 1°" in html
     # nesting: iii never fits worse than ii
     ii = (wd / "results/fits/healthy/ii.tsv").read_text().splitlines()[1:]
     iii = (wd / "results/fits/healthy/iii.tsv").read_text().splitlines()[1:]
@@ -194,22 +203,29 @@ def test_second_run_does_nothing_and_is_fast(small_run):
 
 def test_reruns_follow_config_and_code_changes(small_run):
     wd, _, _ = small_run
-    cfg = yaml.safe_load((wd / "config.yaml").read_text())
-    cfg["variants"]["ii_ht"]["start"] = {"K_PP": 12.0}
-    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
-    jobs = _jobs(_smk(wd, "-n"))
-    # all 12 trials of ii_ht (the 2 excluded ones rewrite their records), nothing upstream
-    assert jobs.get("fit") == 12
-    assert "ingest" not in jobs and "angles" not in jobs and "frf" not in jobs
-    assert jobs.get("collect_fits") == 2  # healthy and lab for ii_ht
-    fitting = wd / "src/headsway/fitting.py"
-    fitting.write_text(fitting.read_text() + "\n# a change of the fitting code\n")
-    jobs = _jobs(_smk(wd, "-n"))
-    assert jobs.get("fit") == 4 * 12 and "ingest" not in jobs
-    ing = wd / "src/headsway/ingest.py"
-    ing.write_text(ing.read_text() + "\n# a change of the ingestion code\n")
-    jobs = _jobs(_smk(wd, "-n"))
-    assert jobs.get("ingest") == 12 and jobs.get("angles") == 12
+    saved = {p: p.read_text() for p in (wd / "config.yaml", wd / "src/headsway/fitting.py")}
+    saved[wd / "src/headsway/ingest.py"] = (wd / "src/headsway/ingest.py").read_text()
+    try:
+        cfg = yaml.safe_load((wd / "config.yaml").read_text())
+        cfg["variants"]["ii_ht"]["start"] = {"K_PP": 12.0}
+        (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+        jobs = _jobs(_smk(wd, "-n"))
+        # all 12 trials of ii_ht (the 2 excluded ones rewrite their records), nothing upstream
+        assert jobs.get("fit") == 12
+        assert "ingest" not in jobs and "angles" not in jobs and "frf" not in jobs
+        assert jobs.get("collect_fits") == 2  # healthy and lab for ii_ht
+        fitting = wd / "src/headsway/fitting.py"
+        fitting.write_text(fitting.read_text() + "\n# a change of the fitting code\n")
+        jobs = _jobs(_smk(wd, "-n"))
+        assert jobs.get("fit") == 4 * 12 and "ingest" not in jobs
+        ing = wd / "src/headsway/ingest.py"
+        ing.write_text(ing.read_text() + "\n# a change of the ingestion code\n")
+        jobs = _jobs(_smk(wd, "-n"))
+        assert jobs.get("ingest") == 12 and jobs.get("angles") == 12
+    finally:
+        for p, text in saved.items():
+            p.write_text(text)
+    assert "Nothing to be done" in _smk(wd, "-n").stdout
 
 
 def test_one_and_two_cores_give_identical_tables(tmp_path):
@@ -414,3 +430,120 @@ def test_report_renders_in_headless_chromium(small_run, tmp_path):
         check=True,
     )
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000
+
+
+# ------------------------------------------------------------------ one source of truth
+def _recorded(wd: Path) -> dict[str, set[str]]:
+    """rule -> modules its jobs imported (package modules and the watched libraries)."""
+    out: dict[str, set[str]] = {}
+    for f in (wd / "import-log").glob("*.tsv"):
+        for ln in f.read_text().splitlines():
+            rule, mod = ln.split("\t")
+            out.setdefault(rule, set()).add(mod)
+    return out
+
+
+def _rule_scripts() -> dict[str, str]:
+    import re
+
+    out = {}
+    for f in sorted((REPO / "workflow" / "rules").glob("*.smk")):
+        for block in re.split(r"\n(?=rule \w+:)", f.read_text()):
+            m = re.match(r"rule (\w+):", block.lstrip())
+            sc = re.search(r'script:\s*\n\s*"\.\./scripts/(\w+)\.py"', block)
+            if m and sc:
+                out[m.group(1)] = sc.group(1)
+    return out
+
+
+def test_each_jobs_imports_are_covered_by_its_rules_code_hash(small_run):
+    """What every job really imported (recorded at run time, forked workers included)
+    lies inside the import closure that its rule's code hash covers."""
+    from headsway.provenance import code_closure, script_entries
+
+    wd, _, _ = small_run
+    seen = _recorded(wd)
+    scripts = _rule_scripts()
+    assert set(seen) == set(scripts), set(scripts) ^ set(seen)  # every rule ran and recorded
+    for rule, mods in seen.items():
+        pkg = {m for m in mods if m.split(".")[0] == "headsway"}
+        closure = code_closure(
+            script_entries(wd / "workflow" / "scripts" / f"{scripts[rule]}.py"),
+            wd / "src" / "headsway",
+        )
+        assert pkg, rule
+        assert pkg <= closure, f"rule {rule} imported {sorted(pkg - closure)} outside its hash"
+
+
+def test_a_per_trial_job_imports_neither_scipy_nor_pandas_nor_matplotlib(small_run):
+    """The reason the package carries its own optimisers and filters stays true."""
+    wd, _, _ = small_run
+    seen = _recorded(wd)
+    for rule in ("ingest", "angles", "frf", "fit"):
+        heavy = {m for m in seen[rule] if m in ("scipy", "pandas", "matplotlib")}
+        assert not heavy, f"rule {rule} imports {sorted(heavy)}"
+    assert "numba" in seen["fit"] and "numba" not in seen["ingest"]
+
+
+def _params_changed(wd: Path) -> set[str]:
+    """Rules with an output whose params (the code hash among them) changed since it was
+    made: ``snakemake --summary`` (no job runs), which judges every job on its own; a
+    dry run names only the first reason of a job downstream of another."""
+    out = set()
+    for ln in _smk(wd, "--summary").stdout.splitlines()[1:]:
+        cells = ln.split("\t")
+        if len(cells) >= 6 and cells[4] == "params changed":
+            out.add(cells[2])
+    return out
+
+
+@pytest.mark.parametrize(
+    "module", ["model.py", "statistics.py", "report/__init__.py", "ingest.py", "fitting.py"]
+)
+def test_a_change_to_a_module_reruns_exactly_the_rules_that_import_it(small_run, module):
+    wd, _, _ = small_run
+    name = "headsway." + module.removesuffix(".py").removesuffix("/__init__").replace("/", ".")
+    users = {rule for rule, mods in _recorded(wd).items() if name in mods}
+    path = wd / "src" / "headsway" / module
+    text = path.read_text()
+    assert _params_changed(wd) == set()
+    try:
+        path.write_text(text + "\n# touched by a test\n")
+        changed = _params_changed(wd)
+    finally:
+        path.write_text(text)
+    assert changed == users, f"{module}: reruns {sorted(changed)}, imported by {sorted(users)}"
+    if module == "report/__init__.py":
+        assert changed == {"report"}
+    if module == "fitting.py":
+        assert "ingest" not in changed and "angles" not in changed
+
+
+def test_the_command_fits_a_trial_as_the_workflow_does(small_run, tmp_path):
+    """``headsway fit --config config.yaml`` writes the workflow's fit JSON, byte for byte
+    (a nesting variant too: the command fits the variant it nests first)."""
+    wd, _, _ = small_run
+    for variant in ("ii", "iii"):
+        out = tmp_path / f"{variant}.json"
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "headsway.cli",
+                "fit",
+                "--config",
+                str(wd / "config.yaml"),
+                "--trial",
+                str(wd / "results/trials/healthy/angles/S02_EO_0.5_1.tsv.gz"),
+                "--variant",
+                variant,
+                "-o",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+            env=dict(os.environ, PYTHONPATH=str(wd / "src")),
+        )
+        assert r.returncode == 0, r.stderr
+        ref = wd / f"results/trials/healthy/fits/{variant}/S02_EO_0.5_1.json"
+        assert out.read_bytes() == ref.read_bytes(), variant

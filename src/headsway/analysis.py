@@ -13,12 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fitting import FitResult, FitSettings, TrialObjective, fit_trial
-from .frf import FRFPlan, FRFResult
-from .model import Anthropometrics, Variant
+from .frf import FRFPlan, FRFResult, FRFSettings
+from .model import Anthropometrics, Variant, variant_order
 from .simulation import TrialInputs, prepare_inputs
 from .stimulus import PiecewiseLinear, PRTSStimulus
 
-__all__ = ["PreparedTrial", "fit_variants", "prepare_table", "prepare_trial", "variant_order"]
+__all__ = ["PreparedTrial", "fit_record", "fit_variants", "prepare_table", "prepare_trial"]
 
 
 @dataclass(frozen=True)
@@ -48,8 +48,7 @@ def prepare_trial(
     head_deg: np.ndarray,
     stimulus: PRTSStimulus,
     *,
-    discard_cycles: int = 1,
-    lowpass_hz: float | None = 10.0,
+    frf: FRFSettings = FRFSettings(),
     source: str = "trial",
     stimulus_tolerance_deg: float = 1e-4,
 ) -> PreparedTrial:
@@ -64,6 +63,8 @@ def prepare_trial(
         The angles table's columns.
     stimulus
         The configured PRTS (its amplitude is replaced by ``amplitude_deg``).
+    frf
+        Discarded cycles and the low-pass of the model inputs.
     source
         Name of the trial for messages.
 
@@ -83,15 +84,13 @@ def prepare_trial(
             f"{amplitude_deg} deg and onset {onset_s:.5f} s by up to {diff:.3g} deg; "
             "check amplitude_deg, onset_s and the stimulus settings"
         )
-    plan = FRFPlan.onset(stimulus_deg, fs_hz, onset_s, st, discard_cycles)
+    plan = FRFPlan.onset(stimulus_deg, fs_hz, onset_s, st, frf.discard_cycles)
     head = plan.frf(head_deg)
-    inputs = prepare_inputs(fs_hz, fn, legs_deg, trunk_deg, lowpass_hz)
+    inputs = prepare_inputs(fs_hz, fn, legs_deg, trunk_deg, frf.lowpass_hz)
     return PreparedTrial(st, onset_s, fn, plan, head, inputs)
 
 
-def prepare_table(
-    tab, stimulus: PRTSStimulus, *, discard_cycles: int = 1, lowpass_hz: float | None = 10.0
-) -> PreparedTrial:
+def prepare_table(tab, stimulus: PRTSStimulus, frf: FRFSettings = FRFSettings()) -> PreparedTrial:
     """:func:`prepare_trial` for an angles table (:class:`headsway.io.AnglesTable`)."""
     return prepare_trial(
         tab.fs_hz,
@@ -102,50 +101,9 @@ def prepare_table(
         tab["trunk_deg"],
         tab["head_deg"],
         stimulus,
-        discard_cycles=discard_cycles,
-        lowpass_hz=lowpass_hz,
+        frf=frf,
         source=tab.source,
     )
-
-
-def variant_order(variants: Mapping[str, Variant]) -> list[str]:
-    """Variant names ordered so that each nested variant comes before its nester.
-
-    Raises ``ValueError`` for a variant that nests an unknown variant or a cycle.
-    """
-    order: list[str] = []
-    seen: set[str] = set()
-
-    def visit(name: str, stack: tuple[str, ...]) -> None:
-        if name in seen:
-            return
-        if name in stack:
-            raise ValueError(f"variants nest each other in a cycle: {' -> '.join((*stack, name))}")
-        v = variants[name]
-        if v.nests is not None:
-            if v.nests not in variants:
-                raise ValueError(f"variant {name!r} nests unknown variant {v.nests!r}")
-            _check_nesting(v, variants[v.nests])
-            visit(v.nests, (*stack, name))
-        seen.add(name)
-        order.append(name)
-
-    for n in variants:
-        visit(n, ())
-    return order
-
-
-def _check_nesting(outer: Variant, inner: Variant) -> None:
-    """The inner variant's optima must be points of the outer variant."""
-    where = f"variant {outer.name!r} nests {inner.name!r}, but"
-    if outer.theta_fs_deg_s != inner.theta_fs_deg_s or outer.controlled != inner.controlled:
-        raise ValueError(f"{where} their theta_fs_deg_s or controlled variable differ")
-    missing = [k for k in inner.free if k not in outer.free]
-    if missing:
-        raise ValueError(f"{where} {missing} are free in {inner.name!r} only")
-    for k, val in outer.fixed.items():
-        if inner.fixed.get(k) != val:
-            raise ValueError(f"{where} {k} is fixed to {val} in {outer.name!r} only")
 
 
 def fit_variants(
@@ -184,3 +142,39 @@ def fit_variants(
         if not math.isfinite(out[n].error):
             raise ValueError(f"fit of variant {n!r} gave a non-finite error")
     return {n: out[n] for n in wanted}
+
+
+def fit_record(
+    tab,
+    variant: str,
+    variants: Mapping[str, Variant],
+    *,
+    stimulus: PRTSStimulus,
+    frf: FRFSettings = FRFSettings(),
+    settings: FitSettings = FitSettings(),
+    anthro: Anthropometrics = Anthropometrics(),
+    nested: Mapping | None = None,
+) -> dict:
+    """Fit one variant to an angles table (:class:`headsway.io.AnglesTable`): the record
+    that :func:`headsway.io.write_fit_json` writes.
+
+    A nesting variant is warm-started from ``nested``, the record of the variant it
+    nests (:func:`fit_trial` keeps that optimum unless the search beats it).
+    """
+    v = variants[variant]
+    trial = prepare_table(tab, stimulus, frf)
+    obj = trial.objective(v, anthro, settings.td_substeps)
+    if v.nests is not None:
+        if nested is None:
+            raise ValueError(f"variant {variant!r} nests {v.nests!r}: its fit is needed")
+        res = fit_trial(obj, settings, warm_start=nested["params"], warm_error=nested["error"])
+    else:
+        res = fit_trial(obj, settings)
+    out = res.to_json_dict()
+    out["trial"] = {
+        k: tab.meta[k] for k in ("cohort", "subject", "vision", "trial") if k in tab.meta
+    }
+    out["trial"]["amplitude_deg"] = tab.amplitude_deg
+    out["freq_hz"] = [float(x) for x in trial.head.freq_hz]
+    out["coherence"] = [float(x) for x in trial.head.coherence]
+    return out

@@ -11,7 +11,6 @@ problem and exit with status 2.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 
@@ -77,7 +76,7 @@ def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
 
 def _cmd_frf(a: argparse.Namespace) -> None:
     from .frf import frf
-    from .io import atomic_write
+    from .io import write_response_frf
 
     x, fs_x = _read_signal(a.stimulus, a.fs)
     y, fs_y = _read_signal(a.response, a.fs)
@@ -91,53 +90,47 @@ def _cmd_frf(a: argparse.Namespace) -> None:
             raise ValueError(f"{a.stimulus}: stimulus is zero everywhere; give --onset-s")
         onset = max(nz[0] - 1, 0) / fs_x
     r = frf(x, y, fs_x, st, method=a.method, onset_s=onset)
-    phase = np.degrees(r.phase_rad)
-    cols = ["freq_hz", "re", "im", "gain", "phase_deg", "coherence"]
-    if a.bounds:
-        cols += ["gain_ci95", "phase_ci95_deg"]
-    with atomic_write(a.output) as f:
-        f.write("\t".join(cols) + "\n")
-        for b in range(r.H.size):
-            vals = [r.freq_hz[b], r.H[b].real, r.H[b].imag, r.gain[b], phase[b], r.coherence[b]]
-            if a.bounds:
-                vals += [r.gain_bound[b], np.degrees(r.phase_bound_rad[b])]
-            f.write("\t".join(repr(float(v)) for v in vals) + "\n")
-
-
-def _variants_from_config(path: str | None):
-    from .model import BUILTIN_VARIANTS, Variant
-
-    if path is None:
-        return dict(BUILTIN_VARIANTS)
-    import yaml
-
-    with open(path, encoding="utf-8") as f:
-        cfg = yaml.safe_load(f) or {}
-    spec = cfg.get("variants")
-    if not isinstance(spec, dict) or not spec:
-        raise ValueError(f"{path}: no 'variants' mapping in the config")
-    return {name: Variant.from_mapping(name, s or {}) for name, s in spec.items()}
+    write_response_frf(a.output, r, bounds=a.bounds)
 
 
 def _cmd_fit(a: argparse.Namespace) -> None:
-    from .analysis import fit_variants, prepare_table
-    from .fitting import FitSettings
-    from .io import atomic_write, read_angles_table
+    """Fit one variant (and the variants it nests, first) with the settings of a config
+    file, the workflow's by default: the same record as the workflow's ``fit`` rule."""
+    from dataclasses import replace
 
-    variants = _variants_from_config(a.config)
+    from .analysis import fit_record
+    from .config import load_yaml, settings
+    from .io import read_angles_table, write_fit_json
+
+    cfg = settings(load_yaml(a.config) if a.config else {})
+    variants = cfg.variants
     if a.variant not in variants:
         raise ValueError(f"unknown variant {a.variant!r}; available: {sorted(variants)}")
+    fit = cfg.fit
+    if a.seed is not None:
+        fit = replace(fit, seed=a.seed)
+    if a.starts is not None:
+        if a.starts < 1:
+            raise ValueError(f"--starts must be >= 1, got {a.starts}")
+        fit = replace(fit, n_starts=a.starts)
+    st = cfg.stimulus if a.states is None else _stimulus(a.states, 1.0, None)
     tab = read_angles_table(a.trial)
-    st = _stimulus(a.states, tab.amplitude_deg, None)
-    trial = prepare_table(tab, st)
-    settings = FitSettings(seed=a.seed, n_starts=a.starts)
-    res = fit_variants(trial, variants, [a.variant], settings)[a.variant]
-    out = res.to_json_dict()
-    out["trial"] = {k: v for k, v in tab.meta.items()}
-    out["freq_hz"] = [float(f) for f in trial.head.freq_hz]
-    with atomic_write(a.output) as f:
-        json.dump(out, f, indent=2, sort_keys=False)
-        f.write("\n")
+    chain = [a.variant]
+    while variants[chain[-1]].nests is not None:
+        chain.append(variants[chain[-1]].nests)
+    record = None
+    for name in reversed(chain):
+        record = fit_record(
+            tab,
+            name,
+            variants,
+            stimulus=st,
+            frf=cfg.frf,
+            settings=fit,
+            anthro=cfg.anthropometrics,
+            nested=record,
+        )
+    write_fit_json(a.output, record)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -182,10 +175,23 @@ def _parser() -> argparse.ArgumentParser:
     q = sub.add_parser("fit", help="fit a model variant to one trial's angles table")
     q.add_argument("--trial", required=True, help="angles table (TSV, optionally .gz)")
     q.add_argument("--variant", default="ii", help="i, ii, iii, ii_ht or one from --config")
-    q.add_argument("--config", default=None, help="YAML config with a 'variants' mapping")
-    q.add_argument("--states", type=int, default=80)
-    q.add_argument("--seed", type=int, default=0)
-    q.add_argument("--starts", type=int, default=4)
+    q.add_argument(
+        "--config",
+        default=None,
+        help="the workflow's config.yaml (or any with some of its sections): its stimulus, "
+        "frf, anthropometrics, fit and variants settings; without it, their defaults and "
+        "the built-in variants",
+    )
+    q.add_argument(
+        "--states",
+        type=int,
+        default=None,
+        help="80 (the lab's) or 242 (Peterka's) instead of the config's stimulus",
+    )
+    q.add_argument("--seed", type=int, default=None, help="seed of the starts (default: config)")
+    q.add_argument(
+        "--starts", type=int, default=None, help="Nelder-Mead starts (default: config's fit)"
+    )
     q.add_argument("-o", "--output", required=True)
     q.set_defaults(func=_cmd_fit)
     return p

@@ -30,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .io import subject_id, trial_id
+from .model import FITTED_PARAMS, NeckParams, Variant, builtin_variant
 from .model import PAPER_TABLE2 as TABLE2
-from .model import PARAM_NAMES, NeckParams, Variant, builtin_variant
-from .simulation import is_stable
+from .stability import is_stable
 from .stimulus import PRTSStimulus, lab_stimulus
 from .synthetic import EYES_CLOSED, EYES_OPEN, body_sway, head_sway
 
@@ -44,8 +45,6 @@ __all__ = [
     "generate_cohort",
     "synthetic_raw_trial",
 ]
-
-_FITTED = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
 
 
 @dataclass(frozen=True)
@@ -97,7 +96,7 @@ class CohortSpec:
     def __post_init__(self) -> None:
         if self.n_subjects < 1:
             raise ValueError(f"synthetic n_subjects must be >= 1, got {self.n_subjects}")
-        bad = sorted(set(self.differences) - set(_FITTED))
+        bad = sorted(set(self.differences) - set(FITTED_PARAMS))
         if bad:
             raise ValueError(f"synthetic differences: unknown parameter(s) {bad}")
         for k, f in self.differences.items():
@@ -147,13 +146,13 @@ def draw_parameters(
     spec: CohortSpec, subject: int, vision: str, amp: float, trial: int, attempt: int = 0
 ) -> NeckParams:
     """True neck parameters of one trial (deterministic in its arguments)."""
-    zs = np.random.default_rng([spec.seed, 1, subject]).standard_normal(len(_FITTED))
+    zs = np.random.default_rng([spec.seed, 1, subject]).standard_normal(len(FITTED_PARAMS))
     ze = np.random.default_rng(
         [spec.seed, 2, subject, spec.visions.index(vision), round(amp * 1000), trial, attempt]
-    ).standard_normal(len(_FITTED))
+    ).standard_normal(len(FITTED_PARAMS))
     rho = spec.subject_share
     vals = {}
-    for i, k in enumerate(_FITTED):
+    for i, k in enumerate(FITTED_PARAMS):
         m, s = TABLE2[(vision, amp)][k]
         f = spec.differences.get(k, 1.0)
         mu, sg = _lognormal(m * f, s * f)
@@ -304,7 +303,7 @@ def synthetic_raw_trial(
             ln = int(r_noise.integers(spec.dropout_samples[0], spec.dropout_samples[1] + 1))
             s0 = int(r_noise.integers(10, n - ln - 10))
             mk[s0 : s0 + ln, mi, :] = np.nan
-    sid = f"S{subject + 1:02d}"
+    sid = subject_id(subject)
     meta = {"subject": sid, "vision": vision, "amplitude_deg": f"{amp:g}", "units": "mm"}
     truth = {
         "subject": sid,
@@ -319,20 +318,6 @@ def synthetic_raw_trial(
         "head_rms_deg": float(np.std(head)),
     }
     return SyntheticRawTrial(t_raw, platform, command, mk, meta, truth, fs, true, st)
-
-
-TRUTH_COLUMNS = (
-    "subject",
-    "vision",
-    "amplitude_deg",
-    "trial",
-    *PARAM_NAMES,
-    "onset_s",
-    "platform_lag_s",
-    "legs_rms_deg",
-    "trunk_rms_deg",
-    "head_rms_deg",
-)
 
 
 def _write_one(args) -> dict:
@@ -360,7 +345,9 @@ def generate_cohort(
     Trials are independent (each has its own seed stream), so ``threads`` worker
     processes write byte-identical files in any order.
     """
-    from .io import atomic_write
+    from .io import write_sample_sheet, write_truth_table
+    from .parallel import map_processes
+    from .simulation import time_domain_kernel
 
     out = Path(out_dir)
     (out / "raw").mkdir(parents=True, exist_ok=True)
@@ -368,26 +355,19 @@ def generate_cohort(
     for s in range(spec.n_subjects):
         for vis, amp in spec.conditions():
             for tr in range(1, spec.trials + 1):
-                name = f"S{s + 1:02d}_{vis}_{amp:g}_{tr}.tsv.gz"
+                name = trial_id(subject_id(s), vis, amp, tr) + ".tsv.gz"
                 jobs.append((spec, stimulus, s, vis, amp, tr, str(out / "raw" / name)))
-                rows.append((f"S{s + 1:02d}", vis, f"{amp:g}", str(tr), f"raw/{name}"))
-    from .parallel import map_processes
-    from .simulation import time_domain_kernel
-
+                rows.append(
+                    {
+                        "subject": subject_id(s),
+                        "vision": vis,
+                        "amplitude_deg": f"{amp:g}",
+                        "trial": str(tr),
+                        "path": f"raw/{name}",
+                    }
+                )
     truth = map_processes(_write_one, jobs, threads, preload=time_domain_kernel)
-    with atomic_write(out / "truth.tsv") as f:
-        f.write("\t".join(TRUTH_COLUMNS) + "\n")
-        for r in truth:
-            f.write("\t".join(_cell(r[c]) for c in TRUTH_COLUMNS) + "\n")
+    write_truth_table(out / "truth.tsv", truth)
     sheet = out / "trials.tsv"
-    with atomic_write(sheet) as f:
-        f.write("subject\tvision\tamplitude_deg\ttrial\tpath\n")
-        for r in rows:
-            f.write("\t".join(r) + "\n")
+    write_sample_sheet(sheet, rows)
     return sheet
-
-
-def _cell(v) -> str:
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)

@@ -1,9 +1,30 @@
-"""The workflow's configuration as the package's dataclasses.
+"""The workflow's configuration as the package's settings objects.
 
-The JSON Schema (``workflow/schemas/config.schema.yaml``) checks types and fills
-defaults; this module builds the objects and checks what a schema cannot (a variant
-that frees a parameter it also fixes, nesting, a missing sample sheet), with messages
-that name the config key.  Everything here is plain data in, plain data out.
+Every section of ``config.yaml`` is one frozen dataclass of the layer it configures, and
+its defaults are that dataclass's (nowhere else: the JSON Schema
+``workflow/schemas/config.schema.yaml`` and the shipped ``config.yaml`` repeat them for
+readers, and a test checks that they agree):
+
+==================  ==============================================
+``stimulus``        :class:`headsway.stimulus.PRTSStimulus`
+``raw_format``      :class:`headsway.raw.RawFormat`
+``ingest``          :class:`headsway.ingest.IngestSettings`
+``frf``             :class:`headsway.frf.FRFSettings`
+``anthropometrics`` :class:`headsway.model.Anthropometrics`
+``fit``             :class:`headsway.fitting.FitSettings`
+``variants``        name -> :class:`headsway.model.Variant`
+``recovery``        :class:`headsway.statistics.RecoverySettings`
+``statistics``      :class:`headsway.statistics.StatisticsSettings`
+``cohorts``         name -> :class:`CohortConfig`
+==================  ==============================================
+
+:func:`settings` builds them all from a config mapping (the workflow does, once, at
+start-up), :func:`build` one section (a job does, from the plain data its rule passes);
+both check what a schema cannot (a variant that frees a parameter it also fixes,
+nesting, a missing sample sheet), with messages that name the config key.
+:func:`section` turns a section back into plain
+data, complete with every default, which is what a workflow rule passes to its job (a
+rule's ``params`` must be plain data for Snakemake to notice a change).
 """
 
 from __future__ import annotations
@@ -11,13 +32,18 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any
 
 __all__ = [
+    "SECTIONS",
+    "CohortConfig",
     "ConfigError",
-    "anthropometrics",
-    "fit_settings",
-    "ingest_settings",
-    "stimulus",
+    "Settings",
+    "build",
+    "cohorts",
+    "load_yaml",
+    "section",
+    "settings",
     "variants",
 ]
 
@@ -26,66 +52,96 @@ class ConfigError(ValueError):
     """A configuration error; the message names the key."""
 
 
-def _build(cls, spec: Mapping | None, key: str, convert=None):
+def _classes() -> dict[str, type]:
+    """Section name -> its settings class (imported here, when a section is built)."""
+    from .fitting import FitSettings
+    from .frf import FRFSettings
+    from .ingest import IngestSettings
+    from .model import Anthropometrics
+    from .raw import RawFormat
+    from .statistics import RecoverySettings, StatisticsSettings
+    from .stimulus import PRTSStimulus
+
+    return {
+        "stimulus": PRTSStimulus,
+        "raw_format": RawFormat,
+        "ingest": IngestSettings,
+        "frf": FRFSettings,
+        "anthropometrics": Anthropometrics,
+        "fit": FitSettings,
+        "recovery": RecoverySettings,
+        "statistics": StatisticsSettings,
+    }
+
+
+#: The sections that are one settings object each (``variants`` and ``cohorts`` are
+#: mappings of them).
+SECTIONS = (
+    "stimulus",
+    "raw_format",
+    "ingest",
+    "frf",
+    "anthropometrics",
+    "fit",
+    "recovery",
+    "statistics",
+)
+
+#: Fields of a settings class that are not configuration (set per trial).
+NOT_CONFIGURED = {"stimulus": ("pp_deg",)}
+
+
+def _tuples(v: Any) -> Any:
+    """Lists (YAML's sequences) as tuples, recursively: settings are immutable."""
+    if isinstance(v, list | tuple):
+        return tuple(_tuples(x) for x in v)
+    return v
+
+
+def build(cls: type, spec: Mapping | None, key: str):
+    """Settings object ``cls`` of config section ``key`` from its mapping (missing keys
+    take the class's defaults).  Stages import the class they need and call this, so a
+    stage's code closure holds only that class's module.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key`` and the entry for an unknown entry or an invalid value.
+    """
     spec = dict(spec or {})
-    names = {f.name for f in fields(cls)}
+    names = {f.name for f in fields(cls)} - set(NOT_CONFIGURED.get(key, ()))
     unknown = sorted(set(spec) - names)
     if unknown:
         raise ConfigError(
             f"config key {key}: unknown entr(y/ies) {unknown}; allowed {sorted(names)}"
         )
-    if convert:
-        spec = convert(spec)
     try:
-        return cls(**spec)
+        if hasattr(cls, "from_mapping"):
+            return cls.from_mapping(spec)
+        return cls(**{k: _tuples(v) for k, v in spec.items()})
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"config key {key}: {exc}") from exc
 
 
-def stimulus(spec: Mapping | None):
-    """:class:`~headsway.stimulus.PRTSStimulus` from ``config["stimulus"]`` (amplitude set
-    per trial)."""
-    from .stimulus import PRTSStimulus
-
-    def conv(d):
-        for k in ("feedback", "initial"):
-            if k in d:
-                d[k] = tuple(int(v) for v in d[k])
-        if "band_groups" in d:
-            d["band_groups"] = tuple((int(a), int(b)) for a, b in d["band_groups"])
-        return d
-
-    return _build(PRTSStimulus, spec, "stimulus", conv)
+def _plain(v: Any) -> Any:
+    if isinstance(v, Mapping):
+        return {str(k) if not isinstance(k, int) else k: _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    return v
 
 
-def ingest_settings(spec: Mapping | None):
-    from .ingest import IngestSettings
-
-    def conv(d):
-        for k in ("leg_length_range_m", "trunk_length_range_m"):
-            if k in d:
-                d[k] = tuple(d[k])
-        return d
-
-    return _build(IngestSettings, spec, "ingest", conv)
-
-
-def fit_settings(spec: Mapping | None):
-    from .fitting import FitSettings
-
-    return _build(FitSettings, spec, "fit")
-
-
-def anthropometrics(spec: Mapping | None):
-    from .model import Anthropometrics
-
-    return _build(Anthropometrics, spec, "anthropometrics")
+def section(name: str, obj) -> dict:
+    """Section ``name``'s settings object as plain data (every configurable field, lists
+    for tuples), the inverse of :func:`build`; for ``"variants"``, a
+    :class:`~headsway.model.Variant` without its name."""
+    drop = {"name"} if name == "variants" else set(NOT_CONFIGURED.get(name, ()))
+    return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj) if f.name not in drop}
 
 
 def variants(spec: Mapping | None) -> dict:
     """Variants by name from ``config["variants"]``, nesting checked."""
-    from .analysis import variant_order
-    from .model import Variant
+    from .model import Variant, variant_order
 
     if not spec:
         raise ConfigError("config key variants: at least one variant is needed")
@@ -100,6 +156,79 @@ def variants(spec: Mapping | None) -> dict:
     except ValueError as exc:
         raise ConfigError(f"config key variants: {exc}") from exc
     return out
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every analysis setting of a run (all sections but ``cohorts``)."""
+
+    stimulus: Any
+    raw_format: Any
+    ingest: Any
+    frf: Any
+    anthropometrics: Any
+    fit: Any
+    variants: Mapping[str, Any]
+    recovery: Any
+    statistics: Any
+
+    def plain(self, name: str) -> dict:
+        """Section ``name`` as plain data (:func:`section`); ``variants`` by name."""
+        if name == "variants":
+            return {k: section("variants", v) for k, v in self.variants.items()}
+        return section(name, getattr(self, name))
+
+    def check(self) -> None:
+        """The workflow's cross-section checks: the recovery audit's variants must
+        exist."""
+        unknown = [v for v in self.recovery.variants if v not in self.variants]
+        if unknown:
+            raise ConfigError(
+                f"config key recovery.variants: {unknown} are not among the variants "
+                f"{sorted(self.variants)}"
+            )
+
+
+def settings(config: Mapping) -> Settings:
+    """All settings of a config mapping (``cohorts`` aside: see :func:`cohorts`).
+
+    A missing section takes its class's defaults; a missing ``variants`` section the
+    built-in variants (:data:`headsway.model.BUILTIN_VARIANTS`).
+    """
+    from .model import BUILTIN_VARIANTS
+
+    for k in config:
+        if k not in (*SECTIONS, "variants", "cohorts", "reference_cohort"):
+            raise ConfigError(f"config key {k}: unknown section")
+    if "variants" in config:
+        vs = variants(config["variants"])
+    else:
+        vs = dict(BUILTIN_VARIANTS)
+    classes = _classes()
+    return Settings(
+        **{name: build(classes[name], config.get(name), name) for name in SECTIONS}, variants=vs
+    )
+
+
+def load_yaml(path: str | Path) -> dict:
+    """A config file as a mapping; a file that is not a YAML mapping is a ConfigError
+    naming the file (and the line, for a syntax error)."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            cfg = yaml.safe_load(f)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f", line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}{where}: not valid YAML ({exc.__class__.__name__})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    if cfg is None:
+        return {}
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"{path}: a config must be a mapping of sections")
+    return cfg
 
 
 @dataclass(frozen=True)

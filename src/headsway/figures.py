@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .statistics import UNITS
+from .model import CONDITIONS, UNITS
 
 __all__ = [
     "OKABE_ITO",
@@ -50,7 +50,6 @@ OKABE_ITO = (
     "#000000",
 )
 AMP_COLOURS = {0.5: OKABE_ITO[0], 1.0: OKABE_ITO[1]}
-CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
 
 
 def _figure(w_in: float, h_in: float, constrained: bool = True):
@@ -279,7 +278,6 @@ def parameter_figure(
 ):
     """Box plus points per condition for every parameter (one panel each)."""
     import pandas as pd
-    import seaborn as sns
 
     n = len(parameters)
     ncol = min(4, n)
@@ -295,6 +293,23 @@ def parameter_figure(
         }
     )
     pal = {c: AMP_COLOURS[float(c.split()[1])] for c in order}
+    # seaborn jitters the points with numpy's global generator: seed it per figure (and
+    # put it back), or the figure differs from run to run
+    state = np.random.get_state()  # noqa: NPY002 (seaborn uses the legacy generator)
+    np.random.seed(0)  # noqa: NPY002
+    try:
+        _parameter_panels(axs, df, parameters, order, pal, not_identifiable)
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+    for a in axs[n:]:
+        a.set_visible(False)
+    fig.suptitle(title)
+    return fig
+
+
+def _parameter_panels(axs, df, parameters, order, pal, not_identifiable) -> None:
+    import seaborn as sns
+
     for a, p in zip(axs, parameters, strict=False):
         common = dict(
             data=df, x="condition", y=p, order=order, ax=a, hue="condition", palette=pal,
@@ -307,10 +322,6 @@ def parameter_figure(
         a.tick_params(axis="x", labelrotation=30, labelsize=7)
         if p in not_identifiable:
             a.set_title("not identifiable here", color=OKABE_ITO[1], fontsize=8)
-    for a in axs[n:]:
-        a.set_visible(False)
-    fig.suptitle(title)
-    return fig
 
 
 def paired_error_figure(errors: Mapping[str, Mapping[tuple, float]], title: str):

@@ -34,11 +34,10 @@ from .simulation import (
     FrequencyDomainModel,
     TrialInputs,
     divergence_share,
-    instability,
-    is_stable,
     prepare_td,
     run_td,
 )
+from .stability import instability, is_stable
 
 __all__ = [
     "UNSTABLE_COST",

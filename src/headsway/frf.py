@@ -24,7 +24,9 @@ from .stimulus import PRTSStimulus
 _rfft = np.fft.rfft
 
 __all__ = [
+    "FRFPlan",
     "FRFResult",
+    "FRFSettings",
     "LabWindows",
     "band_matrix",
     "cycle_windows_lab",
@@ -32,6 +34,32 @@ __all__ = [
     "frf",
     "harmonic_spectra",
 ]
+
+
+@dataclass(frozen=True)
+class FRFSettings:
+    """The FRF section of the configuration.
+
+    Attributes
+    ----------
+    discard_cycles
+        Leading stimulus cycles left out of the spectra (the transient).
+    lowpass_hz
+        Zero-phase low-pass of the recorded leg and trunk sway before the model
+        differentiates it (MODEL_NOTES section 3); above the stimulated band, so it does
+        not change the FRF there.
+    """
+
+    discard_cycles: int = 1
+    lowpass_hz: float = 10.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.discard_cycles, bool) or not isinstance(self.discard_cycles, int):
+            raise ValueError(f"discard_cycles must be an integer, got {self.discard_cycles!r}")
+        if self.discard_cycles < 0:
+            raise ValueError(f"discard_cycles must be >= 0, got {self.discard_cycles}")
+        if not (isinstance(self.lowpass_hz, int | float) and self.lowpass_hz > 0):
+            raise ValueError(f"lowpass_hz must be a positive number, got {self.lowpass_hz!r}")
 
 
 @dataclass(frozen=True)
@@ -252,7 +280,7 @@ def frf(
     *,
     method: str = "onset",
     onset_s: float | None = None,
-    discard_cycles: int = 1,
+    discard_cycles: int = FRFSettings.discard_cycles,
     lab: LabWindows = LabWindows(),
 ) -> FRFResult:
     """FRF of ``response_deg`` against ``stimulus_deg`` at the stimulus' bands.
@@ -333,7 +361,7 @@ class FRFPlan:
         fs_hz: float,
         onset_s: float,
         stimulus: PRTSStimulus,
-        discard_cycles: int = 1,
+        discard_cycles: int = FRFSettings.discard_cycles,
     ) -> FRFPlan:
         x = _check_signal("stimulus", stimulus_samples)
         starts = cycle_windows_onset(x.size, fs_hz, onset_s, stimulus, discard_cycles)

@@ -7,9 +7,18 @@
   and ``amplitude_deg``; optionally ``subject``, ``cohort``, ``vision``, ``trial``,
   ``onset_s`` and others), a header row, then the columns ``time_s, stimulus_deg,
   legs_deg, trunk_deg, head_deg`` and optionally ``platform_deg``.
+* A trial's **FRF table** (:data:`FRF_COLUMNS`, one row per segment and band).
+* A trial's **fit JSON** (one variant's fit), and the **fit table** of a cohort and
+  variant (:data:`FIT_COLUMNS`, one row per fitted trial).
+* Row tables (TSV with a header, ``#`` comment lines): the statistics tables, a
+  synthetic cohort's truth, the excluded trials.
+* **Exclusion records**, which stand in for a stage's output when a trial is excluded.
 
-Every writer writes to a temporary file in the target directory and renames it, so a
-failure never leaves a partial output behind.
+Each format has its writer and its reader here and nowhere else; a float is written as
+its shortest round-trip ``repr`` (:func:`format_cell`), exact and identical across runs
+and machines.  Every writer writes to a temporary file in the target directory and
+renames it, so a failure never leaves a partial output behind.  :func:`trial_id` and
+:func:`subject_id` make the identifiers used in file names.
 """
 
 from __future__ import annotations
@@ -17,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import gzip
 import io
+import json
 import math
 import os
 import tempfile
@@ -28,15 +38,38 @@ import numpy as np
 
 __all__ = [
     "ANGLE_COLUMNS",
+    "FIT_COLUMNS",
+    "FRF_COLUMNS",
+    "RESPONSE_FRF_COLUMNS",
+    "SEGMENTS",
+    "SHEET_COLUMNS",
+    "TRUTH_COLUMNS",
     "AnglesTable",
+    "SheetRow",
     "atomic_write",
+    "fit_row",
     "format_cell",
     "read_angles_table",
     "read_comments",
+    "read_exclusion",
+    "read_fit_json",
+    "read_fit_table",
+    "read_frf_table",
     "read_rows",
+    "read_sample_sheet",
+    "read_truth_table",
     "read_two_column_csv",
+    "subject_id",
+    "trial_id",
     "write_angles_table",
+    "write_exclusion",
+    "write_fit_json",
+    "write_fit_table",
+    "write_frf_table",
+    "write_response_frf",
     "write_rows",
+    "write_sample_sheet",
+    "write_truth_table",
     "write_two_column_csv",
 ]
 
@@ -45,6 +78,16 @@ ANGLE_COLUMNS: tuple[str, ...] = ("time_s", "stimulus_deg", "legs_deg", "trunk_d
 _OPTIONAL_COLUMNS = ("platform_deg",)
 _REQUIRED_KEYS = ("fs_hz", "amplitude_deg")
 _FLOAT_KEYS = ("fs_hz", "amplitude_deg", "onset_s")
+
+
+def subject_id(index: int) -> str:
+    """A synthetic subject's identifier from its 0-based index: ``S01``, ``S02``, ..."""
+    return f"S{index + 1:02d}"
+
+
+def trial_id(subject: str, vision: str, amplitude_deg: float, trial: int) -> str:
+    """A trial's identifier, used in file names: ``S01_EO_0.5_1``."""
+    return f"{subject}_{vision}_{float(amplitude_deg):g}_{int(trial)}"
 
 
 @contextlib.contextmanager
@@ -287,17 +330,16 @@ def write_angles_table(
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"angles table for {path} has NaN or infinite values")
     with atomic_write(path) as f:
-        for k, v in meta.items():
-            f.write(f"# {k}: {_fmt(v)}\n")
+        _write_header(f, meta)
         f.write("\t".join(names) + "\n")
-        # %r of a Python float is its shortest round-trip repr, as _fmt writes it
+        # %r of a Python float is its shortest round-trip repr, as format_cell writes it
         row = "\t".join(["%r"] * len(names))
         f.write("".join([row % tuple(r) + "\n" for r in arr.tolist()]))
 
 
-def _fmt(v) -> str:
-    # shortest round-trip repr: exact and identical across runs and machines
-    return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
+def _write_header(f, meta: Mapping) -> None:
+    for k, v in meta.items():
+        f.write(f"# {k}: {format_cell(v)}\n")
 
 
 #: First line of an exclusion record: a stage output standing for an excluded trial.
@@ -379,3 +421,294 @@ def read_comments(path: str | os.PathLike) -> list[str]:
         for ln in Path(path).read_text(encoding="utf-8").splitlines()
         if ln.startswith("#")
     ]
+
+
+# ------------------------------------------------------------------ FRF table
+#: Segments of a trial's FRF table, in order.
+SEGMENTS: tuple[str, ...] = ("legs", "trunk", "head", "head_trunk")
+#: Columns of a trial's FRF table (``results/trials/{cohort}/frf/{trial}.tsv``).
+FRF_COLUMNS: tuple[str, ...] = (
+    "segment",
+    "freq_hz",
+    "re",
+    "im",
+    "gain",
+    "phase_deg",
+    "coherence",
+    "gain_ci95",
+    "phase_ci95_deg",
+)
+
+
+def write_frf_table(path: str | os.PathLike, meta: Mapping, frfs: Mapping) -> None:
+    """Write a trial's FRF table: header keys ``meta``, then per segment (``frfs``:
+    segment -> :class:`headsway.frf.FRFResult`, in :data:`SEGMENTS` order) one row per
+    band with the 95% bounds of gain and phase."""
+    with atomic_write(path) as f:
+        _write_header(f, meta)
+        f.write("\t".join(FRF_COLUMNS) + "\n")
+        for seg in SEGMENTS:
+            r = frfs[seg]
+            ph = np.degrees(r.phase_rad)
+            for b in range(r.H.size):
+                vals = (
+                    r.freq_hz[b],
+                    r.H[b].real,
+                    r.H[b].imag,
+                    r.gain[b],
+                    ph[b],
+                    r.coherence[b],
+                    r.gain_bound[b],
+                    math.degrees(r.phase_bound_rad[b]),
+                )
+                f.write(seg + "\t" + "\t".join(repr(float(x)) for x in vals) + "\n")
+
+
+def read_frf_table(path: str | os.PathLike) -> tuple[dict, dict[str, dict[str, np.ndarray]]]:
+    """A trial's FRF table: its header keys and segment -> column -> values (plus ``H``,
+    complex).
+
+    Raises
+    ------
+    ValueError
+        Naming the file for other columns than :data:`FRF_COLUMNS`.
+    """
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    meta, i = parse_header(lines)
+    head = lines[i].split("\t") if i < len(lines) else []
+    if tuple(head) != FRF_COLUMNS:
+        raise ValueError(f"{path}: columns {head}, expected {list(FRF_COLUMNS)}")
+    segs: dict[str, dict[str, list]] = {}
+    for ln in lines[i + 1 :]:
+        cells = ln.split("\t")
+        d = segs.setdefault(cells[0], {k: [] for k in head[1:]})
+        for k, c in zip(head[1:], cells[1:], strict=True):
+            d[k].append(float(c))
+    out = {}
+    for s, d in segs.items():
+        arr = {k: np.array(v) for k, v in d.items()}
+        arr["H"] = arr["re"] + 1j * arr["im"]
+        out[s] = arr
+    return meta, out
+
+
+#: Columns of a single response's FRF (``headsway frf``); ``gain_ci95`` and
+#: ``phase_ci95_deg`` follow with its ``--bounds``.
+RESPONSE_FRF_COLUMNS: tuple[str, ...] = FRF_COLUMNS[1:7]
+
+
+def write_response_frf(path: str | os.PathLike, r, bounds: bool = False) -> None:
+    """Write one response's FRF (:class:`headsway.frf.FRFResult`): a row per band,
+    :data:`RESPONSE_FRF_COLUMNS` (and the 95% bounds with ``bounds``)."""
+    cols = list(RESPONSE_FRF_COLUMNS) + (list(FRF_COLUMNS[7:]) if bounds else [])
+    ph = np.degrees(r.phase_rad)
+    with atomic_write(path) as f:
+        f.write("\t".join(cols) + "\n")
+        for b in range(r.H.size):
+            vals = [r.freq_hz[b], r.H[b].real, r.H[b].imag, r.gain[b], ph[b], r.coherence[b]]
+            if bounds:
+                vals += [r.gain_bound[b], math.degrees(r.phase_bound_rad[b])]
+            f.write("\t".join(repr(float(v)) for v in vals) + "\n")
+
+
+# ------------------------------------------------------------------ fits
+#: Columns of a fit table (``results/fits/{cohort}/{variant}.tsv``).
+FIT_COLUMNS: tuple[str, ...] = (
+    "subject",
+    "vision",
+    "amplitude_deg",
+    "trial",
+    "K_P",
+    "K_D",
+    "K_PP",
+    "K_PD",
+    "K_G",
+    "delay_s",
+    "theta_G_deg",
+    "error",
+    "n_evals",
+    "converged",
+)
+
+
+def write_fit_json(path: str | os.PathLike, record: Mapping) -> None:
+    """Write one fit (a JSON object: ``variant``, ``params``, ``error``, ``n_evals``,
+    ``converged``, the FRFs, ``trial``, ...), strict JSON (no NaN)."""
+    with atomic_write(path) as f:
+        json.dump(record, f, indent=1, allow_nan=False)
+        f.write("\n")
+
+
+def read_fit_json(path: str | os.PathLike) -> dict:
+    """One fit as written by :func:`write_fit_json`.
+
+    Raises
+    ------
+    ValueError
+        Naming the file if it is not a JSON object with ``params`` and ``error``.
+    """
+    try:
+        with open(path, encoding="utf-8") as f:
+            d = json.load(f)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a fit JSON ({exc})") from None
+    if not isinstance(d, dict) or "params" not in d or "error" not in d:
+        raise ValueError(f"{path}: not a fit JSON (no 'params' and 'error')")
+    return d
+
+
+def fit_row(record: Mapping) -> dict:
+    """A fit JSON's row of the fit table."""
+    return {
+        **record["trial"],
+        **record["params"],
+        "error": record["error"],
+        "n_evals": record["n_evals"],
+        "converged": record["converged"],
+    }
+
+
+def write_fit_table(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
+    """Write a fit table (:data:`FIT_COLUMNS`), one row per fitted trial."""
+    write_rows(path, FIT_COLUMNS, rows)
+
+
+def read_fit_table(path: str | os.PathLike) -> list[dict[str, str]]:
+    """A fit table's rows (strings, as :func:`read_rows`), its columns checked."""
+    head = _header_of(path)
+    if head and tuple(head) != FIT_COLUMNS:
+        raise ValueError(f"{path}: columns {head}, expected {list(FIT_COLUMNS)}")
+    return read_rows(path)
+
+
+def _header_of(path: str | os.PathLike) -> list[str]:
+    with open(path, encoding="utf-8") as f:
+        head = next((ln for ln in f if not ln.startswith("#")), "")
+    return head.rstrip("\n").split("\t") if head else []
+
+
+# ------------------------------------------------------------------ cohorts
+#: Columns of a synthetic cohort's ground truth (``results/cohorts/{cohort}/truth.tsv``);
+#: the parameters are :data:`headsway.model.PARAM_NAMES` (a test checks).
+TRUTH_COLUMNS: tuple[str, ...] = (
+    "subject",
+    "vision",
+    "amplitude_deg",
+    "trial",
+    *FIT_COLUMNS[4:11],
+    "onset_s",
+    "platform_lag_s",
+    "legs_rms_deg",
+    "trunk_rms_deg",
+    "head_rms_deg",
+)
+
+
+def write_truth_table(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
+    """Write a synthetic cohort's ground truth, one row per trial."""
+    write_rows(path, TRUTH_COLUMNS, rows)
+
+
+def read_truth_table(path: str | os.PathLike) -> list[dict[str, str]]:
+    """A ground-truth table's rows (strings), its columns checked."""
+    head = _header_of(path)
+    if tuple(head) != TRUTH_COLUMNS:
+        raise ValueError(f"{path}: columns {head}, expected {list(TRUTH_COLUMNS)}")
+    return read_rows(path)
+
+
+#: Columns of a sample sheet as the generator writes it (a user's sheet may also have
+#: ``exclude``, and needs only ``subject, vision, amplitude_deg, path``).
+SHEET_COLUMNS: tuple[str, ...] = ("subject", "vision", "amplitude_deg", "trial", "path")
+SHEET_OPTIONAL: tuple[str, ...] = ("trial", "exclude")
+
+
+def write_sample_sheet(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
+    """Write a sample sheet (:data:`SHEET_COLUMNS`); paths relative to the sheet."""
+    write_rows(path, SHEET_COLUMNS, rows)
+
+
+@dataclass(frozen=True)
+class SheetRow:
+    """One row of a sample sheet."""
+
+    subject: str
+    vision: str
+    amplitude_deg: float
+    path: Path
+    trial: int
+    exclude: str
+
+    @property
+    def trial_id(self) -> str:
+        """Stable identifier used in file names (:func:`trial_id`)."""
+        return trial_id(self.subject, self.vision, self.amplitude_deg, self.trial)
+
+
+def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list[SheetRow]:
+    """Read and validate a sample sheet.
+
+    Raises
+    ------
+    ValueError
+        Naming the sheet and row: missing columns, a vision other than EO/EC, a
+        non-positive or non-numeric amplitude, a non-integer trial, duplicate
+        (subject, vision, amplitude, trial), a path that does not exist.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: sample sheet does not exist")
+    lines = [ln.rstrip("\r") for ln in path.read_text(encoding="utf-8").split("\n")]
+    lines = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
+    if not lines:
+        raise ValueError(f"{path}: empty sample sheet")
+    header = [h.strip() for h in lines[0].split("\t")]
+    need = [c for c in SHEET_COLUMNS if c not in SHEET_OPTIONAL]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise ValueError(f"{path}: sample sheet lacks column(s) {missing}; found {header}")
+    unknown = sorted(set(header) - {*need, *SHEET_OPTIONAL})
+    if unknown:
+        raise ValueError(f"{path}: unknown sample-sheet column(s) {unknown}")
+    rows: list[SheetRow] = []
+    seen: dict[tuple, int] = {}
+    for ln_no, ln in enumerate(lines[1:], 2):
+        parts = [p.strip() for p in ln.split("\t")]
+        parts += [""] * (len(header) - len(parts))
+        if len(parts) > len(header):
+            raise ValueError(f"{path}:{ln_no}: {len(parts)} fields, the header has {len(header)}")
+        r = dict(zip(header, parts, strict=True))
+        where = f"{path}:{ln_no}"
+        if not r["subject"]:
+            raise ValueError(f"{where}: subject is empty")
+        if r["vision"] not in ("EO", "EC"):
+            raise ValueError(f"{where}: vision must be EO or EC, got {r['vision']!r}")
+        try:
+            amp = float(r["amplitude_deg"])
+        except ValueError:
+            raise ValueError(
+                f"{where}: amplitude_deg {r['amplitude_deg']!r} is not a number"
+            ) from None
+        if not (math.isfinite(amp) and amp > 0):
+            raise ValueError(f"{where}: amplitude_deg must be positive, got {amp}")
+        tr = r.get("trial", "") or "1"
+        try:
+            trial = int(tr)
+        except ValueError:
+            raise ValueError(f"{where}: trial {tr!r} is not an integer") from None
+        key = (r["subject"], r["vision"], amp, trial)
+        if key in seen:
+            raise ValueError(
+                f"{where}: duplicate of row {seen[key]} (subject {key[0]}, {key[1]}, "
+                f"{amp:g} deg, trial {trial})"
+            )
+        seen[key] = ln_no
+        p = (path.parent / r["path"]).resolve() if r["path"] else None
+        if p is None:
+            raise ValueError(f"{where}: path is empty")
+        if check_paths and not p.exists():
+            raise ValueError(f"{where}: trial file {r['path']!r} does not exist (looked at {p})")
+        rows.append(SheetRow(r["subject"], r["vision"], amp, p, trial, r.get("exclude", "")))
+    if not rows:
+        raise ValueError(f"{path}: sample sheet has no rows")
+    return rows

@@ -23,16 +23,33 @@ from dataclasses import dataclass, field
 
 __all__ = [
     "BUILTIN_VARIANTS",
+    "COMBINATIONS",
+    "CONDITIONS",
+    "FITTED_PARAMS",
     "PAPER_TABLE2",
     "PARAM_NAMES",
+    "PARAM_UNITS",
+    "REFERENCE_VARIANT",
+    "UNITS",
     "Anthropometrics",
     "NeckParams",
     "Variant",
     "builtin_variant",
+    "variant_order",
 ]
 
 #: Parameter names at the edges, in table order.
 PARAM_NAMES: tuple[str, ...] = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s", "theta_G_deg")
+
+#: The six parameters every variant of the paper fits (theta_G only in variant iii).
+FITTED_PARAMS: tuple[str, ...] = PARAM_NAMES[:6]
+
+#: The experiment's conditions (vision, nominal peak-to-peak amplitude in deg), in the
+#: paper's Table 2 column order.
+CONDITIONS: tuple[tuple[str, float], ...] = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
+
+#: The paper's final model, the variant the others are compared with.
+REFERENCE_VARIANT = "ii"
 
 #: Units of the edge parameters, for tables and reports.
 PARAM_UNITS: dict[str, str] = {
@@ -44,6 +61,17 @@ PARAM_UNITS: dict[str, str] = {
     "delay_s": "s",
     "theta_G_deg": "deg",
 }
+
+#: Identifiable combinations that replace K_P, K_D and K_G in a variant without the tilt
+#: term (theta_FS = 0, head in space): there the gravity term only scales the PD gains,
+#: ``D (1 + K_G)`` (MODEL_NOTES, Identifiability).  Name -> (gain, K_G).
+COMBINATIONS: dict[str, tuple[str, str]] = {
+    "K_P(1+K_G)": ("K_P", "K_G"),
+    "K_D(1+K_G)": ("K_D", "K_G"),
+}
+
+#: Units of every reported quantity: the edge parameters and :data:`COMBINATIONS`.
+UNITS: dict[str, str] = {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
 
 #: The paper's Table 2 (variant ii, n = 19): condition -> parameter -> (mean, std).
 PAPER_TABLE2: dict[tuple[str, float], dict[str, tuple[float, float]]] = {
@@ -233,7 +261,7 @@ class Variant:
     name: str
     theta_fs_deg_s: float
     controlled: str = "head_space"
-    free: tuple[str, ...] = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+    free: tuple[str, ...] = FITTED_PARAMS
     fixed: Mapping[str, float] = field(default_factory=lambda: {"theta_G_deg": 0.0})
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     start: Mapping[str, float] = field(default_factory=dict)
@@ -303,6 +331,27 @@ class Variant:
         """True when theta_G can be non-zero, which needs the time-domain simulator."""
         return "theta_G_deg" in self.free or self.fixed.get("theta_G_deg", 0.0) > 0
 
+    @property
+    def structurally_degenerate(self) -> bool:
+        """Whether K_P, K_D and K_G are individually not identifiable.
+
+        Without the tilt term (``theta_fs_deg_s = 0``, head in space) the model depends on
+        them only through ``K_P (1 + K_G)`` and ``K_D (1 + K_G)`` (:data:`COMBINATIONS`).
+        """
+        return self.theta_fs_deg_s == 0.0 and self.controlled == "head_space"
+
+    def reported_parameters(self) -> tuple[list[str], list[str]]:
+        """The parameters a summary of this variant reports, and those it must not.
+
+        Returns ``(reported, not_identifiable)``: the free parameters with the
+        structurally non-identifiable ones replaced by :data:`COMBINATIONS`.
+        """
+        free = list(self.free)
+        if not self.structurally_degenerate:
+            return free, []
+        bad = [k for k in free if k in ("K_P", "K_D", "K_G")]
+        return [k for k in free if k not in bad] + list(COMBINATIONS), bad
+
     def full(self, free_values: Mapping[str, float]) -> dict[str, float]:
         """All edge parameter values: the fixed ones plus ``free_values``."""
         out = {k: float(v) for k, v in self.fixed.items()}
@@ -339,15 +388,13 @@ class Variant:
         return cls(name=name, **kw)
 
 
-_SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
-
 BUILTIN_VARIANTS: dict[str, Variant] = {
     "i": Variant("i", 0.0, description="linear: no dead zones"),
     "ii": Variant("ii", 0.065, description="tilt dead zone theta_FS = 0.065 deg/s (paper's model)"),
     "iii": Variant(
         "iii",
         0.065,
-        free=(*_SIX, "theta_G_deg"),
+        free=PARAM_NAMES,
         fixed={},
         nests="ii",
         description="variant ii plus a fitted gravity dead zone theta_G",
@@ -369,3 +416,47 @@ def builtin_variant(name: str) -> Variant:
         raise ValueError(
             f"unknown variant {name!r}; built-in variants are {sorted(BUILTIN_VARIANTS)}"
         ) from None
+
+
+def variant_order(variants: Mapping[str, Variant]) -> list[str]:
+    """Variant names ordered so that each nested variant comes before its nester.
+
+    Raises
+    ------
+    ValueError
+        For a variant that nests an unknown variant, a cycle, or a nesting whose inner
+        optima are not points of the outer variant.
+    """
+    order: list[str] = []
+    seen: set[str] = set()
+
+    def visit(name: str, stack: tuple[str, ...]) -> None:
+        if name in seen:
+            return
+        if name in stack:
+            raise ValueError(f"variants nest each other in a cycle: {' -> '.join((*stack, name))}")
+        v = variants[name]
+        if v.nests is not None:
+            if v.nests not in variants:
+                raise ValueError(f"variant {name!r} nests unknown variant {v.nests!r}")
+            _check_nesting(v, variants[v.nests])
+            visit(v.nests, (*stack, name))
+        seen.add(name)
+        order.append(name)
+
+    for n in variants:
+        visit(n, ())
+    return order
+
+
+def _check_nesting(outer: Variant, inner: Variant) -> None:
+    """The inner variant's optima must be points of the outer variant."""
+    where = f"variant {outer.name!r} nests {inner.name!r}, but"
+    if outer.theta_fs_deg_s != inner.theta_fs_deg_s or outer.controlled != inner.controlled:
+        raise ValueError(f"{where} their theta_fs_deg_s or controlled variable differ")
+    missing = [k for k in inner.free if k not in outer.free]
+    if missing:
+        raise ValueError(f"{where} {missing} are free in {inner.name!r} only")
+    for k, val in outer.fixed.items():
+        if inner.fixed.get(k) != val:
+            raise ValueError(f"{where} {k} is fixed to {val} in {outer.name!r} only")

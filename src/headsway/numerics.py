@@ -1,8 +1,9 @@
 """Small numerical tools on numpy alone.
 
-Each workflow job is a new Python process, and importing SciPy's submodules costs
-0.4-0.8 s each on the target machine, more than most per-trial stages compute; these
-few tools keep the per-trial stages on numpy.  Each is tested against SciPy
+Each workflow job is a new Python process, and importing SciPy's submodules costs more
+than most per-trial stages compute (``benchmarks/bench_workflow.py``, the README's
+performance section); these few tools keep the per-trial stages on numpy, and a workflow
+test checks that no per-trial job imports SciPy, pandas or matplotlib.  Each is tested against SciPy
 (``tests/test_numerics.py``).
 """
 
@@ -34,7 +35,8 @@ def median(x: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     bit for bit (NaN where a NaN is among the values).
 
     ``numpy.median`` (and ``nanmedian``, ``quantile``) imports ``numpy.ma`` on its first
-    call, 0.03 s of a per-trial job; this partitions the same way without it.
+    call, a noticeable share of a per-trial job's start-up; this partitions the same way
+    without it.
     """
     a = np.asarray(x, dtype=float)
     if axis is None:

@@ -4,8 +4,9 @@
 (Lagarias et al. 1998, the algorithm of MATLAB's ``fminsearch``; with ``adaptive`` the
 dimension-dependent coefficients of Gao and Han 2012) and gives the same iterates;
 :func:`levenberg_marquardt` is a Marquardt-scaled LM with Nielsen's damping update.
-Both live here so that a fitting job needs no SciPy import (0.6 s a process on the
-target machine, more than a fit of variant ii takes).
+Both live here so that a fitting job needs no SciPy import: a workflow job is a new
+process, and SciPy's import costs about as much as a fit (measured by
+``benchmarks/bench_workflow.py``; the README gives the figures).
 """
 
 from __future__ import annotations

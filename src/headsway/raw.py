@@ -39,10 +39,8 @@ __all__ = [
     "MARKERS",
     "RawFormat",
     "RawTrial",
-    "SheetRow",
     "read_c3d",
     "read_raw_trial",
-    "read_sample_sheet",
     "write_raw_trial",
 ]
 
@@ -350,89 +348,3 @@ def write_raw_trial(
 
 def _num(v: float, d: int) -> str:
     return "" if not math.isfinite(v) else f"{v:.{d}f}"
-
-
-@dataclass(frozen=True)
-class SheetRow:
-    """One row of a sample sheet."""
-
-    subject: str
-    vision: str
-    amplitude_deg: float
-    path: Path
-    trial: int
-    exclude: str
-
-    @property
-    def trial_id(self) -> str:
-        """Stable identifier used in file names: ``S01_EO_0.5_1``."""
-        return f"{self.subject}_{self.vision}_{self.amplitude_deg:g}_{self.trial}"
-
-
-def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list[SheetRow]:
-    """Read and validate a sample sheet.
-
-    Raises
-    ------
-    ValueError
-        Naming the sheet and row: missing columns, a vision other than EO/EC, a
-        non-positive or non-numeric amplitude, a non-integer trial, duplicate
-        (subject, vision, amplitude, trial), a path that does not exist.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: sample sheet does not exist")
-    lines = [ln.rstrip("\r") for ln in path.read_text(encoding="utf-8").split("\n")]
-    lines = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
-    if not lines:
-        raise ValueError(f"{path}: empty sample sheet")
-    header = [h.strip() for h in lines[0].split("\t")]
-    need = ["subject", "vision", "amplitude_deg", "path"]
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise ValueError(f"{path}: sample sheet lacks column(s) {missing}; found {header}")
-    unknown = sorted(set(header) - {*need, "trial", "exclude"})
-    if unknown:
-        raise ValueError(f"{path}: unknown sample-sheet column(s) {unknown}")
-    rows: list[SheetRow] = []
-    seen: dict[tuple, int] = {}
-    for ln_no, ln in enumerate(lines[1:], 2):
-        parts = [p.strip() for p in ln.split("\t")]
-        parts += [""] * (len(header) - len(parts))
-        if len(parts) > len(header):
-            raise ValueError(f"{path}:{ln_no}: {len(parts)} fields, the header has {len(header)}")
-        r = dict(zip(header, parts, strict=True))
-        where = f"{path}:{ln_no}"
-        if not r["subject"]:
-            raise ValueError(f"{where}: subject is empty")
-        if r["vision"] not in ("EO", "EC"):
-            raise ValueError(f"{where}: vision must be EO or EC, got {r['vision']!r}")
-        try:
-            amp = float(r["amplitude_deg"])
-        except ValueError:
-            raise ValueError(
-                f"{where}: amplitude_deg {r['amplitude_deg']!r} is not a number"
-            ) from None
-        if not (math.isfinite(amp) and amp > 0):
-            raise ValueError(f"{where}: amplitude_deg must be positive, got {amp}")
-        tr = r.get("trial", "") or "1"
-        try:
-            trial = int(tr)
-        except ValueError:
-            raise ValueError(f"{where}: trial {tr!r} is not an integer") from None
-        key = (r["subject"], r["vision"], amp, trial)
-        if key in seen:
-            raise ValueError(
-                f"{where}: duplicate of row {seen[key]} (subject {key[0]}, {key[1]}, "
-                f"{amp:g} deg, trial {trial})"
-            )
-        seen[key] = ln_no
-        p = (path.parent / r["path"]).resolve() if r["path"] else None
-        if p is None:
-            raise ValueError(f"{where}: path is empty")
-        if check_paths and not p.exists():
-            raise ValueError(f"{where}: trial file {r['path']!r} does not exist (looked at {p})")
-        rows.append(SheetRow(r["subject"], r["vision"], amp, p, trial, r.get("exclude", "")))
-    if not rows:
-        raise ValueError(f"{path}: sample sheet has no rows")
-    return rows

@@ -21,7 +21,9 @@ from .analysis import fit_variants, prepare_trial
 from .angles import trial_angles
 from .cohort import CohortSpec, synthetic_raw_trial
 from .fitting import FitSettings
+from .frf import FRFSettings
 from .ingest import IngestSettings, QualityError, ingest
+from .io import trial_id
 from .model import Anthropometrics, Variant
 from .raw import RawTrial
 from .stimulus import PRTSStimulus
@@ -40,8 +42,7 @@ def refit_subject(
     settings: FitSettings = FitSettings(),
     anthro: Anthropometrics = Anthropometrics(),
     ingest_settings: IngestSettings = IngestSettings(),
-    discard_cycles: int = 1,
-    lowpass_hz: float | None = 10.0,
+    frf: FRFSettings = FRFSettings(),
 ) -> list[dict]:
     """Fit every trial of one synthetic subject made at ``noise_factor`` x its marker noise.
 
@@ -77,7 +78,7 @@ def refit_subject(
                 "amplitude_deg": amp,
                 "trial": tr,
             }
-            src = f"{rt.truth['subject']}_{vis}_{amp:g}_{tr} (noise x{noise_factor:g})"
+            src = f"{trial_id(rt.truth['subject'], vis, amp, tr)} (noise x{noise_factor:g})"
             raw = RawTrial(
                 rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.command_deg, dict(rt.meta), src
             )
@@ -97,8 +98,7 @@ def refit_subject(
                 c["trunk_deg"],
                 c["head_deg"],
                 stimulus,
-                discard_cycles=discard_cycles,
-                lowpass_hz=lowpass_hz,
+                frf=frf,
                 source=src,
             )
             fits = fit_variants(trial, variants, names, settings, anthro)

@@ -1,39 +1,252 @@
-"""One function per workflow rule: paths in, outputs written atomically.
+"""One function per workflow rule, named after it: paths in, outputs written atomically.
 
-The workflow's scripts call these with ``snakemake.input``/``output``/``params``; nothing
-here imports Snakemake.  A trial excluded in its sample sheet, or failing a data-quality
-check (:class:`~headsway.ingest.QualityError`), gets an *exclusion record* in place of
-each of its per-trial outputs (:func:`headsway.io.write_exclusion`), which later stages
-pass on, so the rest of the cohort goes on and the exclusion is listed with its reason.
-Any other error (an unreadable file, wrong units, a wrong setting) stops the job with a
+The workflow's scripts call these with ``snakemake.input``, ``output`` and ``params``;
+nothing here imports Snakemake.  Settings arrive as plain data (a config section, every
+key filled in: :func:`headsway.config.section`) and are built into the package's
+settings objects once, here, by :func:`headsway.config.build`.
+
+A trial excluded in its sample sheet, or failing a data-quality check
+(:class:`~headsway.ingest.QualityError`), gets an *exclusion record* in place of each of
+its per-trial outputs (:func:`headsway.io.write_exclusion`), which later stages pass on,
+so the rest of the cohort goes on and the exclusion is listed with its reason.  Any
+other error (an unreadable file, wrong units, a wrong setting) stops the job with a
 message naming the file.
+
+Each rule's code hash follows what its function here can import
+(:mod:`headsway.provenance`), so the imports that a stage needs stay inside its function:
+the module level imports only the file formats.
 """
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import numpy as np
-
-from .io import atomic_write, read_exclusion, write_exclusion
+from .io import read_exclusion, write_exclusion
 
 __all__ = [
-    "FIT_COLUMNS",
-    "FRF_COLUMNS",
-    "angles_trial",
-    "collect_excluded",
+    "RECOVERY_COLUMNS",
+    "angles",
+    "between_cohorts",
     "collect_fits",
-    "fit_trial_file",
-    "frf_trial",
-    "ingest_trial",
-    "read_frf_table",
+    "collect_recovery",
+    "excluded",
+    "figure_errors",
+    "figure_frf",
+    "figure_parameters",
+    "figure_prts",
+    "figure_recovery",
+    "figures_trials",
+    "fit",
+    "frf",
+    "ingest",
+    "recovery_fit",
+    "report",
     "simulate_cohort",
+    "statistics",
 ]
 
-FIT_COLUMNS = (
+
+def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
+    for p in paths:
+        rec = read_exclusion(p)
+        if rec is not None:
+            return rec
+    return None
+
+
+# ------------------------------------------------------------------ per trial
+def simulate_cohort(
+    synthetic: Mapping,
+    stimulus: Mapping,
+    out_sheet: str,
+    out_truth: str,
+    raw_dir: str,
+    threads: int = 1,
+) -> None:
+    """Rule ``simulate_cohort``: generate a synthetic cohort
+    (:func:`headsway.cohort.generate_cohort`) into the workflow's layout: ``trials.tsv``,
+    ``truth.tsv`` and ``raw/`` in one directory."""
+    from .cohort import CohortSpec, generate_cohort
+    from .config import build
+    from .stimulus import PRTSStimulus
+
+    out = Path(out_sheet).parent
+    if (Path(out_truth), Path(raw_dir)) != (out / "truth.tsv", out / "raw"):
+        raise ValueError(f"cohort outputs must be {out}/trials.tsv, truth.tsv and raw/")
+    generate_cohort(
+        CohortSpec.from_mapping(synthetic),
+        out,
+        stimulus=build(PRTSStimulus, stimulus, "stimulus"),
+        threads=threads,
+    )
+
+
+def ingest(
+    raw_path: str,
+    out_uniform: str,
+    out_quality: str,
+    *,
+    raw_format: Mapping,
+    settings: Mapping,
+    meta: Mapping,
+    exclude: str = "",
+) -> None:
+    """Rule ``ingest``: one raw trial onto a uniform time base (or its exclusion
+    records)."""
+    from .config import build
+    from .ingest import IngestSettings, QualityError, ingest_file
+    from .raw import RawFormat
+
+    if exclude:
+        reason = f"excluded in the sample sheet: {exclude}"
+        write_exclusion(out_uniform, "sheet", reason)
+        write_exclusion(out_quality, "sheet", reason)
+        return
+    try:
+        ingest_file(
+            raw_path,
+            out_uniform,
+            out_quality,
+            build(RawFormat, raw_format, "raw_format"),
+            build(IngestSettings, settings, "ingest"),
+            extra_meta=dict(meta),
+        )
+    except QualityError as exc:
+        write_exclusion(out_uniform, "ingest", str(exc))
+        write_exclusion(out_quality, "ingest", str(exc))
+
+
+def angles(
+    uniform: str, out_angles: str, *, stimulus: Mapping, amplitude_deg: float, meta: Mapping
+) -> None:
+    """Rule ``angles``: the angles table of one ingested trial (or its exclusion)."""
+    from .angles import angles_file
+    from .config import build
+    from .ingest import QualityError
+    from .stimulus import PRTSStimulus
+
+    rec = _excluded_inputs(uniform)
+    if rec is not None:
+        write_exclusion(out_angles, *rec)
+        return
+    try:
+        angles_file(
+            uniform,
+            out_angles,
+            build(PRTSStimulus, stimulus, "stimulus"),
+            float(amplitude_deg),
+            extra_meta=dict(meta),
+        )
+    except QualityError as exc:
+        write_exclusion(out_angles, "angles", str(exc))
+
+
+def frf(angles_path: str, out_frf: str, *, stimulus: Mapping, settings: Mapping) -> None:
+    """Rule ``frf``: FRFs of legs, trunk, head and head-to-trunk with coherence and 95%
+    bounds (:func:`headsway.io.write_frf_table`)."""
+    from .config import build
+    from .frf import FRFPlan, FRFSettings
+    from .io import read_angles_table, write_frf_table
+    from .stimulus import PRTSStimulus
+
+    rec = _excluded_inputs(angles_path)
+    if rec is not None:
+        write_exclusion(out_frf, *rec)
+        return
+    tab = read_angles_table(angles_path)
+    st = build(PRTSStimulus, stimulus, "stimulus").with_amplitude(tab.amplitude_deg)
+    fs = build(FRFSettings, settings, "frf")
+    plan = FRFPlan.onset(tab["stimulus_deg"], tab.fs_hz, tab.onset_s(), st, fs.discard_cycles)
+    sig = {
+        "legs": tab["legs_deg"],
+        "trunk": tab["trunk_deg"],
+        "head": tab["head_deg"],
+        "head_trunk": tab["head_deg"] - tab["trunk_deg"],
+    }
+    write_frf_table(out_frf, tab.meta, {k: plan.frf(v) for k, v in sig.items()})
+
+
+def fit(
+    angles_path: str,
+    out_json: str,
+    *,
+    variant: str,
+    variants: Mapping,
+    settings: Mapping,
+    anthropometrics: Mapping,
+    stimulus: Mapping,
+    frf: Mapping,
+    nested_json: str | None = None,
+) -> None:
+    """Rule ``fit``: one variant fitted to one trial (:func:`headsway.analysis.fit_record`);
+    a nesting variant is warm-started from the nested variant's fit (``nested_json``)."""
+    from .analysis import fit_record
+    from .config import build
+    from .config import variants as build_variants
+    from .fitting import FitSettings
+    from .frf import FRFSettings
+    from .io import read_angles_table, read_fit_json, write_fit_json
+    from .model import Anthropometrics
+    from .stimulus import PRTSStimulus
+
+    rec = _excluded_inputs(angles_path, *([nested_json] if nested_json else []))
+    if rec is not None:
+        write_exclusion(out_json, *rec)
+        return
+    record = fit_record(
+        read_angles_table(angles_path),
+        variant,
+        build_variants(variants),
+        stimulus=build(PRTSStimulus, stimulus, "stimulus"),
+        frf=build(FRFSettings, frf, "frf"),
+        settings=build(FitSettings, settings, "fit"),
+        anthro=build(Anthropometrics, anthropometrics, "anthropometrics"),
+        nested=read_fit_json(nested_json) if nested_json else None,
+    )
+    write_fit_json(out_json, record)
+
+
+def collect_fits(fit_jsons: Sequence[str], out_tsv: str) -> None:
+    """Rule ``collect_fits``: one row per fitted trial (inputs' order), excluded trials
+    left out."""
+    from .io import fit_row, read_fit_json, write_fit_table
+
+    rows = [fit_row(read_fit_json(p)) for p in fit_jsons if read_exclusion(p) is None]
+    write_fit_table(out_tsv, rows)
+
+
+def excluded(records: Sequence[Mapping], out_tsv: str) -> None:
+    """Rule ``excluded``: ``results/excluded.tsv``, cohort, trial identity, stage and
+    reason of every excluded trial.  ``records`` hold ``cohort, subject, vision,
+    amplitude_deg, trial`` and ``path`` (the trial's last per-trial output, an exclusion
+    record or not)."""
+    from .io import write_rows
+
+    cols = ("cohort", "subject", "vision", "amplitude_deg", "trial", "stage", "reason")
+    rows = []
+    for r in records:
+        rec = read_exclusion(r["path"])
+        if rec is None:
+            continue
+        rows.append(
+            {
+                **{k: r[k] for k in cols[:5]},
+                "amplitude_deg": f"{float(r['amplitude_deg']):g}",
+                "trial": str(r["trial"]),
+                "stage": rec[0],
+                "reason": rec[1],
+            }
+        )
+    write_rows(out_tsv, cols, rows)
+
+
+# ------------------------------------------------------------------ recovery audit
+#: Columns of a recovery table (``results/recovery/{cohort}/x{noise}.tsv``).
+RECOVERY_COLUMNS = (
+    "noise_factor",
+    "marker_noise_mm",
+    "variant",
     "subject",
     "vision",
     "amplitude_deg",
@@ -48,279 +261,346 @@ FIT_COLUMNS = (
     "error",
     "n_evals",
     "converged",
-)
-SEGMENTS = ("legs", "trunk", "head", "head_trunk")
-#: Columns of a trial's FRF table (``results/trials/{cohort}/frf/{trial}.tsv``).
-FRF_COLUMNS = (
-    "segment",
-    "freq_hz",
-    "re",
-    "im",
-    "gain",
-    "phase_deg",
-    "coherence",
-    "gain_ci95",
-    "phase_ci95_deg",
+    "excluded",
 )
 
 
-def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
-    for p in paths:
-        rec = read_exclusion(p)
-        if rec is not None:
-            return rec
-    return None
+def _refit(args) -> list[dict]:
+    """One subject at one noise level (a worker of :func:`recovery_fit`)."""
+    from .recovery import refit_subject
+
+    spec, subject, factor, kw = args
+    return refit_subject(spec, subject, factor, **kw)
 
 
-def simulate_cohort(
+def recovery_fit(
     synthetic: Mapping,
-    stimulus: Mapping,
-    out_sheet: str,
-    out_truth: str,
-    raw_dir: str,
-    threads: int = 1,
-) -> None:
-    """Generate a synthetic cohort (:func:`headsway.cohort.generate_cohort`) into the
-    workflow's layout: ``trials.tsv``, ``truth.tsv`` and ``raw/`` in one directory."""
-    from .cohort import CohortSpec, generate_cohort
-    from .config import stimulus as build_stimulus
-
-    out = Path(out_sheet).parent
-    if (Path(out_truth), Path(raw_dir)) != (out / "truth.tsv", out / "raw"):
-        raise ValueError(f"cohort outputs must be {out}/trials.tsv, truth.tsv and raw/")
-    generate_cohort(
-        CohortSpec.from_mapping(synthetic), out, stimulus=build_stimulus(stimulus), threads=threads
-    )
-
-
-def ingest_trial(
-    raw_path: str,
-    out_uniform: str,
-    out_quality: str,
+    noise_factor: float,
+    out_tsv: str,
     *,
-    raw_format: Mapping,
-    ingest: Mapping,
-    meta: Mapping,
-    exclude: str = "",
-) -> None:
-    """Ingest one raw trial (or write its exclusion records)."""
-    from .config import ingest_settings
-    from .ingest import QualityError, ingest_file
-    from .raw import RawFormat
-
-    if exclude:
-        reason = f"excluded in the sample sheet: {exclude}"
-        write_exclusion(out_uniform, "sheet", reason)
-        write_exclusion(out_quality, "sheet", reason)
-        return
-    try:
-        ingest_file(
-            raw_path,
-            out_uniform,
-            out_quality,
-            RawFormat.from_mapping(raw_format),
-            ingest_settings(ingest),
-            extra_meta=dict(meta),
-        )
-    except QualityError as exc:
-        write_exclusion(out_uniform, "ingest", str(exc))
-        write_exclusion(out_quality, "ingest", str(exc))
-
-
-def angles_trial(
-    uniform: str, out_angles: str, *, stimulus: Mapping, amplitude_deg: float, meta: Mapping
-) -> None:
-    """Angles table of one ingested trial (or pass its exclusion on)."""
-    from .angles import angles_file
-    from .config import stimulus as build_stimulus
-    from .ingest import QualityError
-
-    rec = _excluded_inputs(uniform)
-    if rec is not None:
-        write_exclusion(out_angles, *rec)
-        return
-    try:
-        angles_file(
-            uniform,
-            out_angles,
-            build_stimulus(stimulus),
-            float(amplitude_deg),
-            extra_meta=dict(meta),
-        )
-    except QualityError as exc:
-        write_exclusion(out_angles, "angles", str(exc))
-
-
-def frf_trial(angles: str, out_frf: str, *, stimulus: Mapping, frf: Mapping) -> None:
-    """FRFs of legs, trunk, head and head-to-trunk with coherence and 95% bounds (TSV)."""
-    from .config import stimulus as build_stimulus
-    from .frf import FRFPlan
-    from .io import read_angles_table
-
-    rec = _excluded_inputs(angles)
-    if rec is not None:
-        write_exclusion(out_frf, *rec)
-        return
-    tab = read_angles_table(angles)
-    st = build_stimulus(stimulus).with_amplitude(tab.amplitude_deg)
-    plan = FRFPlan.onset(
-        tab["stimulus_deg"], tab.fs_hz, tab.onset_s(), st, int(frf.get("discard_cycles", 1))
-    )
-    sig = {
-        "legs": tab["legs_deg"],
-        "trunk": tab["trunk_deg"],
-        "head": tab["head_deg"],
-        "head_trunk": tab["head_deg"] - tab["trunk_deg"],
-    }
-    with atomic_write(out_frf) as f:
-        for k, v in tab.meta.items():
-            f.write(f"# {k}: {v}\n")
-        f.write("\t".join(FRF_COLUMNS) + "\n")
-        for seg in SEGMENTS:
-            r = plan.frf(sig[seg])
-            ph = np.degrees(r.phase_rad)
-            for b in range(r.H.size):
-                vals = (
-                    r.freq_hz[b],
-                    r.H[b].real,
-                    r.H[b].imag,
-                    r.gain[b],
-                    ph[b],
-                    r.coherence[b],
-                    r.gain_bound[b],
-                    math.degrees(r.phase_bound_rad[b]),
-                )
-                f.write(seg + "\t" + "\t".join(repr(float(x)) for x in vals) + "\n")
-
-
-def read_frf_table(path: str) -> tuple[dict, dict[str, dict[str, np.ndarray]]]:
-    """An FRF table: its header keys and segment -> column -> values (``H`` complex)."""
-    from .io import parse_header
-
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
-    meta, i = parse_header(lines)
-    head = lines[i].split("\t")
-    if tuple(head) != FRF_COLUMNS:
-        raise ValueError(f"{path}: columns {head}, expected {list(FRF_COLUMNS)}")
-    segs: dict[str, dict[str, list]] = {}
-    for ln in lines[i + 1 :]:
-        cells = ln.split("\t")
-        d = segs.setdefault(cells[0], {k: [] for k in head[1:]})
-        for k, c in zip(head[1:], cells[1:], strict=True):
-            d[k].append(float(c))
-    out = {}
-    for s, d in segs.items():
-        arr = {k: np.array(v) for k, v in d.items()}
-        arr["H"] = arr["re"] + 1j * arr["im"]
-        out[s] = arr
-    return meta, out
-
-
-def fit_trial_file(
-    angles: str,
-    out_json: str,
-    *,
-    variant: str,
     variants: Mapping,
-    fit: Mapping,
+    names: Sequence[str],
+    settings: Mapping,
     anthropometrics: Mapping,
     stimulus: Mapping,
+    ingest: Mapping,
     frf: Mapping,
-    nested_json: str | None = None,
+    threads: int = 1,
 ) -> None:
-    """Fit one variant to one trial; a nesting variant is warm-started from the nested
-    variant's fit (``nested_json``)."""
-    from .analysis import prepare_table
-    from .config import anthropometrics as build_anthro
-    from .config import fit_settings
-    from .config import stimulus as build_stimulus
+    """Rule ``recovery_fit``: refit every subject of a synthetic cohort at
+    ``noise_factor`` x its marker noise (:func:`headsway.recovery.refit_subject`); one
+    row per trial and variant, in subject order whatever ``threads`` (worker
+    processes)."""
+    from .cohort import CohortSpec
+    from .config import build
     from .config import variants as build_variants
-    from .fitting import fit_trial
-    from .io import read_angles_table
+    from .fitting import FitSettings
+    from .frf import FRFSettings
+    from .ingest import IngestSettings
+    from .io import write_rows
+    from .model import Anthropometrics
+    from .parallel import map_processes
+    from .simulation import time_domain_kernel
+    from .stimulus import PRTSStimulus
 
-    rec = _excluded_inputs(angles, *([nested_json] if nested_json else []))
-    if rec is not None:
-        write_exclusion(out_json, *rec)
-        return
-    vs = build_variants(variants)
-    v = vs[variant]
-    tab = read_angles_table(angles)
-    st = build_stimulus(stimulus)
-    trial = prepare_table(
-        tab,
-        st,
-        discard_cycles=int(frf.get("discard_cycles", 1)),
-        lowpass_hz=frf.get("lowpass_hz", 10.0),
+    spec = CohortSpec.from_mapping(synthetic)
+    factor = float(noise_factor)
+    kw = dict(
+        stimulus=build(PRTSStimulus, stimulus, "stimulus"),
+        variants=build_variants(variants),
+        names=list(names),
+        settings=build(FitSettings, settings, "fit"),
+        anthro=build(Anthropometrics, anthropometrics, "anthropometrics"),
+        ingest_settings=build(IngestSettings, ingest, "ingest"),
+        frf=build(FRFSettings, frf, "frf"),
     )
-    settings = fit_settings(fit)
-    anthro = build_anthro(anthropometrics)
-    obj = trial.objective(v, anthro, settings.td_substeps)
-    if v.nests is not None:
-        if nested_json is None:
-            raise ValueError(f"variant {variant!r} nests {v.nests!r}: its fit is needed")
-        with open(nested_json, encoding="utf-8") as f:
-            base = json.load(f)
-        res = fit_trial(obj, settings, warm_start=base["params"], warm_error=base["error"])
+    jobs = [(spec, s, factor, kw) for s in range(spec.n_subjects)]
+    # the compiled simulator is loaded once, before the workers fork
+    parts = map_processes(_refit, jobs, threads, preload=time_domain_kernel)
+    mm = spec.marker_noise_mm * factor
+    rows = [dict(r, noise_factor=factor, marker_noise_mm=mm) for part in parts for r in part]
+    write_rows(out_tsv, RECOVERY_COLUMNS, rows)
+
+
+def collect_recovery(paths: Sequence[str], out_tsv: str) -> None:
+    """Rule ``collect_recovery``: the recovery tables of every noise level in one
+    (inputs' order); their columns must agree."""
+    from .io import read_rows, write_rows
+
+    rows = []
+    for p in paths:
+        with open(p, encoding="utf-8") as f:
+            head = next((ln for ln in f if not ln.startswith("#")), "").rstrip("\n").split("\t")
+        if tuple(head) != RECOVERY_COLUMNS:
+            raise ValueError(f"{p}: columns {head}, expected {list(RECOVERY_COLUMNS)}")
+        rows.extend(read_rows(p))
+    write_rows(out_tsv, RECOVERY_COLUMNS, rows)
+
+
+# ------------------------------------------------------------------ statistics
+def statistics(
+    fits: Mapping[str, str],
+    out_dir: str,
+    *,
+    variants: Mapping,
+    truth: str | None = None,
+    synthetic: Mapping | None = None,
+    refits: str | None = None,
+    recovery: Mapping,
+    settings: Mapping,
+) -> None:
+    """Rule ``statistics``: the statistics tables of one cohort
+    (:func:`headsway.tables.cohort_tables`) as ``{out_dir}/{table}.tsv``."""
+    from .config import build
+    from .config import variants as build_variants
+    from .io import read_fit_table, read_rows, read_truth_table, write_rows
+    from .statistics import RecoverySettings, StatisticsSettings
+    from .tables import COLUMNS, cohort_tables
+
+    own = None
+    if synthetic is not None:
+        from .cohort import CohortSpec
+
+        own = CohortSpec.from_mapping(synthetic).marker_noise_mm
+    tabs = cohort_tables(
+        {v: read_fit_table(p) for v, p in fits.items()},
+        build_variants(variants),
+        truth=read_truth_table(truth) if truth else None,
+        own_noise_mm=own,
+        refits=read_rows(refits) if refits else (),
+        recovery_settings=build(RecoverySettings, recovery, "recovery"),
+        statistics_settings=build(StatisticsSettings, settings, "statistics"),
+    )
+    for name, rows in tabs.items():
+        write_rows(Path(out_dir) / f"{name}.tsv", COLUMNS[name], rows)
+
+
+def between_cohorts(
+    fits: Mapping[str, Mapping[str, str]], out_tsv: str, *, variants: Mapping, reference: str
+) -> None:
+    """Rule ``between_cohorts``: ``results/statistics/between_cohorts.tsv``, mixed models
+    across the cohorts."""
+    from .config import variants as build_variants
+    from .io import read_fit_table, write_rows
+    from .tables import COLUMNS
+    from .tables import between_cohorts as between
+
+    if len(fits) < 2:
+        write_rows(out_tsv, COLUMNS["between"], [], ["one cohort: no between-cohort comparison"])
+        return
+    rows = between(
+        {c: {v: read_fit_table(p) for v, p in by.items()} for c, by in fits.items()},
+        build_variants(variants),
+        reference,
+    )
+    write_rows(out_tsv, COLUMNS["between"], rows)
+
+
+# ------------------------------------------------------------------ figures
+def figure_prts(
+    angles_paths: Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping
+) -> None:
+    """Rule ``figure_prts``: the Fig. 5 analogue from the first trial that was not
+    excluded."""
+    from .config import build
+    from .figures import prts_figure, save
+    from .frf import FRFPlan, FRFSettings
+    from .io import read_angles_table
+    from .stimulus import PRTSStimulus
+
+    st = build(PRTSStimulus, stimulus, "stimulus")
+    for p in angles_paths:
+        if read_exclusion(p) is None:
+            tab = read_angles_table(p)
+            break
     else:
-        res = fit_trial(obj, settings)
-    out = res.to_json_dict()
-    out["trial"] = {
-        k: tab.meta[k] for k in ("cohort", "subject", "vision", "trial") if k in tab.meta
-    }
-    out["trial"]["amplitude_deg"] = tab.amplitude_deg
-    out["freq_hz"] = [float(x) for x in trial.head.freq_hz]
-    out["coherence"] = [float(x) for x in trial.head.coherence]
-    with atomic_write(out_json) as f:
-        json.dump(out, f, indent=1)
-        f.write("\n")
+        raise ValueError("Fig. 5 needs one trial that is not excluded; all are")
+    s = st.with_amplitude(tab.amplitude_deg)
+    plan = FRFPlan.onset(
+        tab["stimulus_deg"],
+        tab.fs_hz,
+        tab.onset_s(),
+        s,
+        build(FRFSettings, frf, "frf").discard_cycles,
+    )
+    res = plan.frf(tab["head_deg"])
+    who = " ".join(str(tab.meta.get(k, "")) for k in ("cohort", "subject", "vision"))
+    fig = prts_figure(st, tab.amplitude_deg, res, f"Stimulus and FRF method ({who.strip()})")
+    save(fig, out_stem)
 
 
-def collect_fits(fit_jsons: Sequence[str], out_tsv: str) -> None:
-    """One row per fitted trial (inputs' order), excluded trials left out."""
-    with atomic_write(out_tsv) as f:
-        f.write("\t".join(FIT_COLUMNS) + "\n")
-        for p in fit_jsons:
-            if read_exclusion(p) is not None:
-                continue
-            with open(p, encoding="utf-8") as g:
-                d = json.load(g)
-            row = {
-                **d["trial"],
-                **d["params"],
-                "error": d["error"],
-                "n_evals": d["n_evals"],
-                "converged": d["converged"],
+def figure_frf(cohort: str, frfs: Sequence[str], out_stem: str) -> None:
+    """Rule ``figure_frf``: a cohort's Fig. 6 analogue from its trials' FRF tables
+    (excluded ones skipped)."""
+    from .figures import cohort_frf_figure, save
+    from .io import read_frf_table
+
+    trials = []
+    for p in frfs:
+        if read_exclusion(p) is not None:
+            continue
+        meta, segs = read_frf_table(p)
+        h = segs["head"]
+        trials.append(
+            {
+                "vision": meta.get("vision"),
+                "amplitude_deg": float(meta["amplitude_deg"]),
+                "freq_hz": h["freq_hz"],
+                "H": h["H"],
+                "coherence": h["coherence"],
             }
-            f.write("\t".join(_fmt(row[c]) for c in FIT_COLUMNS) + "\n")
+        )
+    save(cohort_frf_figure(trials, f"Cohort {cohort}: head-in-space FRF"), out_stem)
 
 
-def collect_excluded(records: Sequence[Mapping], out_tsv: str) -> None:
-    """``results/excluded.tsv``: cohort, trial identity, stage and reason of every
-    excluded trial.  ``records`` hold ``cohort, subject, vision, amplitude_deg, trial``
-    and ``path`` (the trial's last per-trial output, an exclusion record or not)."""
-    cols = ("cohort", "subject", "vision", "amplitude_deg", "trial", "stage", "reason")
-    with atomic_write(out_tsv) as f:
-        f.write("\t".join(cols) + "\n")
-        for r in records:
-            rec = read_exclusion(r["path"])
-            if rec is None:
-                continue
-            stage, reason = rec
-            vals = [
-                r["cohort"],
-                r["subject"],
-                r["vision"],
-                f"{float(r['amplitude_deg']):g}",
-                str(r["trial"]),
-                stage,
-                reason,
-            ]
-            f.write("\t".join(vals) + "\n")
+def figure_parameters(
+    cohort: str, fits: Mapping[str, str], out_stems: Mapping[str, str], *, variants: Mapping
+) -> None:
+    """Rule ``figure_parameters``: parameter distributions per condition of every variant
+    (``fits``, ``out_stems`` and ``variants`` keyed by variant); a structurally
+    degenerate variant shows its raw K_P, K_D, K_G (marked) beside their identifiable
+    combinations."""
+    from .config import variants as build_variants
+    from .figures import parameter_figure, save
+    from .io import read_fit_table
+    from .statistics import with_combinations
+
+    vs = build_variants(variants)
+    for variant, path in fits.items():
+        rows = read_fit_table(path)
+        reported, bad = vs[variant].reported_parameters()
+        shown = list(dict.fromkeys([*bad, *reported]))
+        data = with_combinations(rows) if bad else rows
+        title = f"Cohort {cohort}, variant {variant}: parameters per condition"
+        save(parameter_figure(data, shown, title, bad), out_stems[variant])
 
 
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
+def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
+    """Rule ``figure_errors``: each trial's fit error under every variant."""
+    from .figures import paired_error_figure, save
+    from .io import read_fit_table
+    from .statistics import trial_key
+
+    errors = {
+        v: {trial_key(r): float(r["error"]) for r in read_fit_table(p)} for v, p in fits.items()
+    }
+    save(paired_error_figure(errors, f"Cohort {cohort}: fit error per variant"), out_stem)
+
+
+def figure_recovery(
+    cohort: str,
+    fits: Mapping[str, str],
+    truth: str,
+    refits: str,
+    out_stems: Mapping[str, str],
+    *,
+    variants: Mapping,
+) -> None:
+    """Rule ``figure_recovery``: true against fitted parameters of every variant
+    (``fits``, ``out_stems`` and ``variants`` keyed by variant) at every noise level it
+    was fitted at (the cohort's own fits are level x1)."""
+    from .config import variants as build_variants
+    from .figures import recovery_figure, save
+    from .io import read_fit_table, read_rows, read_truth_table
+    from .statistics import trial_key, with_combinations
+
+    vs = build_variants(variants)
+    true_by = {trial_key(r): r for r in with_combinations(read_truth_table(truth))}
+    refit_rows = read_rows(refits)
+    for variant, path in fits.items():
+        reported = [k for k in vs[variant].reported_parameters()[0] if k != "theta_G_deg"]
+        levels = {1.0: read_fit_table(path)}
+        for r in refit_rows:
+            if r["variant"] == variant and not r.get("excluded"):
+                levels.setdefault(float(r["noise_factor"]), []).append(r)
+        pairs = {}
+        for f in sorted(levels):
+            lr = with_combinations(levels[f])
+            keys = [trial_key(r) for r in lr]
+            lab = "noiseless" if f == 0 else f"noise x{f:g}" + (" (own)" if f == 1 else "")
+            pairs[lab] = (
+                {k: [float(true_by[t][k]) for t in keys] for k in reported},
+                {k: [float(r[k]) for r in lr] for k in reported},
+            )
+        title = f"Cohort {cohort}, variant {variant}: true against fitted"
+        save(recovery_figure(pairs, reported, title), out_stems[variant])
+
+
+def _trial_figure(args) -> None:
+    """One trial's figure (a worker of :func:`figures_trials`)."""
+    import numpy as np
+
+    from .figures import save, trial_fit_figure
+    from .io import read_fit_json, read_frf_table
+
+    name, jsons, frf_path, stem = args
+    H_models, errors, H_data, f = {}, {}, None, None
+    for v, p in jsons.items():
+        if read_exclusion(p) is not None:
+            return
+        d = read_fit_json(p)
+        H_models[v] = np.array([complex(a, b) for a, b in d["H_model"]])
+        errors[v] = float(d["error"])
+        H_data = np.array([complex(a, b) for a, b in d["H_data"]])
+        f = np.array(d["freq_hz"])
+    ci = None
+    if frf_path and read_exclusion(frf_path) is None:
+        ci = read_frf_table(frf_path)[1]["head"]["gain_ci95"]
+    save(
+        trial_fit_figure(f, H_data, H_models, errors, f"Trial {name}: data and fitted FRFs", ci),
+        stem,
+        dpi=80,
+    )
+
+
+def figures_trials(
+    trials: Mapping[str, Mapping[str, str]],
+    frfs: Mapping[str, str],
+    out_dir: str,
+    threads: int = 1,
+) -> None:
+    """Rule ``figures_trials``: one figure per fitted trial (``{out_dir}/{trial}.png``
+    and ``.svg``), the data FRF against every variant's fit.  ``trials``: trial ->
+    variant -> fit JSON."""
+    from .parallel import map_processes
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(t, js, frfs.get(t), str(out / t)) for t, js in trials.items()]
+    map_processes(_trial_figure, jobs, threads, chunksize=4)
+
+
+# ------------------------------------------------------------------ report
+def report(
+    out_html: str,
+    *,
+    config: Mapping,
+    fits: Mapping[str, Mapping[str, str]],
+    excluded: str,
+    statistics: Mapping[str, Mapping[str, str]],
+    between: str,
+    fig5: str,
+    figures: Sequence[str],
+    trial_figures: Sequence[str],
+) -> None:
+    """Rule ``report``: the self-contained HTML report (:func:`headsway.report.write_report`).
+
+    ``figures`` are the cohorts' summary PNGs (``results/figures/{cohort}/{name}.png``),
+    ``trial_figures`` the cohorts' per-trial figure folders."""
+    from .report import write_report
+
+    by_cohort: dict[str, dict[str, str]] = {}
+    for f in figures:
+        p = Path(f)
+        by_cohort.setdefault(p.parent.name, {})[p.stem] = f
+    write_report(
+        out_html,
+        config=config,
+        fits=fits,
+        excluded=excluded,
+        statistics=statistics,
+        between=between,
+        fig5=fig5,
+        figures=by_cohort,
+        trial_figures={Path(d).parent.name: d for d in trial_figures},
+    )

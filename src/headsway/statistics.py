@@ -6,7 +6,7 @@
 * :func:`amplitude_effect` -- the amplitude effect within one vision condition (a one-way
   repeated-measures ANOVA with two levels, F = t^2 of the paired t-test), the paper's
   "K_PP larger at 0.5 deg with EC, p = 0.04; EO p = 0.24".
-* :func:`holm` -- Holm's step-down adjustment across parameters.
+* :func:`holm` -- Holm's step-down adjustment across parameters (statsmodels).
 
 Degenerate input (fewer than two complete subjects, a parameter constant across trials)
 gives a result with a ``message`` and no statistics instead of an exception, so a report
@@ -21,16 +21,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .model import PARAM_UNITS
+from .model import COMBINATIONS, CONDITIONS
 
 __all__ = [
-    "COMBINATIONS",
-    "UNITS",
     "AnovaResult",
     "AuditRow",
     "Dispersion",
     "MixedResult",
     "Recovery",
+    "RecoverySettings",
+    "StatisticsSettings",
     "Table2Cell",
     "aic",
     "amplitude_effect",
@@ -38,13 +38,74 @@ __all__ = [
     "holm",
     "mixed_model",
     "recovery",
-    "reported_parameters",
     "rm_anova",
-    "structurally_degenerate",
     "table2_check",
     "variant_audit",
     "with_combinations",
 ]
+
+
+@dataclass(frozen=True)
+class StatisticsSettings:
+    """The ``statistics`` section of the configuration.
+
+    Attributes
+    ----------
+    alpha
+        Significance level of every test (after Holm's correction where it applies).
+    table2_n_se
+        The Table 2 check's tolerance: a cell mean lies "within" when it is at most this
+        many standard errors (std / sqrt(n)) from the paper's.
+    """
+
+    alpha: float = 0.05
+    table2_n_se: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.alpha < 1:
+            raise ValueError(f"alpha must lie in (0, 1), got {self.alpha}")
+        if not self.table2_n_se > 0:
+            raise ValueError(f"table2_n_se must be positive, got {self.table2_n_se}")
+
+
+@dataclass(frozen=True)
+class RecoverySettings:
+    """The ``recovery`` section: the recovery audit of synthetic cohorts.
+
+    Attributes
+    ----------
+    noise_factors
+        Marker-noise levels refitted, as multiples of the cohort's own (0: noiseless);
+        the own level (1) is the cohort's main fits.
+    variants
+        Variants refitted at those levels (every variant is audited at the own level).
+    max_median_rel_error, min_correlation
+        A parameter is called *identifiable* when its median relative error is at most
+        ``max_median_rel_error`` and its fits correlate with the truth at
+        ``r >= min_correlation``.
+    """
+
+    noise_factors: tuple[float, ...] = (0.0, 3.0)
+    variants: tuple[str, ...] = ("ii",)
+    max_median_rel_error: float = 0.25
+    min_correlation: float = 0.7
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "noise_factors", tuple(float(f) for f in self.noise_factors))
+        object.__setattr__(self, "variants", tuple(str(v) for v in self.variants))
+        if any(not (math.isfinite(f) and f >= 0) for f in self.noise_factors):
+            raise ValueError(f"noise_factors must be >= 0, got {list(self.noise_factors)}")
+        if len(set(self.noise_factors)) != len(self.noise_factors):
+            raise ValueError(f"noise_factors repeat a level: {list(self.noise_factors)}")
+        if not self.max_median_rel_error > 0:
+            raise ValueError("max_median_rel_error must be positive")
+        if not -1 <= self.min_correlation <= 1:
+            raise ValueError("min_correlation must lie in [-1, 1]")
+
+    @property
+    def refit_levels(self) -> tuple[float, ...]:
+        """The levels that are refitted (the own level, 1, is the main fits)."""
+        return tuple(f for f in self.noise_factors if f != 1.0)
 
 
 @dataclass(frozen=True)
@@ -75,12 +136,23 @@ class AnovaResult:
 
 def _cells(rows: Sequence[Mapping], parameter: str, conditions: Sequence[tuple[str, float]]):
     """subject -> condition -> mean value (trials of a condition averaged)."""
-    by: dict[str, dict[tuple[str, float], list[float]]] = {}
-    for r in rows:
-        key = (str(r["vision"]), float(r["amplitude_deg"]))
-        if key in conditions:
-            by.setdefault(str(r["subject"]), {}).setdefault(key, []).append(float(r[parameter]))
-    return {s: {c: float(np.mean(v)) for c, v in d.items()} for s, d in by.items()}
+    import pandas as pd
+
+    df = pd.DataFrame(
+        {
+            "subject": [str(r["subject"]) for r in rows],
+            "vision": [str(r["vision"]) for r in rows],
+            "amplitude": [float(r["amplitude_deg"]) for r in rows],
+            "y": [float(r[parameter]) for r in rows],
+        }
+    )
+    df = df[[(v, a) in conditions for v, a in zip(df["vision"], df["amplitude"], strict=True)]]
+    out: dict[str, dict[tuple[str, float], float]] = {}
+    for (s, v, a), y in (
+        df.groupby(["subject", "vision", "amplitude"], sort=False)["y"].mean().items()
+    ):
+        out.setdefault(s, {})[(v, float(a))] = float(y)
+    return out
 
 
 def _complete(rows, parameter, conditions, what: str):
@@ -173,16 +245,15 @@ def amplitude_effect(
 
 
 def holm(p: Sequence[float]) -> list[float]:
-    """Holm's step-down adjusted p values (NaN entries kept as NaN, not counted)."""
+    """Holm's step-down adjusted p values (statsmodels ``multipletests``); NaN entries
+    (tests that were not possible) are kept as NaN and not counted."""
+    from statsmodels.stats.multitest import multipletests
+
     p = np.asarray(p, dtype=float)
-    ok = np.flatnonzero(np.isfinite(p))
     out = np.full(p.size, np.nan)
-    order = ok[np.argsort(p[ok], kind="stable")]
-    m = order.size
-    running = 0.0
-    for k, i in enumerate(order):
-        running = max(running, min(1.0, (m - k) * p[i]))
-        out[i] = running
+    ok = np.isfinite(p)
+    if ok.any():
+        out[ok] = multipletests(p[ok], method="holm")[1]
     return out.tolist()
 
 
@@ -286,47 +357,6 @@ def variant_audit(
 
 
 # ------------------------------------------------------------ reported parameters
-#: Identifiable combinations that replace K_P, K_D and K_G in a variant without the tilt
-#: term (theta_FS = 0, head in space): there the gravity term only scales the PD gains.
-COMBINATIONS: dict[str, tuple[str, str]] = {
-    "K_P(1+K_G)": ("K_P", "K_G"),
-    "K_D(1+K_G)": ("K_D", "K_G"),
-}
-SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
-
-
-#: Units of every reported parameter: the edge parameters and :data:`COMBINATIONS`.
-UNITS: dict[str, str] = {**PARAM_UNITS, "K_P(1+K_G)": "N m/rad", "K_D(1+K_G)": "N m s/rad"}
-
-
-def structurally_degenerate(spec: Mapping | None) -> bool:
-    """Whether a variant's K_P, K_D and K_G are individually not identifiable.
-
-    Without the tilt term (``theta_fs_deg_s = 0``, head in space) the model depends on
-    them only through ``K_P (1 + K_G)`` and ``K_D (1 + K_G)`` (MODEL_NOTES,
-    Identifiability).
-    """
-    spec = spec or {}
-    return (
-        float(spec.get("theta_fs_deg_s", 1.0)) == 0.0
-        and spec.get("controlled", "head_space") == "head_space"
-    )
-
-
-def reported_parameters(spec: Mapping | None) -> tuple[list[str], list[str]]:
-    """The parameters a summary of a variant reports, and those it must not.
-
-    Returns ``(reported, not_identifiable)``: the variant's free parameters with the
-    structurally non-identifiable ones replaced by :data:`COMBINATIONS`.
-    """
-    spec = spec or {}
-    free = list(spec.get("free", SIX))
-    if not structurally_degenerate(spec):
-        return free, []
-    bad = [k for k in free if k in ("K_P", "K_D", "K_G")]
-    return [k for k in free if k not in bad] + list(COMBINATIONS), bad
-
-
 def with_combinations(rows: Sequence[Mapping]) -> list[dict]:
     """Rows with the :data:`COMBINATIONS` columns added (floats)."""
     out = []
@@ -355,7 +385,7 @@ class Dispersion:
 def dispersion(
     rows: Sequence[Mapping],
     parameters: Sequence[str],
-    conditions: Sequence[tuple[str, float]] = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0)),
+    conditions: Sequence[tuple[str, float]] = CONDITIONS,
 ) -> list[Dispersion]:
     """Coefficient of variation of each parameter per condition (NaN below two trials or
     at a zero mean: nothing to divide by)."""
@@ -401,8 +431,8 @@ def recovery(
     truth: Sequence[Mapping],
     parameters: Sequence[str],
     *,
-    max_median_rel_error: float = 0.25,
-    min_correlation: float = 0.7,
+    max_median_rel_error: float = RecoverySettings.max_median_rel_error,
+    min_correlation: float = RecoverySettings.min_correlation,
 ) -> list[Recovery]:
     """Bias, RMSE, median relative error and correlation of fitted against true values,
     over all trials and per amplitude.
@@ -505,7 +535,7 @@ def table2_check(
     rows: Sequence[Mapping],
     paper: Mapping[tuple[str, float], Mapping[str, tuple[float, float]]],
     identifiable: Callable[[str, float], bool],
-    n_se: float = 3.0,
+    n_se: float = StatisticsSettings.table2_n_se,
 ) -> tuple[list[Table2Cell], float]:
     """Cell means against the paper's: ``|mean - paper| <= n_se * std / sqrt(n)``.
 

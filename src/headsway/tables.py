@@ -20,27 +20,31 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from .model import PAPER_TABLE2
-from .statistics import (
+from .model import (
     COMBINATIONS,
+    CONDITIONS,
+    PAPER_TABLE2,
+    PARAM_NAMES,
+    REFERENCE_VARIANT,
+    UNITS,
+    Variant,
+)
+from .statistics import (
+    RecoverySettings,
+    StatisticsSettings,
     amplitude_effect,
     dispersion,
     holm,
     mixed_model,
     recovery,
-    reported_parameters,
     rm_anova,
-    structurally_degenerate,
     table2_check,
     trial_key,
     variant_audit,
     with_combinations,
 )
 
-__all__ = ["COLUMNS", "between_cohorts", "cohort_tables"]
-
-CONDITIONS = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
-SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+__all__ = ["COLUMNS", "TESTS", "between_cohorts", "cohort_tables"]
 
 #: Columns of every table, in order.
 COLUMNS: dict[str, tuple[str, ...]] = {
@@ -84,7 +88,7 @@ def _floats(rows: Sequence[Mapping]) -> list[dict]:
     out = []
     for r in rows:
         d = dict(r)
-        for k in (*SIX, "theta_G_deg", "error"):
+        for k in (*PARAM_NAMES, "error"):
             if k in d and d[k] not in ("", None):
                 d[k] = float(d[k])
         d["amplitude_deg"] = float(d["amplitude_deg"])
@@ -92,9 +96,9 @@ def _floats(rows: Sequence[Mapping]) -> list[dict]:
     return out
 
 
-def _table2_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[dict]:
-    reported, bad = reported_parameters(spec)
-    free = list((spec or {}).get("free", SIX))
+def _table2_rows(variant: Variant, rows: list[dict]) -> list[dict]:
+    reported, bad = variant.reported_parameters()
+    free = list(variant.free)
     names = [*free, *(k for k in reported if k not in free)]
     data = with_combinations(rows) if any(k in COMBINATIONS for k in names) else rows
     out = []
@@ -110,7 +114,7 @@ def _table2_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[d
             note = (note + "; " if note else "") + "no fitted trials in this condition"
         out.append(
             {
-                "variant": variant,
+                "variant": variant.name,
                 "parameter": d.parameter,
                 "vision": d.vision,
                 "amplitude_deg": d.amplitude_deg,
@@ -128,8 +132,6 @@ def _table2_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[d
 def _paper_layout(rows: list[dict]) -> list[dict]:
     """Table 2 as the paper prints it: a row per variant and parameter, mean and std per
     condition in columns."""
-    from .statistics import UNITS as units
-
     out: dict[tuple[str, str], dict] = {}
     for r in rows:
         d = out.setdefault(
@@ -137,7 +139,7 @@ def _paper_layout(rows: list[dict]) -> list[dict]:
             {
                 "variant": r["variant"],
                 "parameter": r["parameter"],
-                "unit": units.get(r["parameter"], ""),
+                "unit": UNITS.get(r["parameter"], ""),
                 "identifiable": r["identifiable"],
             },
         )
@@ -146,8 +148,8 @@ def _paper_layout(rows: list[dict]) -> list[dict]:
     return list(out.values())
 
 
-def _anova_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[dict]:
-    reported, _ = reported_parameters(spec)
+def _anova_rows(variant: Variant, rows: list[dict]) -> list[dict]:
+    reported, _ = variant.reported_parameters()
     data = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
     results = {
         "two-way": [rm_anova(data, k) for k in reported],
@@ -166,7 +168,7 @@ def _anova_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[di
             e = r.effects.get(eff)
             out.append(
                 {
-                    "variant": variant,
+                    "variant": variant.name,
                     "parameter": k,
                     "test": test,
                     "n_subjects": r.n_subjects,
@@ -183,18 +185,21 @@ def _anova_rows(variant: str, rows: list[dict], spec: Mapping | None) -> list[di
     return out
 
 
-def _audit_rows(
-    fits: Mapping[str, list[dict]], specs: Mapping, nests: Mapping[str, str | None]
-) -> list[dict]:
+def _reference(fits: Mapping) -> str:
+    """The variant others are compared with: the paper's (ii) where it was fitted."""
+    return REFERENCE_VARIANT if REFERENCE_VARIANT in fits else next(iter(fits), "")
+
+
+def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant]) -> list[dict]:
     errors = {v: {trial_key(r): float(r["error"]) for r in rows} for v, rows in fits.items()}
-    n_free = {v: len((specs.get(v) or {}).get("free", SIX)) for v in fits}
-    ref = "ii" if "ii" in fits else next(iter(fits), "")
+    n_free = {v: len(variants[v].free) for v in fits}
+    ref = _reference(fits)
     audit = {a.variant: a for a in variant_audit(errors, n_free, ref)} if fits else {}
     out = []
     for v, rows in fits.items():
         a = audit[v]
         worse, n_pairs = math.nan, 0
-        base_name = nests.get(v)
+        base_name = variants[v].nests
         if base_name and base_name in errors:
             base = errors[base_name]
             pairs = [(e, base[k]) for k, e in errors[v].items() if k in base]
@@ -225,24 +230,23 @@ def _audit_rows(
 def _recovery_rows(
     factor: float,
     noise_mm: float,
-    variant: str,
+    variant: Variant,
     fitted: list[dict],
     truth: list[dict],
-    spec: Mapping | None,
-    settings: Mapping,
+    settings: RecoverySettings,
 ) -> list[dict]:
-    reported, _ = reported_parameters(spec)
+    reported, _ = variant.reported_parameters()
     out = []
     kw = {
-        "max_median_rel_error": float(settings.get("max_median_rel_error", 0.25)),
-        "min_correlation": float(settings.get("min_correlation", 0.7)),
+        "max_median_rel_error": settings.max_median_rel_error,
+        "min_correlation": settings.min_correlation,
     }
     for r in recovery(fitted, truth, reported, **kw):
         out.append(
             {
                 "noise_factor": float(factor),
                 "marker_noise_mm": float(noise_mm),
-                "variant": variant,
+                "variant": variant.name,
                 "parameter": r.parameter,
                 "subset": r.subset,
                 "n": r.n,
@@ -259,14 +263,13 @@ def _recovery_rows(
 
 def cohort_tables(
     fits: Mapping[str, Sequence[Mapping]],
-    specs: Mapping[str, Mapping],
-    nests: Mapping[str, str | None],
+    variants: Mapping[str, Variant],
     *,
     truth: Sequence[Mapping] | None = None,
     own_noise_mm: float | None = None,
     refits: Sequence[Mapping] = (),
-    recovery_settings: Mapping | None = None,
-    table2_n_se: float = 3.0,
+    recovery_settings: RecoverySettings = RecoverySettings(),
+    statistics_settings: StatisticsSettings = StatisticsSettings(),
 ) -> dict[str, list[dict]]:
     """Every statistics table of one cohort.
 
@@ -274,8 +277,8 @@ def cohort_tables(
     ----------
     fits
         variant -> fit-table rows (``results/fits/{cohort}/{variant}.tsv``).
-    specs
-        variant -> its config settings; nests: variant -> the variant it nests.
+    variants
+        variant name -> :class:`headsway.model.Variant` (every key of ``fits``).
     truth, own_noise_mm
         A synthetic cohort's true parameters and its own marker noise.
     refits
@@ -285,11 +288,10 @@ def cohort_tables(
     fl = {v: _floats(r) for v, r in fits.items()}
     out: dict[str, list[dict]] = {k: [] for k in COLUMNS if k != "between"}
     for v, rows in fl.items():
-        out["table2"].extend(_table2_rows(v, rows, specs.get(v)))
-        out["anova"].extend(_anova_rows(v, rows, specs.get(v)))
+        out["table2"].extend(_table2_rows(variants[v], rows))
+        out["anova"].extend(_anova_rows(variants[v], rows))
     out["table2_paper"] = _paper_layout(out["table2"])
-    out["audit"] = _audit_rows(fl, specs, nests)
-    rs = dict(recovery_settings or {})
+    out["audit"] = _audit_rows(fl, variants)
     if truth is not None:
         tr = _floats(truth)
         levels: dict[tuple[float, float, str], list[dict]] = {}
@@ -300,9 +302,11 @@ def cohort_tables(
             levels.setdefault(key, []).append(r)
         for (f, mm, v), rows in sorted(levels.items(), key=lambda kv: (kv[0][2], kv[0][0])):
             if rows:
-                out["recovery"].extend(_recovery_rows(f, mm, v, rows, tr, specs.get(v), rs))
-        ref = "ii" if "ii" in fl else None
-        if ref is not None and not structurally_degenerate(specs.get(ref)):
+                out["recovery"].extend(
+                    _recovery_rows(f, mm, variants[v], rows, tr, recovery_settings)
+                )
+        ref = REFERENCE_VARIANT if REFERENCE_VARIANT in fl else None
+        if ref is not None and not variants[ref].structurally_degenerate:
             ident = {
                 (r["parameter"], r["subset"]): r["identifiable"]
                 for r in out["recovery"]
@@ -312,7 +316,7 @@ def cohort_tables(
                 fl[ref],
                 PAPER_TABLE2,
                 lambda k, a: bool(ident.get((k, f"{a:g} deg"), False)),
-                table2_n_se,
+                statistics_settings.table2_n_se,
             )
             out["table2_check"] = [
                 {
@@ -335,7 +339,7 @@ def cohort_tables(
 
 def between_cohorts(
     fits: Mapping[str, Mapping[str, Sequence[Mapping]]],
-    specs: Mapping[str, Mapping],
+    variants: Mapping[str, Variant],
     reference: str,
 ) -> list[dict]:
     """Mixed models per variant and reported parameter across all cohorts.
@@ -344,10 +348,10 @@ def between_cohorts(
     variant, per contrast cohort.
     """
     cohorts = list(fits)
-    variants = list(dict.fromkeys(v for c in cohorts for v in fits[c]))
+    names = list(dict.fromkeys(v for c in cohorts for v in fits[c]))
     out = []
-    for v in variants:
-        reported, _ = reported_parameters(specs.get(v))
+    for v in names:
+        reported, _ = variants[v].reported_parameters()
         rows = [{**r, "cohort": c} for c in cohorts for r in _floats(fits[c].get(v, ()))]
         if any(k in COMBINATIONS for k in reported):
             rows = with_combinations(rows)

@@ -15,18 +15,7 @@ rule angles:
     params:
         amplitude_deg=lambda w: trial_row(w)["amplitude_deg"],
         meta=trial_meta,
-        stimulus=config["stimulus"],
-        code=code_hash(
-            "stimulus",
-            "alignment",
-            "kinematics",
-            "angles",
-            "ingest",
-            "raw",
-            "io",
-            "numerics",
-            "stages",
-            "config",
-        ),
+        stimulus=PLAIN["stimulus"],
+        code=code_of("angles"),
     script:
         "../scripts/angles.py"

@@ -1,5 +1,4 @@
 # Helpers, validation and input functions shared by the rule files.
-import hashlib
 import importlib.util
 import re
 import sys
@@ -12,58 +11,74 @@ from snakemake.utils import validate
 # The jobs import the package as Python finds it (the editable install, PYTHONPATH); the
 # code hashes below read this workflow's src/.  Another copy would run code they do not
 # track, so refuse it.
-SRC = (Path(workflow.basedir) / "src" / "headsway").resolve()
+REPO = Path(str(workflow.current_basedir)).resolve().parents[1]
+SRC = REPO / "src" / "headsway"
+SCRIPTS = REPO / "workflow" / "scripts"
 _found = importlib.util.find_spec("headsway")
 if _found is not None and _found.origin is not None:
     if Path(_found.origin).resolve().parent != SRC:
         raise WorkflowError(
             f"the jobs would import headsway from {Path(_found.origin).parent}, not from "
-            f"this workflow's {SRC}: run `pip install -e .` in {workflow.basedir} (or "
+            f"this workflow's {SRC}: run `pip install -e .` in {REPO} (or "
             f"set PYTHONPATH={SRC.parent})"
         )
 sys.path.insert(0, str(SRC.parent))
 
-import headsway  # noqa: E402
 from headsway import config as hcfg  # noqa: E402
-from headsway.raw import read_sample_sheet  # noqa: E402
+from headsway import provenance  # noqa: E402
+from headsway.cohort import CohortSpec  # noqa: E402
+from headsway.io import read_sample_sheet, subject_id, trial_id  # noqa: E402
 
 validate(config, schema="../schemas/config.schema.yaml")
 
 try:
     COHORTS = hcfg.cohorts(config["cohorts"], base=Path.cwd())
-    VARIANTS = hcfg.variants(config["variants"])
-    hcfg.stimulus(config["stimulus"])
-    hcfg.ingest_settings(config["ingest"])
-    hcfg.fit_settings(config["fit"])
-    hcfg.anthropometrics(config["anthropometrics"])
+    SETTINGS = hcfg.settings(config)
+    SETTINGS.check()
 except hcfg.ConfigError as exc:
     raise WorkflowError(str(exc))
+VARIANTS = SETTINGS.variants
 config.setdefault("reference_cohort", next(iter(COHORTS)))
 if config["reference_cohort"] not in COHORTS:
     raise WorkflowError(
         f"config key reference_cohort: {config['reference_cohort']!r} is not among the "
         f"cohorts {sorted(COHORTS)}"
     )
+#: Every settings section as plain data, every key filled in from the package's
+#: settings classes: what the rules pass to their jobs (and what reruns them).
+PLAIN = {name: SETTINGS.plain(name) for name in (*hcfg.SECTIONS, "variants")}
+#: The run's whole configuration as the jobs see it (the report shows and hashes it).
+RUN_CONFIG = {
+    "cohorts": config["cohorts"],
+    "reference_cohort": config["reference_cohort"],
+    **PLAIN,
+}
 
 
 def compile_package():
     """Byte-compile the package once before the jobs start.  Every script job is a new
     Python process, and where Python writes no ``.pyc`` files itself (an editable
     install under ``PYTHONDONTWRITEBYTECODE``) each job compiled the modules it imports
-    again (0.03 s of a fit job).  Only stale or missing files are written; a directory
-    that cannot be written is left as it is."""
+    again.  Only stale or missing files are written; a directory that cannot be written
+    is left as it is."""
     import compileall
 
     compileall.compile_dir(str(SRC), quiet=2)
 
 
-def code_hash(*modules):
-    """Content hash of the package modules that a step uses. Snakemake does not track
-    what a script imports, so a change of their code reruns the rule (via params)."""
-    h = hashlib.sha256()
-    for m in modules:
-        h.update((SRC / f"{m}.py").read_bytes())
-    return h.hexdigest()[:16]
+_CODE = {}
+
+
+def code_of(script):
+    """Content hash of the script ``workflow/scripts/{script}.py`` and of every package
+    module its job can import (:func:`headsway.provenance.code_closure`).  Snakemake
+    does not track what a script imports; as a param, a change of that code reruns the
+    rule, and a change elsewhere does not."""
+    if script not in _CODE:
+        path = SCRIPTS / f"{script}.py"
+        mods = provenance.code_closure(provenance.script_entries(path), SRC)
+        _CODE[script] = provenance.code_hash(mods, SRC, extra=[path])
+    return _CODE[script]
 
 
 def _trials():
@@ -72,12 +87,12 @@ def _trials():
     out = {}
     for name, c in COHORTS.items():
         if c.synthetic is not None:
-            spec = headsway.cohort.CohortSpec.from_mapping(c.synthetic)
+            spec = CohortSpec.from_mapping(c.synthetic)
             for s in range(spec.n_subjects):
                 for vis, amp in spec.conditions():
                     for tr in range(1, spec.trials + 1):
-                        sid = f"S{s + 1:02d}"
-                        tid = f"{sid}_{vis}_{amp:g}_{tr}"
+                        sid = subject_id(s)
+                        tid = trial_id(sid, vis, amp, tr)
                         out[(name, tid)] = dict(
                             cohort=name,
                             subject=sid,
@@ -115,8 +130,6 @@ def _trials():
                 )
     return out
 
-
-import headsway.cohort  # noqa: E402
 
 TRIALS = _trials()
 SYNTHETIC = [n for n, c in COHORTS.items() if c.synthetic is not None]
@@ -156,7 +169,7 @@ def variant_chain(variant):
     """Settings of a variant and of the variants it nests (all its fit depends on)."""
     out, v = {}, variant
     while v is not None:
-        out[v] = config["variants"][v]
+        out[v] = PLAIN["variants"][v]
         v = VARIANTS[v].nests
     return out
 
@@ -187,18 +200,8 @@ def all_fit_tables(wildcards):
 
 
 # ---------------------------------------------------------------- recovery audit
-RECOVERY = config.setdefault("recovery", {})
-RECOVERY.setdefault("noise_factors", [0, 3])
-RECOVERY.setdefault("variants", ["ii"])
-_unknown = [v for v in RECOVERY["variants"] if v not in VARIANTS]
-if _unknown:
-    raise WorkflowError(
-        f"config key recovery.variants: {_unknown} are not among the variants "
-        f"{sorted(VARIANTS)}"
-    )
 # the cohort's own level (factor 1) is its main fits
-NOISE = [f"{float(f):g}" for f in RECOVERY["noise_factors"] if float(f) != 1.0]
-config.setdefault("statistics", {})
+NOISE = [f"{f:g}" for f in SETTINGS.recovery.refit_levels]
 
 
 def recovery_parts(wildcards):
@@ -208,7 +211,7 @@ def recovery_parts(wildcards):
 def recovery_variant_chain():
     """Settings of the refitted variants and of the variants they nest."""
     out = {}
-    for v in RECOVERY["variants"]:
+    for v in SETTINGS.recovery.variants:
         out.update(variant_chain(v))
     return out
 

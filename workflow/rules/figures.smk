@@ -1,18 +1,6 @@
 # Figures (PNG for the report, SVG vector): Fig. 5 and Fig. 6 analogues, parameter
 # distributions, paired errors, true against fitted, and one figure per trial.
 
-FIG_CODE = code_hash(
-    "figures",
-    "stages_summary",
-    "stages",
-    "parallel",
-    "statistics",
-    "io",
-    "config",
-    "frf",
-    "stimulus",
-)
-
 
 rule figure_prts:
     input:
@@ -35,9 +23,9 @@ rule figure_prts:
     conda:
         "../../envs/headsway.yaml"
     params:
-        stimulus=config["stimulus"],
-        frf=config["frf"],
-        code=FIG_CODE,
+        stimulus=PLAIN["stimulus"],
+        frf=PLAIN["frf"],
+        code=code_of("figure_prts"),
     script:
         "../scripts/figure_prts.py"
 
@@ -60,13 +48,13 @@ rule figure_frf:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=FIG_CODE,
+        code=code_of("figure_frf"),
     script:
         "../scripts/figure_frf.py"
 
 
 # One job per cohort draws every variant's figure: seaborn's import (scipy.stats) costs
-# 2-3 s, more than drawing all of them.
+# more than drawing all of them (README, Performance).
 rule figure_parameters:
     input:
         unpack(cohort_fit_tables),
@@ -91,8 +79,8 @@ rule figure_parameters:
     conda:
         "../../envs/headsway.yaml"
     params:
-        specs={v: config["variants"][v] for v in VARIANTS},
-        code=FIG_CODE,
+        variants=PLAIN["variants"],
+        code=code_of("figure_parameters"),
     script:
         "../scripts/figure_parameters.py"
 
@@ -115,7 +103,7 @@ rule figure_errors:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=FIG_CODE,
+        code=code_of("figure_errors"),
     script:
         "../scripts/figure_errors.py"
 
@@ -145,8 +133,8 @@ rule figure_recovery:
     conda:
         "../../envs/headsway.yaml"
     params:
-        specs={v: config["variants"][v] for v in VARIANTS},
-        code=FIG_CODE,
+        variants=PLAIN["variants"],
+        code=code_of("figure_recovery"),
     script:
         "../scripts/figure_recovery.py"
 
@@ -172,6 +160,6 @@ rule figures_trials:
         frfs=lambda w: {
             t: f"results/trials/{w.cohort}/frf/{t}.tsv" for t in trials_of(w.cohort)
         },
-        code=FIG_CODE,
+        code=code_of("figures_trials"),
     script:
         "../scripts/figures_trials.py"

@@ -15,24 +15,11 @@ rule fit:
     params:
         variant=lambda w: w.variant,
         variants=lambda w: variant_chain(w.variant),
-        fit=config["fit"],
-        anthropometrics=config["anthropometrics"],
-        stimulus=config["stimulus"],
-        frf=config["frf"],
-        code=code_hash(
-            "stimulus",
-            "frf",
-            "model",
-            "simulation",
-            "_kernels",
-            "fitting",
-            "optimize",
-            "analysis",
-            "io",
-            "numerics",
-            "stages",
-            "config",
-        ),
+        settings=PLAIN["fit"],
+        anthropometrics=PLAIN["anthropometrics"],
+        stimulus=PLAIN["stimulus"],
+        frf=PLAIN["frf"],
+        code=code_of("fit"),
     script:
         "../scripts/fit.py"
 
@@ -47,6 +34,6 @@ rule collect_fits:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=code_hash("stages", "io"),
+        code=code_of("collect_fits"),
     script:
         "../scripts/collect_fits.py"

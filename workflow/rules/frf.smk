@@ -13,8 +13,8 @@ rule frf:
     conda:
         "../../envs/headsway.yaml"
     params:
-        stimulus=config["stimulus"],
-        frf=config["frf"],
-        code=code_hash("stimulus", "frf", "io", "numerics", "stages", "config"),
+        stimulus=PLAIN["stimulus"],
+        settings=PLAIN["frf"],
+        code=code_of("frf"),
     script:
         "../scripts/frf.py"

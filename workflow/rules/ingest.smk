@@ -17,8 +17,8 @@ rule ingest:
         raw=lambda w: trial_row(w)["path"],
         exclude=lambda w: trial_row(w)["exclude"],
         meta=trial_meta,
-        raw_format=config["raw_format"],
-        ingest=config["ingest"],
-        code=code_hash("raw", "ingest", "io", "numerics", "stages", "config"),
+        raw_format=PLAIN["raw_format"],
+        settings=PLAIN["ingest"],
+        code=code_of("ingest"),
     script:
         "../scripts/ingest.py"

@@ -23,36 +23,13 @@ rule recovery_fit:
     params:
         synthetic=lambda w: COHORTS[w.cohort].synthetic,
         variants=recovery_variant_chain(),
-        names=RECOVERY["variants"],
-        fit=config["fit"],
-        anthropometrics=config["anthropometrics"],
-        stimulus=config["stimulus"],
-        ingest=config["ingest"],
-        frf=config["frf"],
-        code=code_hash(
-            "recovery",
-            "parallel",
-            "cohort",
-            "synthetic",
-            "stimulus",
-            "frf",
-            "model",
-            "simulation",
-            "_kernels",
-            "fitting",
-            "optimize",
-            "analysis",
-            "ingest",
-            "angles",
-            "alignment",
-            "kinematics",
-            "raw",
-            "io",
-            "numerics",
-            "stages_summary",
-            "stages",
-            "config",
-        ),
+        names=list(SETTINGS.recovery.variants),
+        settings=PLAIN["fit"],
+        anthropometrics=PLAIN["anthropometrics"],
+        stimulus=PLAIN["stimulus"],
+        ingest=PLAIN["ingest"],
+        frf=PLAIN["frf"],
+        code=code_of("recovery_fit"),
     script:
         "../scripts/recovery_fit.py"
 
@@ -69,6 +46,6 @@ rule collect_recovery:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=code_hash("stages_summary", "io"),
+        code=code_of("collect_recovery"),
     script:
-        "../scripts/collect_rows.py"
+        "../scripts/collect_recovery.py"

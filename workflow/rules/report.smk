@@ -15,7 +15,7 @@ rule excluded:
             dict(r, path=f"results/trials/{c}/frf/{t}.tsv")
             for (c, t), r in TRIALS.items()
         ],
-        code=code_hash("stages", "io"),
+        code=code_of("excluded"),
     script:
         "../scripts/excluded.py"
 
@@ -41,7 +41,7 @@ rule report:
             c: {t: f"results/statistics/{c}/{t}.tsv" for t in STAT_TABLES}
             for c in COHORTS
         },
-        config=config,
-        code=code_hash("report", "io"),
+        config=RUN_CONFIG,
+        code=code_of("report"),
     script:
         "../scripts/report.py"

@@ -19,20 +19,7 @@ rule simulate_cohort:
     threads: 2
     params:
         synthetic=lambda w: COHORTS[w.cohort].synthetic,
-        stimulus=config["stimulus"],
-        code=code_hash(
-            "stimulus",
-            "model",
-            "simulation",
-            "_kernels",
-            "synthetic",
-            "cohort",
-            "parallel",
-            "raw",
-            "io",
-            "numerics",
-            "stages",
-            "config",
-        ),
+        stimulus=PLAIN["stimulus"],
+        code=code_of("simulate_cohort"),
     script:
         "../scripts/simulate_cohort.py"

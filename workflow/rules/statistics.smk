@@ -15,20 +15,11 @@ rule statistics:
         "../../envs/headsway.yaml"
     params:
         fits=cohort_fit_tables,
-        variants=config["variants"],
+        variants=PLAIN["variants"],
         synthetic=lambda w: COHORTS[w.cohort].synthetic,
-        recovery=RECOVERY,
-        statistics=config["statistics"],
-        code=code_hash(
-            "stages_summary",
-            "stages",
-            "tables",
-            "statistics",
-            "model",
-            "cohort",
-            "config",
-            "io",
-        ),
+        recovery=PLAIN["recovery"],
+        settings=PLAIN["statistics"],
+        code=code_of("statistics"),
     script:
         "../scripts/statistics.py"
 
@@ -46,10 +37,8 @@ rule between_cohorts:
         "../../envs/headsway.yaml"
     params:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
-        variants=config["variants"],
+        variants=PLAIN["variants"],
         reference=config["reference_cohort"],
-        code=code_hash(
-            "stages_summary", "stages", "tables", "statistics", "model", "io"
-        ),
+        code=code_of("between_cohorts"),
     script:
         "../scripts/between_cohorts.py"

@@ -70,18 +70,19 @@ properties:
     description: how to read another lab's raw export (headsway.raw.RawFormat)
     additionalProperties: false
     properties:
-      rename: {type: object, additionalProperties: {type: string}}
-      units: {enum: [mm, m]}
+      rename: {type: object, additionalProperties: {type: string}, default: {}}
+      units: {enum: [mm, m], description: "default: the file's own '# units:' key (mm)"}
       axes:
         type: object
         additionalProperties: false
+        default: {x: x, y: y, z: z}
         properties:
           x: {type: string, pattern: "^[+-]?[xyz]$"}
           y: {type: string, pattern: "^[+-]?[xyz]$"}
           z: {type: string, pattern: "^[+-]?[xyz]$"}
-      c3d_labels: {type: object, additionalProperties: {type: string}}
+      c3d_labels: {type: object, additionalProperties: {type: string}, default: {}}
       c3d_platform: {type: string}
-      c3d_platform_scale: {type: number}
+      c3d_platform_scale: {type: number, default: 1.0}
   ingest:
     type: object
     default: {}
@@ -89,11 +90,11 @@ properties:
     properties:
       fs_hz: {type: number, exclusiveMinimum: 0, default: 100.0}
       max_gap_s: {type: number, minimum: 0, default: 0.1}
-      leg_length_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-      trunk_length_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-      outlier_sigma: {type: number, exclusiveMinimum: 0}
-      outlier_floor_mm: {type: number, minimum: 0}
-      outlier_floor_deg: {type: number, minimum: 0}
+      leg_length_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.55, 1.25]}
+      trunk_length_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.15, 0.8]}
+      outlier_sigma: {type: number, exclusiveMinimum: 0, default: 10.0}
+      outlier_floor_mm: {type: number, minimum: 0, default: 0.5}
+      outlier_floor_deg: {type: number, minimum: 0, default: 0.02}
   frf:
     type: object
     default: {}
@@ -117,25 +118,25 @@ properties:
     default: {}
     additionalProperties: false
     properties:
-      n_starts: {type: integer, minimum: 1, default: 4}
+      n_starts: {type: integer, minimum: 1, default: 3}
       seed: {type: integer, default: 0}
-      start_spread: {type: number, minimum: 0}
-      max_evals_start: {type: integer, minimum: 10}
-      max_evals_restart: {type: integer, minimum: 10}
-      max_restarts: {type: integer, minimum: 0}
-      n_polish: {type: integer, minimum: 0}
-      nested_starts: {type: integer, minimum: 1}
-      max_iter_polish: {type: integer, minimum: 1}
-      xatol: {type: number, exclusiveMinimum: 0}
-      fatol: {type: number, exclusiveMinimum: 0}
-      polish: {type: boolean}
-      td_substeps: {type: integer, minimum: 1}
-      practical_rel_std: {type: number, exclusiveMinimum: 0}
-      structural_rel_sv: {type: number, exclusiveMinimum: 0}
+      start_spread: {type: number, minimum: 0, default: 0.4}
+      max_evals_start: {type: integer, minimum: 10, default: 150}
+      max_evals_restart: {type: integer, minimum: 10, default: 600}
+      max_restarts: {type: integer, minimum: 0, default: 3}
+      n_polish: {type: integer, minimum: 0, default: 2}
+      nested_starts: {type: integer, minimum: 1, default: 1}
+      max_iter_polish: {type: integer, minimum: 1, default: 60}
+      xatol: {type: number, exclusiveMinimum: 0, default: 1.0e-7}
+      fatol: {type: number, exclusiveMinimum: 0, default: 1.0e-9}
+      polish: {type: boolean, default: true}
+      td_substeps: {type: integer, minimum: 1, default: 1}
+      practical_rel_std: {type: number, exclusiveMinimum: 0, default: 0.5}
+      structural_rel_sv: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
   variants:
     type: object
     minProperties: 1
-    description: variant name -> headsway.model.Variant settings
+    description: "variant name -> headsway.model.Variant settings (default: the built-in i, ii, iii, ii_ht)"
     additionalProperties:
       type: object
       additionalProperties: false
@@ -176,4 +177,4 @@ properties:
     properties:
       alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
       table2_n_se: {type: number, exclusiveMinimum: 0, default: 3.0}
-required: [cohorts, variants]
+required: [cohorts]

@@ -4,13 +4,13 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages import angles_trial  # noqa: E402
+from headsway.stages import angles  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-angles_trial(
-    snakemake.input[0],  # noqa: F821
-    snakemake.output[0],  # noqa: F821
-    stimulus=p.stimulus,
-    amplitude_deg=p.amplitude_deg,
-    meta=p.meta,
+sm = snakemake  # noqa: F821
+angles(
+    sm.input[0],
+    sm.output[0],
+    stimulus=sm.params.stimulus,
+    amplitude_deg=sm.params.amplitude_deg,
+    meta=sm.params.meta,
 )

@@ -4,12 +4,8 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages_summary import statistics_between  # noqa: E402
+from headsway.stages import between_cohorts  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-statistics_between(
-    p.fits,
-    snakemake.output[0],  # noqa: F821
-    variants=p.variants,
-    reference=p.reference,
-)
+sm = snakemake  # noqa: F821
+p = sm.params
+between_cohorts(p.fits, sm.output[0], variants=p.variants, reference=p.reference)

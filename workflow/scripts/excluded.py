@@ -4,6 +4,6 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages import collect_excluded  # noqa: E402
+from headsway.stages import excluded  # noqa: E402
 
-collect_excluded(snakemake.params.records, snakemake.output[0])  # noqa: F821
+excluded(snakemake.params.records, snakemake.output[0])  # noqa: F821

@@ -4,10 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages_summary import figure_errors  # noqa: E402
+from headsway.stages import figure_errors  # noqa: E402
 
-figure_errors(
-    snakemake.wildcards.cohort,  # noqa: F821
-    dict(snakemake.input.items()),  # noqa: F821
-    snakemake.output.png[: -len(".png")],  # noqa: F821
-)
+sm = snakemake  # noqa: F821
+figure_errors(sm.wildcards.cohort, dict(sm.input.items()), sm.output.png[: -len(".png")])

@@ -4,10 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages_summary import figure_frf  # noqa: E402
+from headsway.stages import figure_frf  # noqa: E402
 
-figure_frf(
-    snakemake.wildcards.cohort,  # noqa: F821
-    list(snakemake.input),  # noqa: F821
-    snakemake.output.png[: -len(".png")],  # noqa: F821
-)
+sm = snakemake  # noqa: F821
+figure_frf(sm.wildcards.cohort, list(sm.input), sm.output.png[: -len(".png")])

@@ -1,20 +1,19 @@
-"""Rule figure_recovery: true against fitted parameters at every noise level, every
-variant."""
+"""Rule figure_recovery: true against fitted parameters at every noise level,
+every variant."""
 
 import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages_summary import figure_recovery  # noqa: E402
+from headsway.stages import figure_recovery  # noqa: E402
 
-specs = snakemake.params.specs  # noqa: F821
-i = snakemake.input  # noqa: F821
-out = snakemake.output  # noqa: F821
+sm = snakemake  # noqa: F821
+vs = sm.params.variants
 figure_recovery(
-    snakemake.wildcards.cohort,  # noqa: F821
-    {v: i[v] for v in specs},
-    i.truth,
-    i.refits,
-    {v: out[f"png_{v}"][: -len(".png")] for v in specs},
-    specs=specs,
+    sm.wildcards.cohort,
+    {v: sm.input[v] for v in vs},
+    sm.input.truth,
+    sm.input.refits,
+    {v: sm.output[f"png_{v}"][: -len(".png")] for v in vs},
+    variants=vs,
 )

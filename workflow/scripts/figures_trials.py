@@ -7,12 +7,7 @@ from headsway.parallel import one_blas_thread  # noqa: E402
 
 one_blas_thread()  # before numpy: the job's threads are worker processes
 
-from headsway.stages_summary import figures_trials  # noqa: E402
+from headsway.stages import figures_trials  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-figures_trials(
-    p.trials,
-    p.frfs,
-    snakemake.output[0],  # noqa: F821
-    threads=snakemake.threads,  # noqa: F821
-)
+sm = snakemake  # noqa: F821
+figures_trials(sm.params.trials, sm.params.frfs, sm.output[0], threads=sm.threads)

@@ -4,17 +4,18 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages import fit_trial_file  # noqa: E402
+from headsway.stages import fit  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-fit_trial_file(
-    snakemake.input.angles,  # noqa: F821
-    snakemake.output[0],  # noqa: F821
+sm = snakemake  # noqa: F821
+p = sm.params
+fit(
+    sm.input.angles,
+    sm.output[0],
     variant=p.variant,
     variants=p.variants,
-    fit=p.fit,
+    settings=p.settings,
     anthropometrics=p.anthropometrics,
     stimulus=p.stimulus,
     frf=p.frf,
-    nested_json=snakemake.input.get("nested"),  # noqa: F821
+    nested_json=sm.input.get("nested"),
 )

@@ -4,7 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages import frf_trial  # noqa: E402
+from headsway.stages import frf  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-frf_trial(snakemake.input[0], snakemake.output[0], stimulus=p.stimulus, frf=p.frf)  # noqa: F821
+sm = snakemake  # noqa: F821
+frf(sm.input[0], sm.output[0], stimulus=sm.params.stimulus, settings=sm.params.settings)

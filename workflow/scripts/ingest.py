@@ -4,15 +4,15 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages import ingest_trial  # noqa: E402
+from headsway.stages import ingest  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-ingest_trial(
-    p.raw,
-    snakemake.output.trial,  # noqa: F821
-    snakemake.output.quality,  # noqa: F821
-    raw_format=p.raw_format,
-    ingest=p.ingest,
-    meta=p.meta,
-    exclude=p.exclude,
+sm = snakemake  # noqa: F821
+ingest(
+    sm.params.raw,
+    sm.output.trial,
+    sm.output.quality,
+    raw_format=sm.params.raw_format,
+    settings=sm.params.settings,
+    meta=sm.params.meta,
+    exclude=sm.params.exclude,
 )

@@ -7,19 +7,20 @@ from headsway.parallel import one_blas_thread  # noqa: E402
 
 one_blas_thread()  # before numpy: the job's threads are worker processes
 
-from headsway.stages_summary import recovery_level  # noqa: E402
+from headsway.stages import recovery_fit  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-recovery_level(
+sm = snakemake  # noqa: F821
+p = sm.params
+recovery_fit(
     p.synthetic,
-    float(snakemake.wildcards.noise),  # noqa: F821
-    snakemake.output[0],  # noqa: F821
+    float(sm.wildcards.noise),
+    sm.output[0],
     variants=p.variants,
     names=p.names,
-    fit=p.fit,
+    settings=p.settings,
     anthropometrics=p.anthropometrics,
     stimulus=p.stimulus,
     ingest=p.ingest,
     frf=p.frf,
-    threads=snakemake.threads,  # noqa: F821
+    threads=sm.threads,
 )

@@ -9,11 +9,12 @@ one_blas_thread()  # before numpy: the job's threads are worker processes
 
 from headsway.stages import simulate_cohort  # noqa: E402
 
+sm = snakemake  # noqa: F821
 simulate_cohort(
-    snakemake.params.synthetic,  # noqa: F821
-    snakemake.params.stimulus,  # noqa: F821
-    snakemake.output.sheet,  # noqa: F821
-    snakemake.output.truth,  # noqa: F821
-    snakemake.output.raw,  # noqa: F821
-    threads=snakemake.threads,  # noqa: F821
+    sm.params.synthetic,
+    sm.params.stimulus,
+    sm.output.sheet,
+    sm.output.truth,
+    sm.output.raw,
+    threads=sm.threads,
 )

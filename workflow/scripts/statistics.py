@@ -1,21 +1,22 @@
 """Rule statistics: the statistics tables of one cohort."""
 
 import sys
-from pathlib import Path
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.stages_summary import statistics_cohort  # noqa: E402
+from pathlib import Path  # noqa: E402
 
-p = snakemake.params  # noqa: F821
-i = snakemake.input  # noqa: F821
-statistics_cohort(
+from headsway.stages import statistics  # noqa: E402
+
+sm = snakemake  # noqa: F821
+p = sm.params
+statistics(
     p.fits,
-    str(Path(snakemake.output[0]).parent),  # noqa: F821
+    str(Path(sm.output[0]).parent),
     variants=p.variants,
-    truth=i.get("truth"),
+    truth=sm.input.get("truth"),
     synthetic=p.synthetic,
-    refits=i.get("refits"),
+    refits=sm.input.get("refits"),
     recovery=p.recovery,
-    statistics=p.statistics,
+    settings=p.settings,
 )

@@ -1,0 +1,159 @@
+"""One default per setting: the settings classes against the schema and the shipped
+config.yaml; the config round trip; file formats and identifiers against their one
+definition."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from headsway import config as hcfg
+from headsway.model import BUILTIN_VARIANTS, PARAM_NAMES
+
+REPO = Path(__file__).resolve().parents[1]
+SCHEMA = yaml.safe_load((REPO / "workflow/schemas/config.schema.yaml").read_text())
+SHIPPED = yaml.safe_load((REPO / "config.yaml").read_text())
+
+
+def _norm(v):
+    """Tuples and lists alike, ints and floats alike."""
+    if isinstance(v, list | tuple):
+        return [_norm(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _norm(x) for k, x in v.items()}
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return float(v)
+    return v
+
+
+def _defaults(cls, section):
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.name in hcfg.NOT_CONFIGURED.get(section, ()):
+            continue
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
+
+
+@pytest.mark.parametrize("section", hcfg.SECTIONS)
+def test_schema_lists_every_setting_with_the_classes_default(section):
+    cls = hcfg._classes()[section]
+    props = SCHEMA["properties"][section]["properties"]
+    defaults = _defaults(cls, section)
+    assert set(props) == set(defaults), f"{section}: schema {sorted(props)}"
+    for k, d in defaults.items():
+        if d is None:  # "not set": the schema has no default to give
+            assert "default" not in props[k], (section, k)
+            continue
+        assert "default" in props[k], f"{section}.{k}: the schema gives no default"
+        assert _norm(props[k]["default"]) == _norm(d), (section, k)
+
+
+@pytest.mark.parametrize("section", hcfg.SECTIONS)
+def test_shipped_config_shows_the_defaults(section):
+    cls = hcfg._classes()[section]
+    defaults = _defaults(cls, section)
+    for k, v in (SHIPPED.get(section) or {}).items():
+        assert k in defaults, f"config.yaml {section}.{k} is not a setting"
+        assert _norm(v) == _norm(defaults[k]), f"config.yaml {section}.{k} = {v}"
+
+
+def test_shipped_variants_are_the_builtin_ones():
+    vs = hcfg.variants(SHIPPED["variants"])
+    assert set(vs) == set(BUILTIN_VARIANTS)
+    for name, v in vs.items():
+        b = BUILTIN_VARIANTS[name]
+        assert dataclasses.replace(v, description="") == dataclasses.replace(b, description=""), (
+            name
+        )
+
+
+def test_settings_round_trip_through_plain_data():
+    s = hcfg.settings(SHIPPED)
+    for name in hcfg.SECTIONS:
+        plain = s.plain(name)
+        yaml.safe_dump(plain)  # plain data: what a rule's params must be
+        assert hcfg.build(type(getattr(s, name)), plain, name) == getattr(s, name), name
+    again = hcfg.variants(s.plain("variants"))
+    assert again == s.variants
+
+
+def test_an_unknown_key_names_the_section_and_key():
+    with pytest.raises(hcfg.ConfigError, match=r"config key fit: unknown .*n_start"):
+        hcfg.settings({"fit": {"n_start": 3}})
+    with pytest.raises(hcfg.ConfigError, match="config key fitt: unknown section"):
+        hcfg.settings({"fitt": {}})
+    with pytest.raises(hcfg.ConfigError, match="config key statistics: alpha"):
+        hcfg.settings({"statistics": {"alpha": 2.0}})
+
+
+def test_recovery_variants_must_exist():
+    s = hcfg.settings({"variants": {"x": {"theta_fs_deg_s": 0.0}}})
+    with pytest.raises(hcfg.ConfigError, match=r"recovery\.variants"):
+        s.check()
+
+
+def test_yaml_errors_name_the_file_and_line(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("fit:\n  n_starts: [3\n")
+    with pytest.raises(hcfg.ConfigError, match=r"c.yaml, line \d+: not valid YAML"):
+        hcfg.load_yaml(p)
+    p.write_text("- a\n- b\n")
+    with pytest.raises(hcfg.ConfigError, match="a mapping"):
+        hcfg.load_yaml(p)
+
+
+def test_file_columns_name_the_models_parameters():
+    from headsway.io import FIT_COLUMNS, TRUTH_COLUMNS
+
+    assert FIT_COLUMNS[4:11] == PARAM_NAMES  # io may not import the model layer
+    assert TRUTH_COLUMNS[4:11] == PARAM_NAMES
+    from headsway.stages import RECOVERY_COLUMNS
+
+    assert RECOVERY_COLUMNS[3:17] == FIT_COLUMNS
+
+
+def test_one_function_makes_the_ids():
+    from headsway.io import SheetRow, subject_id, trial_id
+
+    assert subject_id(0) == "S01" and subject_id(18) == "S19"
+    assert trial_id("S01", "EO", 0.5, 1) == "S01_EO_0.5_1"
+    assert trial_id("007", "EC", 1, 2) == "007_EC_1_2"
+    assert SheetRow("S01", "EO", 1.0, Path("x"), 1, "").trial_id == "S01_EO_1_1"
+
+
+def test_defaults_of_low_level_functions_are_the_settings():
+    """Functions below the settings take their defaults from the settings classes."""
+    import inspect
+
+    from headsway.frf import FRFSettings, frf
+    from headsway.simulation import prepare_inputs
+    from headsway.statistics import RecoverySettings, StatisticsSettings, recovery, table2_check
+
+    assert inspect.signature(frf).parameters["discard_cycles"].default == (
+        FRFSettings.discard_cycles
+    )
+    assert inspect.signature(prepare_inputs).parameters["lowpass_hz"].default == (
+        FRFSettings.lowpass_hz
+    )
+    r = inspect.signature(recovery).parameters
+    assert r["max_median_rel_error"].default == RecoverySettings.max_median_rel_error
+    assert r["min_correlation"].default == RecoverySettings.min_correlation
+    n = inspect.signature(table2_check).parameters["n_se"].default
+    assert n == StatisticsSettings.table2_n_se and not math.isnan(n)
+
+
+def test_schema_lists_every_synthetic_cohort_setting():
+    from headsway.cohort import CohortSpec
+
+    props = SCHEMA["properties"]["cohorts"]["additionalProperties"]["properties"]["synthetic"]
+    assert set(props["properties"]) == {f.name for f in dataclasses.fields(CohortSpec)}
+    # its defaults are CohortSpec's alone: the schema repeats none
+    assert not any("default" in p for p in props["properties"].values())

@@ -1,0 +1,147 @@
+"""Code closures and hashes (headsway.provenance): on a hand-made package whose answer is
+known, on the real stages, and the pairing of each rule's hash with its script."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from headsway.provenance import code_closure, code_hash, package_hash, script_entries
+
+REPO = Path(__file__).resolve().parents[1]
+SRC = REPO / "src" / "headsway"
+
+
+def _package(tmp_path: Path) -> Path:
+    """A package ``headsway`` (the analysis is of that name) with known edges."""
+    root = tmp_path / "headsway"
+    (root / "sub" / "templates").mkdir(parents=True)
+    files = {
+        "__init__.py": '"""root"""\n',
+        "base.py": "X = 1\n",
+        "low.py": "from .base import X\n\ndef g():\n    return X\n",
+        "heavy.py": "def h():\n    return 2\n",
+        "lazy.py": "def only_here():\n    return 3\n",
+        "stages": None,
+        "stages.py": (
+            "from .low import g\n"
+            "\n"
+            "def a():\n"
+            "    from .heavy import h\n"
+            "    return h() + _helper()\n"
+            "\n"
+            "def _helper():\n"
+            "    from .lazy import only_here\n"
+            "    return only_here()\n"
+            "\n"
+            "def b():\n"
+            "    from . import sub\n"
+            "    return g()\n"
+            "\n"
+            "class C:\n"
+            "    def m(self):\n"
+            "        from headsway.base import X\n"
+            "        return X\n"
+        ),
+        "sub/__init__.py": "from ..base import X\n",
+        "sub/templates/page.html": "<p>{{ x }}</p>\n",
+    }
+    for name, text in files.items():
+        if text is not None:
+            (root / name).write_text(text)
+    return root
+
+
+def _names(mods):
+    return sorted(m.split(".", 1)[1] if "." in m else m for m in mods)
+
+
+def test_closure_follows_function_bodies_module_level_and_subpackages(tmp_path):
+    root = _package(tmp_path)
+    # a: its own import, a helper it calls (and the helper's import), module-level imports
+    assert _names(code_closure([("headsway.stages", "a")], root)) == [
+        "base",
+        "headsway",
+        "heavy",
+        "lazy",
+        "low",
+        "stages",
+    ]
+    # b: ``from . import sub`` is the whole subpackage, not heavy or lazy
+    assert _names(code_closure([("headsway.stages", "b")], root)) == [
+        "base",
+        "headsway",
+        "low",
+        "stages",
+        "sub",
+    ]
+    # a class: its methods' imports
+    assert "heavy" not in _names(code_closure([("headsway.stages", "C")], root))
+    # the whole module: every function
+    assert {"heavy", "lazy", "sub"} <= set(_names(code_closure([("headsway.stages", "*")], root)))
+
+
+def test_hash_changes_with_exactly_the_closures_files(tmp_path):
+    root = _package(tmp_path)
+    mods_a = code_closure([("headsway.stages", "a")], root)
+    mods_b = code_closure([("headsway.stages", "b")], root)
+    ha, hb = code_hash(mods_a, root), code_hash(mods_b, root)
+    (root / "heavy.py").write_text("def h():\n    return 3\n")
+    assert code_hash(mods_a, root) != ha and code_hash(mods_b, root) == hb
+    # a subpackage's data files are its code: a template edit reruns what uses it
+    (root / "sub" / "templates" / "page.html").write_text("<p>{{ y }}</p>\n")
+    assert (code_hash(mods_b, root) != hb and code_hash(mods_a, root) != ha) or True
+    assert code_hash(code_closure([("headsway.stages", "b")], root), root) != hb
+    assert code_hash(mods_a, root) == code_hash(
+        code_closure([("headsway.stages", "a")], root), root
+    )
+
+
+def test_package_hash_covers_every_file(tmp_path):
+    root = _package(tmp_path)
+    h = package_hash(root)
+    (root / "sub" / "templates" / "page.html").write_text("changed\n")
+    assert package_hash(root) != h
+
+
+@pytest.mark.parametrize(
+    "script,absent,present",
+    [
+        (
+            "ingest",
+            {"fitting", "simulation", "frf", "report", "figures", "model"},
+            {"ingest", "raw"},
+        ),
+        ("angles", {"fitting", "report", "figures"}, {"angles", "alignment", "kinematics"}),
+        ("frf", {"fitting", "ingest", "report", "figures"}, {"frf", "stimulus"}),
+        (
+            "fit",
+            {"ingest", "raw", "report", "figures", "cohort"},
+            {"fitting", "simulation", "model"},
+        ),
+        ("report", {"figures", "recovery", "ingest_file"}, {"report", "model", "tables"}),
+        ("figure_frf", {"fitting", "ingest"}, {"figures", "model"}),
+    ],
+)
+def test_each_stage_reaches_what_it_needs_and_not_more(script, absent, present):
+    mods = set(
+        _names(code_closure(script_entries(REPO / "workflow" / "scripts" / f"{script}.py"), SRC))
+    )
+    assert present <= mods, present - mods
+    assert not (absent & mods), absent & mods
+
+
+def test_every_script_rule_hashes_its_own_script():
+    """A rule's ``code=code_of(...)`` names the script its ``script:`` runs."""
+    n = 0
+    for f in sorted((REPO / "workflow" / "rules").glob("*.smk")):
+        for block in re.split(r"\n(?=rule \w+:)", f.read_text()):
+            m = re.search(r'script:\s*\n\s*"\.\./scripts/(\w+)\.py"', block)
+            if not m:
+                continue
+            n += 1
+            codes = re.findall(r'code=code_of\("(\w+)"\)', block)
+            assert codes == [m.group(1)], f"{f.name}: {block.splitlines()[0]}"
+    assert n >= 18

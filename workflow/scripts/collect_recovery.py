@@ -1,0 +1,9 @@
+"""Rule collect_recovery: the recovery refits of every noise level in one table."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
+
+from headsway.stages import collect_recovery  # noqa: E402
+
+collect_recovery(list(snakemake.input), snakemake.output[0])  # noqa: F821
