@@ -121,7 +121,7 @@ def test_package_hash_covers_every_file(tmp_path):
             {"ingest", "raw", "report", "figures", "cohort"},
             {"fitting", "simulation", "model"},
         ),
-        ("report", {"figures", "recovery", "ingest_file"}, {"report", "model", "tables"}),
+        ("report", {"figures", "recovery", "alignment"}, {"report", "model", "tables"}),
         ("figure_frf", {"fitting", "ingest"}, {"figures", "model"}),
     ],
 )
