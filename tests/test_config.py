@@ -117,7 +117,7 @@ def test_file_columns_name_the_models_parameters():
     assert TRUTH_COLUMNS[4:11] == PARAM_NAMES
     from headsway.stages import RECOVERY_COLUMNS
 
-    assert RECOVERY_COLUMNS[3:17] == FIT_COLUMNS
+    assert RECOVERY_COLUMNS[3:-1] == FIT_COLUMNS
 
 
 def test_one_function_makes_the_ids():
@@ -154,6 +154,7 @@ def test_schema_lists_every_synthetic_cohort_setting():
     from headsway.cohort import CohortSpec
 
     props = SCHEMA["properties"]["cohorts"]["additionalProperties"]["properties"]["synthetic"]
-    assert set(props["properties"]) == {f.name for f in dataclasses.fields(CohortSpec)}
+    fields = {f.name for f in dataclasses.fields(CohortSpec)}
+    assert set(props["properties"]) == fields | {"preset"}
     # its defaults are CohortSpec's alone: the schema repeats none
     assert not any("default" in p for p in props["properties"].values())

@@ -13,7 +13,9 @@ from headsway.io import read_angles_table, read_sample_sheet
 from headsway.raw import RawFormat, read_raw_trial, write_raw_trial
 from headsway.stimulus import lab_stimulus
 
-SPEC = CohortSpec(n_subjects=4, seed=11)
+# the data stage against exact geometry: the clean twin (an ideal platform, light noise)
+SPEC = CohortSpec(n_subjects=4, seed=11).as_clean()
+REALISTIC = CohortSpec(n_subjects=4, seed=11)
 SEGMENTS = ("legs", "trunk", "head")
 
 
@@ -75,6 +77,24 @@ def test_round_trip_with_realistic_noise(tmp_path, subject):
     assert sum(q.filled_gaps.values()) >= 1  # the dropouts were found and filled
     for v in q.marker_noise_mm.values():
         assert v == pytest.approx(SPEC.marker_noise_mm, rel=0.15)
+
+
+@pytest.mark.parametrize("subject", [0, 1])
+def test_the_realistic_platforms_own_dynamics_are_seen_and_aligned(tmp_path, subject):
+    """The realistic twin's platform low-passes its command (5 Hz, damping 0.7): the
+    ideal PRTS still aligns to its track within 2 ms, and the reported lag behind the
+    command is the drawn one within 5 ms; its marker noise is at least 0.1 mm."""
+    vision, amp = REALISTIC.conditions()[subject]
+    rt = synthetic_raw_trial(REALISTIC, subject, vision, amp)
+    _, q, res = _pipeline(_write(tmp_path, rt), amp)
+    assert abs(res.meta["onset_s"] - rt.truth["onset_s"]) < 2e-3
+    assert res.platform_lag_s == pytest.approx(rt.truth["platform_lag_s"], abs=5e-3)
+    ideal = lab_stimulus(amp).as_function(rt.truth["onset_s"])(rt.t_raw_s)
+    smooth = np.max(np.abs(rt.platform_deg - ideal))
+    assert smooth > 0.01 * amp  # the track is not the ideal profile
+    assert REALISTIC.marker_noise_mm >= 0.1
+    for v in q.marker_noise_mm.values():
+        assert v == pytest.approx(REALISTIC.marker_noise_mm, rel=0.15)
 
 
 def test_stimulus_is_placed_at_the_sub_sample_onset(tmp_path):

@@ -236,125 +236,125 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
 def _refit_default(subject: int) -> list[dict]:
     import yaml
 
-    from headsway.config import build, variants
+    from headsway.config import settings
     from headsway.recovery import refit_subject
 
-    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
-    spec = CohortSpec.from_mapping(cfg["cohorts"]["healthy"]["synthetic"])
+    raw = yaml.safe_load((REPO / "config.yaml").read_text())
+    cfg = settings(raw)
+    spec = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
     return refit_subject(
         spec,
         subject,
         1.0,  # the cohort's own noise: the workflow's trials, without the text round trip
-        stimulus=lab_stimulus(),
-        variants=variants(cfg["variants"]),
-        names=["ii"],
-        settings=build(FitSettings, cfg["fit"], "fit"),
+        stimulus=cfg.stimulus,
+        variants=cfg.variants,
+        names=["i", "ii"],
+        settings=cfg.fit,
     )
 
 
-def test_default_cohort_table2_lies_near_the_papers():
-    """The default config's variant-ii Table 2: at least 90% of the cell means of the
-    parameters the recovery audit calls identifiable within 3 SE of the paper's means."""
+def test_the_default_twin_is_calibrated_to_the_papers_error():
+    """The default synthetic cohort (the realistic twin) fits with the paper's error: mean
+    variant-ii error within 2.1 +- 0.3 (paper: 2.1; variant i, 2.7, is printed beside),
+    and its statistics leave out, and list, every fit that did not converge or stopped at
+    a bound; the ANOVA of the true parameters stands beside the fitted one."""
     import multiprocessing as mp
 
     import yaml
 
+    from headsway.config import variants
     from headsway.tables import cohort_tables
 
-    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
-    spec = CohortSpec.from_mapping(cfg["cohorts"]["healthy"]["synthetic"])
+    raw = yaml.safe_load((REPO / "config.yaml").read_text())
+    spec = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
     with mp.get_context("fork").Pool(2) as pool:
         rows = [r for part in pool.map(_refit_default, range(spec.n_subjects)) for r in part]
-    assert len(rows) == 4 * spec.n_subjects and not any("excluded" in r for r in rows)
+    assert len(rows) == 2 * 4 * spec.n_subjects and not any("excluded" in r for r in rows)
+    err = {v: np.mean([r["error"] for r in rows if r["variant"] == v]) for v in ("i", "ii")}
+    print(f"mean error: variant i {err['i']:.3f} (paper 2.7), ii {err['ii']:.3f} (paper 2.1)")
+    assert 1.8 <= err["ii"] <= 2.4, err
     truth = [
         synthetic_raw_trial(
-            spec,
-            int(r["subject"][1:]) - 1,
-            r["vision"],
-            r["amplitude_deg"],
-            1,
-            stimulus=lab_stimulus(),
+            spec, int(r["subject"][1:]) - 1, r["vision"], r["amplitude_deg"], 1
         ).truth
         for r in rows
+        if r["variant"] == "ii"
     ]
-    from headsway.config import variants
-
-    tabs = cohort_tables(
-        {"ii": rows},
-        variants(cfg["variants"]),
-        truth=truth,
-        own_noise_mm=spec.marker_noise_mm,
-    )
-    cells = tabs["table2_check"]
-    ident = [c for c in cells if c["identifiable"]]
-    share = sum(c["within"] for c in ident) / len(ident)
-    outside = [
-        (c["parameter"], c["vision"], c["amplitude_deg"], round(c["z"], 2))
-        for c in ident
-        if not c["within"]
-    ]
-    assert len(ident) >= 18, "the recovery audit should call most cells identifiable"
-    assert share >= 0.9, f"only {share:.0%} within 3 SE; outside: {outside}"
+    vs = variants(raw["variants"])
+    ii = [r for r in rows if r["variant"] == "ii"]
+    tabs = cohort_tables({"ii": ii}, {"ii": vs["ii"]}, truth=truth, own_noise_mm=0.1)
+    bad = [r for r in ii if not r["converged"] or r["at_bound"]]
+    assert len(tabs["left_out"]) == len(bad) > 0
+    n_used = sum(int(r["n"]) for r in tabs["table2"] if r["parameter"] == "K_PP")
+    assert n_used == len(ii) - len(bad)
+    assert {r["variant"] for r in tabs["truth_anova"]} == {"truth"}
+    assert {r["test"] for r in tabs["truth_anova"]} >= {"vision", "amplitude"}
 
 
-def _anova_row(parameter, test, p_holm, variant="ii"):
+def _audit(variant, mean_error, aicc, p, d, n_lower, oos_d=float("nan"), nests=""):
     return {
-        "variant": variant,
-        "parameter": parameter,
-        "test": test,
-        "n_subjects": "19",
-        "F": "6.0",
-        "df_num": "1.0",
-        "df_den": "18.0",
-        "p": str(p_holm / 3),
-        "p_holm": str(p_holm),
-        "partial_eta2": "0.25",
-        "dropped": "",
-        "message": "",
-    }
+        "variant": variant, "reference": "ii", "mean_error": str(mean_error),
+        "mean_aicc": str(aicc), "wilcoxon_p": str(p), "median_difference": str(d),
+        "n_lower": str(n_lower), "wilcoxon_n": "76", "mean_oos_error": "2.5",
+        "oos_median_difference": str(oos_d), "oos_n_lower": "30", "oos_n": "76",
+        "oos_wilcoxon_p": "0.5", "nests": nests,
+    }  # fmt: skip
 
 
-def test_sentences_are_data_and_follow_the_configured_alpha():
-    from headsway.report import anova_table, what_the_data_say
+def test_a_nesting_variant_is_not_called_better_for_its_in_sample_gain():
+    """Data made by ii: iii (which nests it) fits lower in sample in almost every trial,
+    significantly, but AICc and the held-out cycle prefer ii: not "better"."""
+    from headsway.report import variant_verdict
 
-    anova = [
-        _anova_row("K_PP", "amplitude within EC", 0.03),
-        _anova_row("K_P", "vision", 0.4),
-    ]
-    audit = [
-        {"variant": "ii", "reference": "ii", "wilcoxon_p": "nan", "median_difference": "nan",
-         "mean_error": "2.1", "mean_aic": "10", "nests": "", "nesting_worse": "nan",
-         "nesting_n": "0"},
-        {"variant": "iii", "reference": "ii", "wilcoxon_p": "0.2", "median_difference": "-0.01",
-         "mean_error": "2.0", "mean_aic": "11", "nests": "ii", "nesting_worse": "0.0",
-         "nesting_n": "76"},
-    ]  # fmt: skip
-    at5 = what_the_data_say(anova, audit, [], math.nan, alpha=0.05, n_se=3.0)
-    kinds = [s.kind for s in at5]
-    assert kinds == ["effects", "variant_comparison", "nesting"]
-    assert at5[0].values["effects"] == [("K_PP", "amplitude within EC", 0.03)]
-    assert "α = 0.05" in at5[0].text and "K_PP: amplitude within EC" in at5[0].text
-    assert at5[1].values["significant"] is False
-    assert "not significantly better" in at5[1].text
-    at1 = what_the_data_say(anova, audit, [], math.nan, alpha=0.01, n_se=3.0)
-    assert at1[0].kind == "no_effect" and at1[0].values["n_tests"] == 2
-    assert "α = 0.01" in at1[0].text
-    # the table marks significance at the same alpha, not at 0.05
-    cls = {a: [c["cls"] for c in anova_table(anova, "ii", a).rows[0][2:7] if isinstance(c, dict)]
-           for a in (0.05, 0.01)}  # fmt: skip
-    assert "sig" in cls[0.05] and "sig" not in cls[0.01]
+    base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
+    iii = _audit("iii", 2.05, 12.5, 1e-8, -0.02, 70, oos_d=0.03, nests="ii")
+    s = variant_verdict(iii, base, 0.05)
+    assert s.values["verdict"] == "not_supported" and s.values["aicc_prefers"] == "ii"
+    assert "fits better" not in s.text and "cannot be larger" in s.text and "70 of 76" in s.text
+    # AICc for iii but the held-out cycle against it: still not better
+    iii = _audit("iii", 2.05, 9.0, 1e-8, -0.02, 70, oos_d=0.03, nests="ii")
+    assert variant_verdict(iii, base, 0.05).values["verdict"] != "better"
 
 
-def test_methods_text_comes_from_the_settings():
-    from headsway.report import methods
+def test_a_variant_is_called_better_when_every_criterion_agrees():
+    from headsway.report import variant_verdict
 
-    m = methods({})
-    assert (m["n_bands"], m["period_s"], m["discard_cycles"], m["n_starts"]) == (11, 20.0, 1, 3)
-    m = methods(
-        {
-            "stimulus": {"band_groups": [[1, 1], [2, 3], [4, 25]]},
-            "frf": {"discard_cycles": 0},
-            "fit": {"n_starts": 5},
+    base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
+    iii = _audit("iii", 1.20, -20.0, 1e-9, -0.5, 74, oos_d=-0.4, nests="ii")
+    s = variant_verdict(iii, base, 0.05)
+    assert s.values["verdict"] == "better" and s.text.startswith("Variant iii fits better")
+    worse = _audit("i", 2.5, 14.0, 0.001, 0.3, 10, oos_d=0.2)
+    assert variant_verdict(worse, base, 0.05).values["verdict"] == "worse"
+    none = _audit("ii_ht", 2.1, 10.2, 0.4, 0.01, 36)
+    assert variant_verdict(none, base, 0.05).values["verdict"] == "no_difference"
+
+
+def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
+    """Made by iii with theta_G = 0.3 deg (the clean twin, 2 subjects): the fits, the
+    audit and the sentence agree that iii fits better; made by ii, they do not."""
+    from headsway.model import BUILTIN_VARIANTS
+    from headsway.recovery import refit_subject
+    from headsway.report import variant_verdict
+    from headsway.tables import cohort_tables
+
+    for made, theta, expect in (("iii", 0.3, "better"), ("ii", 0.0, None)):
+        spec = CohortSpec(n_subjects=3, seed=4, head_variant=made, theta_G_deg=theta).as_clean()
+        rows = []
+        for s in range(spec.n_subjects):
+            rows += refit_subject(
+                spec, s, 1.0, stimulus=lab_stimulus(), variants=BUILTIN_VARIANTS,
+                names=["ii", "iii"], settings=FitSettings(n_starts=2), records=True,
+            )  # fmt: skip
+        fits = {}
+        for r in rows:
+            oos = r["record"].get("out_of_sample", {}).get("error")
+            fits.setdefault(r["variant"], []).append({**r, "oos_error": oos})
+        audit = {
+            r["variant"]: {k: str(v) for k, v in r.items()}
+            for r in cohort_tables(fits, BUILTIN_VARIANTS)["audit"]
         }
-    )
-    assert (m["n_bands"], m["n_residuals"], m["discard_cycles"], m["n_starts"]) == (3, 6, 0, 5)
+        v = variant_verdict(audit["iii"], audit["ii"], 0.05).values["verdict"]
+        if expect:
+            assert v == expect, audit["iii"]
+        else:
+            assert v != "better", audit["iii"]

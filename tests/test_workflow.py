@@ -80,7 +80,9 @@ def small_run(tmp_path_factory):
     from headsway.raw import read_raw_trial, write_raw_trial
 
     ext = wd / "lab"
-    sheet = generate_cohort(CohortSpec(n_subjects=1, seed=99), ext)
+    # the clean twin: its fits converge, so the degenerate statistics below are about
+    # the design (one subject), not about fits left out
+    sheet = generate_cohort(CohortSpec(n_subjects=1, seed=99).as_clean(), ext)
     rows = sheet.read_text().splitlines()
     # damage S01_EO_1_1: a 0.4 s dropout of marker 2; exclude S01_EC_0.5_1 in the sheet
     bad = ext / "raw" / "S01_EO_1_1.tsv.gz"
@@ -129,6 +131,8 @@ def test_outputs_of_a_small_run(small_run):
             "error",
             "n_evals",
             "converged",
+            "at_bound",
+            "oos_error",
         ]
         assert len(lines) == 1 + 8
         assert len((wd / f"results/fits/lab/{v}.tsv").read_text().splitlines()) == 1 + 2
@@ -155,7 +159,9 @@ def test_outputs_of_a_small_run(small_run):
         assert Path(importlib.util.cache_from_source(str(src))).exists(), m
     # statistics, recovery and figures
     for c in ("healthy", "lab"):
-        for t in ("table2", "table2_paper", "anova", "audit", "recovery", "table2_check"):
+        from headsway.tables import COHORT_TABLES
+
+        for t in COHORT_TABLES:
             assert (wd / f"results/statistics/{c}/{t}.tsv").exists()
         for f in ("fig6_head_frf", "paired_errors", "parameters_i", "parameters_iii"):
             assert (wd / f"results/figures/{c}/{f}.png").stat().st_size > 10_000
@@ -167,7 +173,7 @@ def test_outputs_of_a_small_run(small_run):
     refits = (wd / "results/recovery/healthy/refits.tsv").read_text().splitlines()
     assert len(refits) == 1 + 2 * 8  # noise x0 and x3, 8 trials, variant ii
     rec = (wd / "results/statistics/healthy/recovery.tsv").read_text()
-    assert "\n0.0\t0.0\tii\t" in rec and "\n3.0\t" in rec and "\n1.0\t0.05\tiii\t" in rec
+    assert "\n0.0\t0.0\tii\t" in rec and "\n3.0\t" in rec and "\n1.0\t0.1\tiii\t" in rec
     assert (wd / "results/statistics/between_cohorts.tsv").read_text().count(
         "\tlab\thealthy\t"
     ) > 10
@@ -177,6 +183,19 @@ def test_outputs_of_a_small_run(small_run):
     assert "0 subject(s) with both amplitudes: no test" in html
     assert "fewer than 2 subjects" in html  # the mixed model against the lab cohort
     assert "No fitted trials in EC 0.5°, EO 1°" in html
+    # a synthetic cohort says so, with its generator's settings and its built-in effects
+    assert "This cohort is synthetic" in html and "neck_noise_nm" in html
+    assert "Built in: the ANOVA of the cohort's true parameters" in html
+    assert "Built in by the generator" in html
+    assert (wd / "results/statistics/healthy/truth_anova.tsv").read_text().count("\ttruth\t") == 0
+    assert "\ntruth\t" in (wd / "results/statistics/healthy/truth_anova.tsv").read_text()
+    assert not (wd / "results/statistics/lab/truth_anova.tsv").read_text().count("\n") > 1
+    ci = (wd / "results/fits/healthy/ii.ci.tsv").read_text().splitlines()
+    assert ci[0].split("\t") == [
+        "subject", "vision", "amplitude_deg", "trial", "parameter", "estimate", "ci_low",
+        "ci_high", "method",
+    ]  # fmt: skip
+    assert len(ci) == 1 + 8 * 6
     # nesting: iii never fits worse than ii
     ii = (wd / "results/fits/healthy/ii.tsv").read_text().splitlines()[1:]
     iii = (wd / "results/fits/healthy/iii.tsv").read_text().splitlines()[1:]
@@ -246,7 +265,9 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
     # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 fit tables, excluded,
     # recovery 2 + 1, statistics 6 + 1; figures: (fig5, fig6, errors, 4 parameters,
     # 4 recovery) x 2 formats, trials 4 x 2
-    assert len(tables) == 43 + 10 + 22 + 8
+    # + the interval tables (4) and the new statistics tables (anova_log, truth_anova,
+    # left_out)
+    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 3
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 

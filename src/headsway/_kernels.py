@@ -71,6 +71,7 @@ def rk4_neck(
     b: np.ndarray,
     aT: np.ndarray,
     e: np.ndarray,
+    tau: np.ndarray,
     head_space: bool,
     J: float,
     mgh: float,
@@ -87,7 +88,9 @@ def rk4_neck(
     out: np.ndarray,
 ) -> int:
     """Integrate the neck model; inputs on a grid of spacing h/2; returns 0 or the step
-    at which the head angle diverged.  ``out`` receives a_HS every ``substeps`` steps."""
+    at which the head angle diverged.  ``out`` receives a_HS every ``substeps`` steps.
+    ``tau`` is an external torque on the head (N m; zeros when fitting), added to
+    ``w' = J a_HS'' + ...``."""
     n_steps = (b.size - 1) // 2
     zh = np.zeros(n_steps + 1)
     d = delay / h
@@ -122,7 +125,7 @@ def rk4_neck(
             pos = k + c
             zd = _delayed(pos - d, k, zh, pos, z_now)
             dq[st] = (ws - KD * zd - KPD * aht) / J
-            dw[st] = -KP * zd - KPP * aht + mgh * a
+            dw[st] = -KP * zd - KPP * aht + mgh * a + tau[fi]
         q += h / 6.0 * (dq[0] + 2 * dq[1] + 2 * dq[2] + dq[3])
         w += h / 6.0 * (dw[0] + 2 * dw[1] + 2 * dw[2] + dw[3])
         fi = 2 * k + 2

@@ -177,4 +177,50 @@ def fit_record(
     out["trial"]["amplitude_deg"] = tab.amplitude_deg
     out["freq_hz"] = [float(x) for x in trial.head.freq_hz]
     out["coherence"] = [float(x) for x in trial.head.coherence]
+    out["out_of_sample"] = out_of_sample(trial, tab["head_deg"], v, res.params, anthro, settings)
     return out
+
+
+def out_of_sample(
+    trial: PreparedTrial,
+    head_deg: np.ndarray,
+    variant: Variant,
+    params: Mapping[str, float],
+    anthro: Anthropometrics = Anthropometrics(),
+    settings: FitSettings = FitSettings(),
+) -> dict:
+    """Out-of-sample error of a fit: refit on one analysed cycle's FRF (from the fit to
+    all of them, Levenberg-Marquardt only: :func:`headsway.fitting.refine`) and evaluate
+    on the other's, both ways.  With one analysed cycle there is nothing to hold out.
+
+    Returns ``{"error": mean, "errors": [...], "in_sample": [...]}`` (``error`` null when
+    there is nothing to hold out)."""
+    from .fitting import refine
+
+    plan = trial.plan
+    n = plan.starts.size
+    if n < 2:
+        return {"error": None, "errors": [], "in_sample": []}
+    objs = []
+    for k in range(n):
+        pk = FRFPlan(plan.stimulus, plan.starts[[k]], plan.n_per, plan.X[[k]], plan.n_samples)
+        H = pk.band_H(np.asarray(head_deg, dtype=float))
+        objs.append(TrialObjective(trial.inputs, pk, H, variant, anthro, settings.td_substeps))
+    held, inside = [], []
+    for k in range(n):
+        edge, f_in = refine(objs[k], dict(params), max(settings.max_iter_polish // 3, 1))
+        inside.append(f_in)
+        others = [o.residuals(edge) for j, o in enumerate(objs) if j != k]
+        held.append(
+            float(np.mean([np.linalg.norm(r) if r is not None else math.inf for r in others]))
+        )
+
+    def fin(x: float) -> float | None:
+        return float(x) if math.isfinite(x) else None
+
+    m = float(np.mean(held))
+    return {
+        "error": fin(m),
+        "errors": [fin(x) for x in held],
+        "in_sample": [fin(x) for x in inside],
+    }

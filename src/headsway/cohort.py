@@ -10,12 +10,18 @@ depend on the order or the parallelism of generation).  Per trial:
   means (a hypothesised patient group: a stiffer neck, a longer delay);
 * **leg and trunk sway** from the whole-body model (:mod:`headsway.synthetic`), with a
   subject's own sway gains and spontaneous sway;
-* **head sway** from the neck model (variant ``ii`` by default), from rest;
+* **head sway** from the neck model (variant ``ii`` by default), from rest, with the
+  subject's own anthropometrics and an unmodelled neck torque (coloured noise acting
+  through the closed loop): the realistic twin, calibrated so that the fits' mean error
+  is the paper's (README, "The digital twin");
 * **markers** from each subject's own geometry (segment lengths and marker offsets
   around Table 1) at irregular time stamps, with Gaussian noise of the order of
   ultrasound systems and a few short dropouts;
-* **the platform** follows its command with a lag of a few tens of ms; the trial starts
-  with 1-3 s of quiet stance.
+* **the platform** follows its command through its own dynamics (a second-order
+  low-pass) with a lag of a few tens of ms; the trial starts with 1-3 s of quiet stance.
+
+``preset: clean`` (:data:`CLEAN`) is the twin without those imperfections: the model's
+own body, no neck torque, an ideal platform.
 
 The generator writes the raw trial files (format v1), the sample sheet and a
 ground-truth table (true parameters, onset, lag, segment-angle RMS).
@@ -31,11 +37,18 @@ from pathlib import Path
 import numpy as np
 
 from .io import subject_id, trial_id
-from .model import FITTED_PARAMS, NeckParams, Variant, builtin_variant
+from .model import FITTED_PARAMS, Anthropometrics, NeckParams, Variant, builtin_variant
 from .model import PAPER_TABLE2 as TABLE2
 from .stability import is_stable
 from .stimulus import PRTSStimulus, lab_stimulus
-from .synthetic import EYES_CLOSED, EYES_OPEN, body_sway, head_sway
+from .synthetic import (
+    EYES_CLOSED,
+    EYES_OPEN,
+    body_sway,
+    coloured_noise,
+    head_sway,
+    platform_motion,
+)
 
 __all__ = [
     "TABLE2",
@@ -62,8 +75,25 @@ class CohortSpec:
     head_variant, theta_G_deg
         Variant that makes the head sway (its theta_FS and controlled variable) and the
         gravity dead zone of the truth (0 unless the variant frees it).
+    effects
+        ``"table2"``: each condition drawn around its own Table 2 mean (the paper's
+        vision and amplitude differences are built in); ``"none"``: every condition from
+        one distribution per parameter, Table 2 pooled over the conditions (no effect to
+        find: for false-positive rates).
     marker_noise_mm, platform_noise_deg
         Gaussian measurement noise per coordinate and of the platform sensor.
+    neck_noise_nm, neck_noise_corner_hz
+        Unmodelled head motion: an aperiodic neck torque (first-order low-pass noise of
+        this RMS and corner) acting on the head through the closed loop, in quiet stance
+        too.
+    anthro_cv
+        Per-subject spread (coefficient of variation) of head mass, COM height and
+        inertia around Table 1; the model of the truth also takes the subject's own
+        leg and trunk lengths (the marker geometry's).  The fit keeps Table 1, as a real
+        analysis must.  0: every subject is Table 1.
+    platform_corner_hz
+        The platform's own dynamics: its tilt is its command through a second-order
+        low-pass of this natural frequency (damping 0.7); 0: an ideal platform.
     time_jitter_s
         Half-width of the uniform jitter of the raw time stamps around the raw rate.
     dropouts, dropout_samples
@@ -83,8 +113,13 @@ class CohortSpec:
     differences: Mapping[str, float] = field(default_factory=dict)
     head_variant: str = "ii"
     theta_G_deg: float = 0.0
-    marker_noise_mm: float = 0.05
+    effects: str = "table2"
+    marker_noise_mm: float = 0.1
     platform_noise_deg: float = 0.002
+    neck_noise_nm: float = 0.08
+    neck_noise_corner_hz: float = 1.0
+    anthro_cv: float = 0.1
+    platform_corner_hz: float = 5.0
     time_jitter_s: float = 0.002
     dropouts: int = 3
     dropout_samples: tuple[int, int] = (2, 6)
@@ -112,10 +147,38 @@ class CohortSpec:
             raise ValueError("synthetic subject_share must be in [0, 1)")
         if self.time_jitter_s >= 0.5 / self.raw_fs_hz:
             raise ValueError("synthetic time_jitter_s must be below half a raw sample")
+        if self.effects not in ("table2", "none"):
+            raise ValueError(f"synthetic effects must be 'table2' or 'none', got {self.effects!r}")
+        for k in ("marker_noise_mm", "neck_noise_nm", "anthro_cv", "platform_corner_hz"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"synthetic {k} must be >= 0, got {v}")
+        if not self.neck_noise_corner_hz > 0:
+            raise ValueError("synthetic neck_noise_corner_hz must be positive")
+        if 0 < self.platform_corner_hz < 1.0:
+            raise ValueError("synthetic platform_corner_hz must be 0 (ideal) or >= 1 Hz")
+
+    def as_clean(self) -> CohortSpec:
+        """The same cohort (same truth, same body sway) from the ``clean`` twin."""
+        return replace(self, **CLEAN)
+
+    def scaled_noise(self, factor: float) -> CohortSpec:
+        """The same cohort with its marker and neck-torque noise scaled by ``factor``."""
+        return replace(
+            self,
+            marker_noise_mm=self.marker_noise_mm * factor,
+            neck_noise_nm=self.neck_noise_nm * factor,
+        )
 
     @classmethod
     def from_mapping(cls, spec: Mapping) -> CohortSpec:
+        """From the config's ``synthetic:`` block; ``preset: clean`` starts from
+        :data:`CLEAN` instead of the realistic defaults (keys given override it)."""
         kw = dict(spec)
+        preset = kw.pop("preset", "realistic")
+        if preset not in PRESETS:
+            raise ValueError(f"synthetic preset must be one of {sorted(PRESETS)}, got {preset!r}")
+        kw = {**PRESETS[preset], **kw}
         for k in (
             "visions",
             "amplitudes_deg",
@@ -137,9 +200,55 @@ class CohortSpec:
         return [(v, float(a)) for v in self.visions for a in self.amplitudes_deg]
 
 
+#: The ``clean`` twin: the model's own anthropometrics, no unmodelled head motion, an
+#: ideal platform and light marker noise (the twin before calibration; for tests and for
+#: the noiseless level of the recovery audit).
+CLEAN: dict = {
+    "marker_noise_mm": 0.05,
+    "neck_noise_nm": 0.0,
+    "anthro_cv": 0.0,
+    "platform_corner_hz": 0.0,
+}
+#: Named starting points of a synthetic cohort's settings.
+PRESETS: dict[str, dict] = {"realistic": {}, "clean": CLEAN}
+
+
+def subject_anthropometrics(spec: CohortSpec, subject: int, geo: Geometry) -> Anthropometrics:
+    """A synthetic subject's own body (Table 1 when ``spec.anthro_cv`` is 0): head mass,
+    COM height and inertia log-normal around Table 1 (inertia scaling with ``m h^2``),
+    leg and trunk lengths those of the marker geometry."""
+    if spec.anthro_cv == 0:
+        return Anthropometrics()
+    t1 = Anthropometrics()
+    z = np.random.default_rng([spec.seed, 6, subject]).standard_normal(3)
+    cv = spec.anthro_cv
+    m = t1.mass_kg * math.exp(cv * z[0])
+    h = t1.com_height_m * math.exp(cv * z[1])
+    J = t1.inertia_kg_m2 * (m / t1.mass_kg) * (h / t1.com_height_m) ** 2 * math.exp(0.5 * cv * z[2])
+    return replace(
+        t1,
+        mass_kg=m,
+        com_height_m=h,
+        inertia_kg_m2=J,
+        leg_length_m=geo.leg_m,
+        trunk_length_m=geo.trunk_m,
+    )
+
+
 def _lognormal(mean: float, std: float) -> tuple[float, float]:
     s2 = math.log(1.0 + (std / mean) ** 2)
     return math.log(mean) - s2 / 2.0, math.sqrt(s2)
+
+
+def _pooled(parameter: str) -> tuple[float, float]:
+    """Table 2's mean and std of a parameter pooled over its four conditions (the
+    mixture: mean of the means; mean variance plus the variance of the means)."""
+    cells = [TABLE2[c][parameter] for c in TABLE2]
+    m = sum(mu for mu, _ in cells) / len(cells)
+    var = sum(s * s for _, s in cells) / len(cells) + sum((mu - m) ** 2 for mu, _ in cells) / len(
+        cells
+    )
+    return m, math.sqrt(var)
 
 
 def draw_parameters(
@@ -153,7 +262,7 @@ def draw_parameters(
     rho = spec.subject_share
     vals = {}
     for i, k in enumerate(FITTED_PARAMS):
-        m, s = TABLE2[(vision, amp)][k]
+        m, s = TABLE2[(vision, amp)][k] if spec.effects == "table2" else _pooled(k)
         f = spec.differences.get(k, 1.0)
         mu, sg = _lognormal(m * f, s * f)
         z = math.sqrt(rho) * zs[i] + math.sqrt(1 - rho) * ze[i] if attempt == 0 else ze[i]
@@ -247,7 +356,8 @@ def synthetic_raw_trial(
     variant: Variant | None = None,
 ) -> SyntheticRawTrial:
     """One raw trial of a cohort (``noise=False``: no marker or platform noise, no
-    dropouts, no time jitter: the geometry alone)."""
+    dropouts, no time jitter, no neck-torque noise: the geometry and the subject's body
+    alone)."""
     st = (stimulus or lab_stimulus()).with_amplitude(amp)
     var = variant or builtin_variant(spec.head_variant)
     ss = np.random.SeedSequence(
@@ -258,10 +368,14 @@ def synthetic_raw_trial(
         for s in [np.random.SeedSequence([spec.seed, 4, subject]), *ss.spawn(3)]
     )
     geo = Geometry.draw(r_geo)
+    anthro = subject_anthropometrics(spec, subject, geo)
     p = None
     for attempt in range(50):
         p = draw_parameters(spec, subject, vision, amp, trial, attempt)
-        if is_stable(replace(p, theta_G_rad=0.0)):
+        # stable with the subject's own body, and with Table 1's (what the fit assumes)
+        if is_stable(replace(p, theta_G_rad=0.0), anthro) and is_stable(
+            replace(p, theta_G_rad=0.0)
+        ):
             break
     else:  # pragma: no cover - Table 2 draws are nearly always stable
         raise ValueError(f"no stable parameter draw for subject {subject} {vision} {amp}")
@@ -272,6 +386,10 @@ def synthetic_raw_trial(
     n = math.ceil(dur * fs)
     t = np.arange(n) / fs
     stim_fn = st.as_function(onset)
+    if spec.platform_corner_hz > 0:
+        # the actuator's tilt: the command low-passed, its low frequencies at ``onset``
+        gd = 2 * 0.7 / (2 * math.pi * spec.platform_corner_hz)
+        stim_fn = platform_motion(st.as_function(onset - gd), dur + 1.0, spec.platform_corner_hz)
     # a subject's own whole-body gains and spontaneous sway
     base = EYES_CLOSED if vision == "EC" else EYES_OPEN
     r_sub = np.random.default_rng([spec.seed, 5, subject])
@@ -281,8 +399,26 @@ def synthetic_raw_trial(
         kp_rel=base.kp_rel * gain,
         sway_torque_nm=base.sway_torque_nm * float(np.exp(0.3 * r_sub.standard_normal())),
     )
-    legs, trunk = body_sway(stim_fn, fs, n, body, r_body, amp, st.step_velocity_deg_s())
-    head = head_sway(stim_fn, fs, legs, trunk, p, var.theta_fs_deg_s, var.controlled)
+    legs, trunk = body_sway(
+        stim_fn, fs, n, body, r_body, amp, st.step_velocity_deg_s(), anthro=anthro
+    )
+    torque = None
+    if noise and spec.neck_noise_nm > 0:
+        r_neck = np.random.default_rng(
+            [spec.seed, 7, subject, spec.visions.index(vision), round(amp * 1000), trial]
+        )
+        torque = coloured_noise(r_neck, n, fs, spec.neck_noise_nm, spec.neck_noise_corner_hz)
+    head = head_sway(
+        stim_fn,
+        fs,
+        legs,
+        trunk,
+        p,
+        var.theta_fs_deg_s,
+        var.controlled,
+        anthro=anthro,
+        torque_nm=torque,
+    )
     pL, pT, pH = geo.posture_deg
     true = {"legs": legs + pL, "trunk": trunk + pT, "head": head + pH}
     # raw time stamps and the angles there (cubic interpolation of the smooth truth)
@@ -293,7 +429,7 @@ def synthetic_raw_trial(
     t_raw[0] = max(t_raw[0], 0.0)
     ang = {k: cubic_interp(t, v, t_raw) for k, v in true.items()}
     mk = markers_from_angles(geo, ang["legs"], ang["trunk"], ang["head"])
-    platform = st.as_function(onset)(t_raw)
+    platform = stim_fn(t_raw)
     command = st.as_function(onset - lag)(t_raw)
     if noise:
         mk = mk + spec.marker_noise_mm * r_noise.standard_normal(mk.shape)

@@ -138,6 +138,7 @@ class Identifiability:
     rel_std: dict[str, float]
     structural: tuple[str, ...]
     practical: tuple[str, ...]
+    covariance: np.ndarray | None = None
 
     def degenerate_combinations(self, rel_sv: float = 1e-6) -> list[dict[str, float]]:
         """Directions with singular value below ``rel_sv`` of the largest, as
@@ -169,6 +170,7 @@ class FitResult:
     identifiability: Identifiability | None
     message: str = ""
     start_errors: tuple[float, ...] = field(default_factory=tuple)
+    at_bound: tuple[str, ...] = ()
 
     def to_json_dict(self) -> dict:
         ident = self.identifiability
@@ -178,24 +180,35 @@ class FitResult:
             "error": float(self.error),
             "n_evals": int(self.n_evals),
             "converged": bool(self.converged),
+            "at_bound": list(self.at_bound),
             "message": self.message,
-            "start_errors": [float(e) for e in self.start_errors],
-            "H_model": [[float(h.real), float(h.imag)] for h in self.H_model],
+            "start_errors": [_json_float(e) for e in self.start_errors],
+            "H_model": [[_json_float(h.real), _json_float(h.imag)] for h in self.H_model],
             "H_data": [[float(h.real), float(h.imag)] for h in self.H_data],
         }
         if ident is not None:
             d["identifiability"] = {
                 "names": list(ident.names),
                 "log_scale": list(ident.log_scale),
-                "singular_values": [float(s) for s in ident.singular_values],
-                "directions": [[float(x) for x in row] for row in ident.directions],
+                "singular_values": [_json_float(s) for s in ident.singular_values],
+                "directions": [[_json_float(x) for x in row] for row in ident.directions],
                 "rel_std": {
                     k: (float(v) if math.isfinite(v) else None) for k, v in ident.rel_std.items()
                 },
                 "structural": list(ident.structural),
                 "practical": list(ident.practical),
             }
+            if ident.covariance is not None:
+                d["identifiability"]["covariance"] = [
+                    [_json_float(x) for x in row] for row in ident.covariance
+                ]
         return d
+
+
+def _json_float(x) -> float | None:
+    """A float for strict JSON: None where it is not finite (undefined)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
 
 
 # ------------------------------------------------------------------ transforms
@@ -520,8 +533,10 @@ def fit_trial(
         message = "no stable parameter set found"
     else:
         converged = ok and best_f < UNSTABLE_COST
-    ident = identifiability(objective, edge, settings) if H is not None and converged else None
+    # local identifiability also of a fit that did not converge: its interval says so
+    ident = identifiability(objective, edge, settings) if H is not None else None
     return FitResult(
+        at_bound=_at_bound(variant, edge),
         variant=variant.name,
         params=edge,
         error=float(best_f),
@@ -533,6 +548,38 @@ def fit_trial(
         message=message,
         start_errors=tuple(start_errors),
     )
+
+
+def refine(
+    objective: TrialObjective, edge: dict[str, float], max_iter: int
+) -> tuple[dict[str, float], float]:
+    """Levenberg-Marquardt from ``edge`` on ``objective`` (no new starts): the optimum of
+    nearby data, e.g. one cycle's FRF from the fit to both (out-of-sample scores)."""
+    variant = objective.variant
+    tr = _Transform(variant)
+    x0 = np.array(
+        [min(max(edge[k], variant.bound(k)[0]), variant.bound(k)[1]) for k in variant.free]
+    )
+    p0 = tr.to_p(x0)
+
+    def edge_of(p: np.ndarray) -> dict[str, float]:
+        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
+
+    r0 = objective.residuals(edge_of(p0))
+    f0 = float(np.linalg.norm(r0)) if r0 is not None else UNSTABLE_COST
+    p1, f1, _ = _polish(objective, edge_of, p0, f0, max_iter)
+    return edge_of(p1), float(f1)
+
+
+def _at_bound(variant: Variant, edge: dict[str, float], rel: float = 1e-6) -> tuple[str, ...]:
+    """Free parameters that stopped at (within ``rel`` of) one of their finite bounds."""
+    out = []
+    for k in variant.free:
+        for b in variant.bound(k):
+            if math.isfinite(b) and abs(edge[k] - b) <= rel * max(1.0, abs(b)):
+                out.append(k)
+                break
+    return tuple(out)
 
 
 def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_iter: int):
@@ -620,6 +667,9 @@ def identifiability(
         structural.update(k for k, a in zip(names, v, strict=True) if abs(a) > 0.05)
     ok = ~degenerate
     var = (Vt[ok].T ** 2) @ (1.0 / s[ok] ** 2) * s2
+    # local covariance of (log) parameters, the degenerate directions left out: a
+    # combination along which the model is flat (K_P(1+K_G)) keeps a finite variance
+    cov = (Vt[ok].T * (s2 / s[ok] ** 2)) @ Vt[ok]
     rel = {
         k: (math.inf if k in structural else float(math.sqrt(v)))
         for k, v in zip(names, var, strict=True)
@@ -633,4 +683,5 @@ def identifiability(
         rel_std=rel,
         structural=tuple(k for k in names if k in structural),
         practical=practical,
+        covariance=cov,
     )

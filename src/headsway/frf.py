@@ -95,7 +95,10 @@ class FRFResult:
         Number of cycles accumulated.
     gain_bound, phase_bound_rad
         95% confidence bounds of gain (``r``) and phase (``asin(r / |H|)``, pi/2 where
-        ``r >= |H|``: the phase is then undetermined).
+        ``r >= |H|``: the phase is then undetermined), from the F distribution with
+        ``2 x cycles x harmonics`` degrees of freedom of the cycles actually accumulated
+        (two of three with the first discarded).  The lab's script counts every cycle
+        of the record, so its bounds are narrower: these are not the lab's numbers.
     harmonic_freq_hz, harmonic_H
         The raw empirical transfer function ``Gxy / Gxx`` at every stimulated harmonic.
     """

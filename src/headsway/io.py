@@ -528,6 +528,8 @@ FIT_COLUMNS: tuple[str, ...] = (
     "error",
     "n_evals",
     "converged",
+    "at_bound",
+    "oos_error",
 )
 
 
@@ -565,6 +567,8 @@ def fit_row(record: Mapping) -> dict:
         "error": record["error"],
         "n_evals": record["n_evals"],
         "converged": record["converged"],
+        "at_bound": " ".join(record.get("at_bound", ())),
+        "oos_error": (record.get("out_of_sample") or {}).get("error"),
     }
 
 

@@ -2,11 +2,14 @@
 
 The cohort's own fits show what the design recovers at the cohort's noise.  To show how
 identifiability degrades with noise (MODEL_NOTES, "Identifiability"), the same trials
-(same truth, same body sway, same noise *stream*) are made again with the marker noise
-scaled by a factor, and run through the same chain in memory: ingestion
-(:func:`headsway.ingest.ingest`), angles (:func:`headsway.angles.trial_angles`), the
-data FRF and the fits (:func:`headsway.analysis.fit_variants`).  Factor 0 is the
-noiseless trial (no marker or platform noise, no dropouts, no time-stamp jitter).
+(same truth, same body sway, same noise *streams*) are made again with the marker noise
+and the unmodelled neck torque scaled by a factor, and run through the same chain in
+memory: ingestion (:func:`headsway.ingest.ingest`), angles
+(:func:`headsway.angles.trial_angles`), the data FRF and the fits
+(:func:`headsway.analysis.fit_variants`).  Factor 0 is the noiseless trial of the
+``clean`` twin (:meth:`~headsway.cohort.CohortSpec.as_clean`: the model's own
+anthropometrics, an ideal platform; no marker or platform noise, no dropouts, no
+time-stamp jitter, no neck torque): what the design can recover in principle.
 
 Only the text round trip of the per-trial files is skipped, so the result is what the
 workflow would give for such a recording.
@@ -15,7 +18,6 @@ workflow would give for such a recording.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 
 from .analysis import fit_variants, prepare_trial
 from .angles import trial_angles
@@ -43,6 +45,7 @@ def refit_subject(
     anthro: Anthropometrics = Anthropometrics(),
     ingest_settings: IngestSettings = IngestSettings(),
     frf: FRFSettings = FRFSettings(),
+    records: bool = False,
 ) -> list[dict]:
     """Fit every trial of one synthetic subject made at ``noise_factor`` x its marker noise.
 
@@ -53,9 +56,12 @@ def refit_subject(
     subject
         Subject index (0-based; ``S01`` is 0).
     noise_factor
-        Marker noise as a multiple of ``spec.marker_noise_mm`` (0: noiseless trial).
+        Marker and neck-torque noise as a multiple of the cohort's (0: the noiseless
+        trial of the clean twin).
     variants, names
         The configured variants and those to fit (nested ones are fitted as needed).
+    records
+        Add each fit's whole record (``record``, as the fit JSON) to its row.
 
     Returns
     -------
@@ -67,7 +73,7 @@ def refit_subject(
     if not noise_factor >= 0:
         raise ValueError(f"recovery noise factor must be >= 0, got {noise_factor}")
     noisy = noise_factor > 0
-    sp = replace(spec, marker_noise_mm=spec.marker_noise_mm * noise_factor) if noisy else spec
+    sp = spec.scaled_noise(noise_factor) if noisy else spec.as_clean()
     rows = []
     for vis, amp in spec.conditions():
         for tr in range(1, spec.trials + 1):
@@ -111,6 +117,8 @@ def refit_subject(
                         "error": res.error,
                         "n_evals": res.n_evals,
                         "converged": res.converged,
+                        "at_bound": " ".join(res.at_bound),
+                        **({"record": res.to_json_dict()} if records else {}),
                     }
                 )
     return rows

@@ -344,6 +344,7 @@ class TDInputs:
     b: np.ndarray
     aT: np.ndarray
     e: np.ndarray
+    tau: np.ndarray
     head_space: bool
     n: int
     h: float
@@ -358,10 +359,12 @@ def prepare_td(
     anthro: Anthropometrics = Anthropometrics(),
     substeps: int = 1,
     n_samples: int | None = None,
+    torque_nm: np.ndarray | None = None,
 ) -> TDInputs:
     """Inputs on the kernel's half-step grid: ``b = (m h / J)(l_L a_LS + l_T a_TS)``,
-    ``a_TS`` and ``e_FS`` (zeros for ``head_trunk``); independent of the parameters, so a
-    fit prepares them once."""
+    ``a_TS``, ``e_FS`` (zeros for ``head_trunk``) and an external torque on the head
+    (``torque_nm`` at the samples; zeros: the model has none, the twin adds one);
+    independent of the parameters, so a fit prepares them once."""
     n = inputs.n if n_samples is None else min(int(n_samples), inputs.n)
     if substeps < 1:
         raise ValueError(f"substeps must be >= 1, got {substeps}")
@@ -374,8 +377,17 @@ def prepare_td(
         e = _fine_grid(inputs.tilt_error_rad(theta_fs_rad_s)[:n], m2)
     else:
         e = np.zeros_like(b)
+    tau = np.zeros_like(b) if torque_nm is None else _fine_grid(np.asarray(torque_nm)[:n], m2)
     return TDInputs(
-        b, aT, e, controlled == "head_space", n, 1.0 / (inputs.fs_hz * substeps), substeps, anthro
+        b,
+        aT,
+        e,
+        tau,
+        controlled == "head_space",
+        n,
+        1.0 / (inputs.fs_hz * substeps),
+        substeps,
+        anthro,
     )
 
 
@@ -412,7 +424,7 @@ def time_domain_kernel():
             from ._kernels import rk4_neck
 
             z = np.zeros(4)
-            rk4_neck(z, z, z, True, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 1, 1.0,
+            rk4_neck(z, z, z, z, True, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 1, 1.0,
                      np.zeros(2))  # fmt: skip
         finally:
             if hook is not None:
@@ -430,6 +442,7 @@ def run_td(td: TDInputs, p: NeckParams) -> tuple[np.ndarray, int]:
         td.b,
         td.aT,
         td.e,
+        td.tau,
         td.head_space,
         a.inertia_kg_m2,
         a.mgh,
@@ -457,6 +470,7 @@ def simulate_td(
     substeps: int = 1,
     n_samples: int | None = None,
     return_status: bool = False,
+    torque_nm: np.ndarray | None = None,
 ) -> tuple[np.ndarray, bool]:
     """Head-in-space response (rad) by time-domain integration, for any ``theta_G``.
 
@@ -477,6 +491,9 @@ def simulate_td(
         Simulate only the first ``n_samples`` samples (default: all).
     return_status
         Return the RK4 step at which the head diverged (0: never) instead of a flag.
+    torque_nm
+        An external torque on the head at the samples (N m), unmodelled head motion of
+        the digital twin; none by default, as in the model.
 
     Returns
     -------
@@ -485,7 +502,7 @@ def simulate_td(
     diverged : bool
         True when the head angle left ``DIVERGENCE_LIMIT_RAD``.
     """
-    td = prepare_td(inputs, theta_fs_rad_s, controlled, anthro, substeps, n_samples)
+    td = prepare_td(inputs, theta_fs_rad_s, controlled, anthro, substeps, n_samples, torque_nm)
     out, status = run_td(td, p)
     if return_status:
         return out, status

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from .io import read_exclusion, write_exclusion
+from .io import FIT_COLUMNS, read_exclusion, write_exclusion
 
 __all__ = [
     "RECOVERY_COLUMNS",
@@ -207,13 +207,31 @@ def fit(
     write_fit_json(out_json, record)
 
 
-def collect_fits(fit_jsons: Sequence[str], out_tsv: str) -> None:
+def collect_fits(
+    fit_jsons: Sequence[str], out_tsv: str, out_ci: str, *, variant: str, variants: Mapping
+) -> None:
     """Rule ``collect_fits``: one row per fitted trial (inputs' order), excluded trials
-    left out."""
-    from .io import fit_row, read_fit_json, write_fit_table
+    left out; and the 95% interval of every fitted parameter of every trial
+    (:func:`headsway.intervals.trial_intervals`)."""
+    from .intervals import CI_COLUMNS, trial_intervals
+    from .io import fit_row, read_fit_json, write_fit_table, write_rows
+    from .model import Variant
 
-    rows = [fit_row(read_fit_json(p)) for p in fit_jsons if read_exclusion(p) is None]
+    v = Variant.from_mapping(variant, variants[variant])
+    extra: tuple[str, ...] = ()
+    if v.nests is not None:
+        inner = Variant.from_mapping(v.nests, variants[v.nests])
+        extra = tuple(k for k in v.free if k not in inner.free)
+    rows, cis = [], []
+    for p in fit_jsons:
+        if read_exclusion(p) is not None:
+            continue
+        rec = read_fit_json(p)
+        rows.append(fit_row(rec))
+        ident = {k: rows[-1][k] for k in CI_COLUMNS[:4]}
+        cis.extend({**ident, **c} for c in trial_intervals(rec, v, may_sit_at_bound=extra))
     write_fit_table(out_tsv, rows)
+    write_rows(out_ci, CI_COLUMNS, cis)
 
 
 def excluded(records: Sequence[Mapping], out_tsv: str) -> None:
@@ -243,26 +261,7 @@ def excluded(records: Sequence[Mapping], out_tsv: str) -> None:
 
 # ------------------------------------------------------------------ recovery audit
 #: Columns of a recovery table (``results/recovery/{cohort}/x{noise}.tsv``).
-RECOVERY_COLUMNS = (
-    "noise_factor",
-    "marker_noise_mm",
-    "variant",
-    "subject",
-    "vision",
-    "amplitude_deg",
-    "trial",
-    "K_P",
-    "K_D",
-    "K_PP",
-    "K_PD",
-    "K_G",
-    "delay_s",
-    "theta_G_deg",
-    "error",
-    "n_evals",
-    "converged",
-    "excluded",
-)
+RECOVERY_COLUMNS = ("noise_factor", "marker_noise_mm", "variant", *FIT_COLUMNS, "excluded")
 
 
 def _refit(args) -> list[dict]:
@@ -346,6 +345,7 @@ def statistics(
     truth: str | None = None,
     synthetic: Mapping | None = None,
     refits: str | None = None,
+    intervals: Mapping[str, str] | None = None,
     recovery: Mapping,
     settings: Mapping,
 ) -> None:
@@ -368,6 +368,7 @@ def statistics(
         truth=read_truth_table(truth) if truth else None,
         own_noise_mm=own,
         refits=read_rows(refits) if refits else (),
+        intervals={v: read_rows(p) for v, p in (intervals or {}).items()},
         recovery_settings=build(RecoverySettings, recovery, "recovery"),
         statistics_settings=build(StatisticsSettings, settings, "statistics"),
     )
@@ -376,12 +377,19 @@ def statistics(
 
 
 def between_cohorts(
-    fits: Mapping[str, Mapping[str, str]], out_tsv: str, *, variants: Mapping, reference: str
+    fits: Mapping[str, Mapping[str, str]],
+    out_tsv: str,
+    *,
+    variants: Mapping,
+    reference: str,
+    settings: Mapping,
 ) -> None:
     """Rule ``between_cohorts``: ``results/statistics/between_cohorts.tsv``, mixed models
     across the cohorts."""
+    from .config import build
     from .config import variants as build_variants
     from .io import read_fit_table, write_rows
+    from .statistics import StatisticsSettings
     from .tables import COLUMNS
     from .tables import between_cohorts as between
 
@@ -392,6 +400,7 @@ def between_cohorts(
         {c: {v: read_fit_table(p) for v, p in by.items()} for c, by in fits.items()},
         build_variants(variants),
         reference,
+        build(StatisticsSettings, settings, "statistics"),
     )
     write_rows(out_tsv, COLUMNS["between"], rows)
 

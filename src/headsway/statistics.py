@@ -56,10 +56,14 @@ class StatisticsSettings:
     table2_n_se
         The Table 2 check's tolerance: a cell mean lies "within" when it is at most this
         many standard errors (std / sqrt(n)) from the paper's.
+    include_unconverged
+        Keep fits that did not converge or stopped at a bound in Table 2, the ANOVAs and
+        the mixed models (by default they are left out, counted and listed).
     """
 
     alpha: float = 0.05
     table2_n_se: float = 3.0
+    include_unconverged: bool = False
 
     def __post_init__(self) -> None:
         if not 0 < self.alpha < 1:
@@ -146,7 +150,12 @@ def _cells(rows: Sequence[Mapping], parameter: str, conditions: Sequence[tuple[s
             "y": [float(r[parameter]) for r in rows],
         }
     )
-    df = df[[(v, a) in conditions for v, a in zip(df["vision"], df["amplitude"], strict=True)]]
+    keep = np.array(
+        [(v, a) in conditions for v, a in zip(df["vision"], df["amplitude"], strict=True)],
+        dtype=bool,
+    )
+    keep &= np.isfinite(df["y"].to_numpy(dtype=float))  # no value (a log of 0) is no cell
+    df = df.loc[keep]
     out: dict[str, dict[tuple[str, float], float]] = {}
     for (s, v, a), y in (
         df.groupby(["subject", "vision", "amplitude"], sort=False)["y"].mean().items()
@@ -271,6 +280,13 @@ class AuditRow:
     wilcoxon_p: float
     median_difference: float
     message: str = ""
+    mean_aicc: float = math.nan
+    n_lower: int = 0
+    mean_oos_error: float = math.nan
+    oos_median_difference: float = math.nan
+    oos_n_lower: int = 0
+    oos_n: int = 0
+    oos_wilcoxon_p: float = math.nan
 
 
 def aic(error: float, n_free: int, n_values: int = 22) -> float:
@@ -283,11 +299,32 @@ def aic(error: float, n_free: int, n_values: int = 22) -> float:
     return n_values * math.log(rss / n_values) + 2 * n_free
 
 
+def aicc(error: float, n_free: int, n_values: int = 22) -> float:
+    """AIC with the small-sample correction ``2 k (k + 1) / (n - k - 1)``: with 22 real
+    residuals and 6-7 parameters it penalises a parameter about twice as much as AIC."""
+    k, n = n_free, n_values
+    return aic(error, k, n) + (2 * k * (k + 1) / (n - k - 1) if n - k - 1 > 0 else math.inf)
+
+
+def _paired(e: Mapping, ref: Mapping, tie: float):
+    """Paired differences (ties below ``tie`` set to 0), their Wilcoxon p (NaN below two
+    non-zero differences), median and the count of lower ones."""
+    from scipy.stats import wilcoxon
+
+    keys = sorted(k for k in set(e) & set(ref) if math.isfinite(e[k]) and math.isfinite(ref[k]))
+    d = np.array([e[k] - ref[k] for k in keys])
+    d[np.abs(d) < tie] = 0.0
+    if np.count_nonzero(d) < 2:
+        return keys, d, math.nan, math.nan
+    return keys, d, float(wilcoxon(d, zero_method="wilcox").pvalue), float(np.median(d))
+
+
 def variant_audit(
     errors: Mapping[str, Mapping[tuple, float]],
     n_free: Mapping[str, int],
     reference: str,
     tie_tolerance: float = 1e-5,
+    oos: Mapping[str, Mapping[tuple, float]] | None = None,
 ) -> list[AuditRow]:
     """Mean and median error, mean AIC, and the paired Wilcoxon signed-rank test of each
     variant's per-trial errors against ``reference``'s.
@@ -304,6 +341,9 @@ def variant_audit(
         Paired differences smaller than this count as ties (dropped by the signed-rank
         test): the two simulators agree to ~1e-6 in the error, so a nesting variant that
         only reproduces its nested optimum differs by numerics, not by fit.
+    oos
+        variant -> trial key -> out-of-sample error (fit on one cycle, evaluated on the
+        other): the same paired comparison out of sample.
     """
     from scipy.stats import wilcoxon
 
@@ -328,9 +368,11 @@ def variant_audit(
             )
             continue
         a = float(np.mean([aic(x, n_free[v]) for x in vals]))
+        ac = float(np.mean([aicc(x, n_free[v]) for x in vals]))
         keys = sorted(set(e) & set(ref))
         d = np.array([e[k] - ref[k] for k in keys])
         d[np.abs(d) < tie_tolerance] = 0.0
+        n_lower = int(np.count_nonzero(d < 0))
         p, med, msg = math.nan, math.nan, ""
         if v == reference:
             msg = "reference"
@@ -339,6 +381,17 @@ def variant_audit(
         else:
             p = float(wilcoxon(d, zero_method="wilcox").pvalue)
             med = float(np.median(d))
+        o = {"mean_oos_error": math.nan}
+        if oos is not None and v in oos:
+            ov = np.array([x for x in oos[v].values() if math.isfinite(x)])
+            ok, od, op, omed = _paired(oos[v], oos.get(reference, {}), tie_tolerance)
+            o = {
+                "mean_oos_error": float(np.mean(ov)) if ov.size else math.nan,
+                "oos_median_difference": omed,
+                "oos_n_lower": int(np.count_nonzero(od < 0)),
+                "oos_n": len(ok),
+                "oos_wilcoxon_p": op if v != reference else math.nan,
+            }
         out.append(
             AuditRow(
                 v,
@@ -351,6 +404,9 @@ def variant_audit(
                 p,
                 med,
                 msg,
+                ac,
+                n_lower,
+                **o,
             )
         )
     return out

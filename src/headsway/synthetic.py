@@ -41,7 +41,9 @@ __all__ = [
     "BodySwayModel",
     "SyntheticTrial",
     "body_sway",
+    "coloured_noise",
     "head_sway",
+    "platform_motion",
     "synthetic_trial",
 ]
 
@@ -127,6 +129,48 @@ def _from_rest(fs_hz: float, n: int, inputs: list[np.ndarray], transfers) -> np.
         ext[: x.size] = x
         acc += H * np.fft.rfft(ext * damp)
     return np.fft.irfft(acc, nf)[:n] / damp[:n]
+
+
+def coloured_noise(
+    rng: np.random.Generator, n: int, fs_hz: float, rms: float, corner_hz: float
+) -> np.ndarray:
+    """Stationary first-order low-pass (Ornstein-Uhlenbeck) noise of RMS ``rms`` and corner
+    ``corner_hz`` at ``n`` samples: ``x[k+1] = a x[k] + sqrt(1 - a^2) rms w[k]``,
+    ``a = exp(-2 pi f_c / fs)``, started from its stationary distribution."""
+    if rms == 0:
+        return np.zeros(n)
+    a = math.exp(-2 * math.pi * corner_hz / fs_hz)
+    w = rng.standard_normal(n)
+    x = np.empty(n)
+    acc = rms * w[0]
+    x[0] = acc
+    b = math.sqrt(1.0 - a * a) * rms
+    for k in range(1, n):
+        acc = a * acc + b * w[k]
+        x[k] = acc
+    return x
+
+
+def platform_motion(
+    command_deg: PiecewiseLinear,
+    duration_s: float,
+    corner_hz: float,
+    damping: float = 0.7,
+    fs_hz: float = 1000.0,
+) -> PiecewiseLinear:
+    """The platform's own dynamics: the tilt a real actuator makes of its command, a
+    second-order low-pass (natural frequency ``corner_hz``, ``damping``), from rest; as a
+    fine piecewise-linear signal (``fs_hz`` knots) so that the dead zones integrate it
+    exactly.  Its low-frequency group delay is ``2 damping / (2 pi corner_hz)``."""
+    n = math.ceil(duration_s * fs_hz) + 1
+    t = np.arange(n) / fs_hz
+    wn = 2 * math.pi * corner_hz
+
+    def lowpass(s):
+        return [wn * wn / (s * s + 2 * damping * wn * s + wn * wn)]
+
+    y = _from_rest(fs_hz, n, [command_deg(t)], lowpass)
+    return PiecewiseLinear(t, y)
 
 
 def body_sway(
@@ -220,15 +264,24 @@ def head_sway(
     controlled: str = "head_space",
     substeps: int = 16,
     anthro: Anthropometrics = Anthropometrics(),
+    torque_nm: np.ndarray | None = None,
 ) -> np.ndarray:
     """True head-in-space sway (deg) from rest at the first sample, by the neck model.
 
     Integrated in the time domain with ``substeps`` RK4 steps per sample (converged far
     below the fitting path's error) and no input low-pass: the exact model response.
+    ``anthro`` is the subject's own body, ``torque_nm`` an unmodelled torque on the head
+    (N m at the samples), acting through the closed loop.
     """
     inputs = prepare_inputs(fs_hz, stimulus_deg, legs_deg, trunk_deg, lowpass_hz=None)
     y, diverged = simulate_td(
-        inputs, params, math.radians(theta_fs_deg_s), controlled, anthro, substeps=substeps
+        inputs,
+        params,
+        math.radians(theta_fs_deg_s),
+        controlled,
+        anthro,
+        substeps=substeps,
+        torque_nm=torque_nm,
     )
     if diverged:
         raise ValueError(f"neck parameters {params.to_edge()} give a diverging head")

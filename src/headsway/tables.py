@@ -9,7 +9,13 @@
   variant, converged share, the nesting check;
 * ``recovery`` -- for synthetic cohorts: fitted against true parameters at each
   marker-noise level;
-* ``table2_check`` -- the reference variant's cell means against the paper's;
+* ``table2_check`` -- the reference variant's cell means against the paper's (and, for
+  a synthetic cohort, against the cohort's own true cell means);
+* ``anova_log`` -- the same ANOVA on the logarithms of the gains (they are skewed);
+* ``truth_anova`` -- a synthetic cohort's ANOVA of its *true* parameters: the effects
+  the generator built in, beside those the fits find;
+* ``left_out`` -- the fits left out of Table 2, the ANOVAs and the mixed models (not
+  converged, or stopped at a bound), with the reason;
 * ``between`` -- the between-cohort mixed models (all cohorts at once).
 
 Numbers only; no HTML, no files (see :mod:`headsway.stages` and :mod:`headsway.report`).
@@ -44,7 +50,14 @@ from .statistics import (
     with_combinations,
 )
 
-__all__ = ["COLUMNS", "TESTS", "between_cohorts", "cohort_tables"]
+__all__ = [
+    "COHORT_TABLES",
+    "COLUMNS",
+    "TESTS",
+    "between_cohorts",
+    "cohort_tables",
+    "usable_fits",
+]
 
 #: Columns of every table, in order.
 COLUMNS: dict[str, tuple[str, ...]] = {
@@ -57,13 +70,14 @@ COLUMNS: dict[str, tuple[str, ...]] = {
         "p_holm", "partial_eta2", "dropped", "message",
     ),
     "audit": (
-        "variant", "n", "mean_error", "median_error", "mean_aic", "reference",
-        "wilcoxon_n", "wilcoxon_p", "median_difference", "n_converged", "nests",
-        "nesting_worse", "nesting_n", "message",
+        "variant", "n", "mean_error", "median_error", "mean_aic", "mean_aicc", "reference",
+        "wilcoxon_n", "wilcoxon_p", "median_difference", "n_lower", "mean_oos_error",
+        "oos_n", "oos_wilcoxon_p", "oos_median_difference", "oos_n_lower", "n_converged",
+        "nests", "nesting_worse", "nesting_n", "message",
     ),
     "recovery": (
         "noise_factor", "marker_noise_mm", "variant", "parameter", "subset", "n", "bias",
-        "rmse", "median_rel_error", "correlation", "identifiable", "message",
+        "rmse", "median_rel_error", "correlation", "identifiable", "coverage", "message",
     ),
     "table2_paper": (
         "variant", "parameter", "unit",
@@ -72,7 +86,19 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     ),
     "table2_check": (
         "variant", "vision", "amplitude_deg", "parameter", "n", "mean", "se", "paper_mean",
-        "z", "within", "identifiable",
+        "z", "within", "identifiable", "true_mean", "z_true", "within_true",
+    ),
+    "anova_log": (
+        "variant", "parameter", "test", "n_subjects", "F", "df_num", "df_den", "p",
+        "p_holm", "partial_eta2", "dropped", "message",
+    ),
+    "truth_anova": (
+        "variant", "parameter", "test", "n_subjects", "F", "df_num", "df_den", "p",
+        "p_holm", "partial_eta2", "dropped", "message",
+    ),
+    "left_out": (
+        "variant", "subject", "vision", "amplitude_deg", "trial", "error", "converged",
+        "at_bound", "reason",
     ),
     "between": (
         "variant", "parameter", "cohort", "reference", "estimate", "se", "z", "p", "p_holm",
@@ -81,6 +107,17 @@ COLUMNS: dict[str, tuple[str, ...]] = {
 }  # fmt: skip
 
 TESTS = ("vision", "amplitude", "vision:amplitude", "amplitude within EC", "amplitude within EO")
+#: The tables of one cohort (``results/statistics/{cohort}/{table}.tsv``).
+COHORT_TABLES = tuple(k for k in COLUMNS if k != "between")
+#: Gains, whose ANOVA is also done on their logarithms.
+GAINS = ("K_P", "K_D", "K_PP", "K_PD", "K_G", *COMBINATIONS)
+
+
+def _num_or_nan(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def _floats(rows: Sequence[Mapping]) -> list[dict]:
@@ -148,9 +185,22 @@ def _paper_layout(rows: list[dict]) -> list[dict]:
     return list(out.values())
 
 
-def _anova_rows(variant: Variant, rows: list[dict]) -> list[dict]:
-    reported, _ = variant.reported_parameters()
+def _anova_rows(
+    variant: Variant,
+    rows: list[dict],
+    log: bool = False,
+    parameters: Sequence[str] | None = None,
+    name: str | None = None,
+) -> list[dict]:
+    reported = list(parameters) if parameters is not None else variant.reported_parameters()[0]
     data = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
+    if log:
+        # log of the gains; a gain at 0 (a bound) has no log: that trial is left out of it
+        reported = [k for k in reported if k in GAINS]
+        data = [
+            {**r, **{k: math.log(float(r[k])) if float(r[k]) > 0 else math.nan for k in reported}}
+            for r in data
+        ]
     results = {
         "two-way": [rm_anova(data, k) for k in reported],
         "amplitude within EC": [amplitude_effect(data, k, "EC") for k in reported],
@@ -168,7 +218,7 @@ def _anova_rows(variant: Variant, rows: list[dict]) -> list[dict]:
             e = r.effects.get(eff)
             out.append(
                 {
-                    "variant": variant.name,
+                    "variant": name or variant.name,
                     "parameter": k,
                     "test": test,
                     "n_subjects": r.n_subjects,
@@ -185,6 +235,36 @@ def _anova_rows(variant: Variant, rows: list[dict]) -> list[dict]:
     return out
 
 
+def _against_truth(c, true_mean: float, n_se: float) -> dict:
+    z = (c.mean - true_mean) / c.se if c.se > 0 and math.isfinite(true_mean) else math.nan
+    return {"true_mean": true_mean, "z_true": z, "within_true": bool(abs(z) <= n_se)}
+
+
+def usable_fits(
+    rows: Sequence[Mapping], variant: Variant, variants: Mapping[str, Variant]
+) -> tuple[list[dict], list[dict]]:
+    """A variant's fit-table rows split into those the statistics use and those left out
+    (with a ``reason``): not converged, or a parameter at a bound.  A parameter that a
+    nesting variant frees beyond the variant it nests (theta_G of iii) may sit at its
+    bound: that is the nested optimum, a valid fit."""
+    extra = set()
+    if variant.nests is not None and variant.nests in variants:
+        extra = set(variant.free) - set(variants[variant.nests].free)
+    used, out = [], []
+    for r in rows:
+        bound = [k for k in str(r.get("at_bound") or "").split() if k not in extra]
+        reasons = []
+        if str(r["converged"]).lower() != "true":
+            reasons.append("not converged")
+        if bound:
+            reasons.append("at a bound: " + ", ".join(bound))
+        if reasons:
+            out.append({**r, "variant": variant.name, "reason": "; ".join(reasons)})
+        else:
+            used.append(r)
+    return used, out
+
+
 def _reference(fits: Mapping) -> str:
     """The variant others are compared with: the paper's (ii) where it was fitted."""
     return REFERENCE_VARIANT if REFERENCE_VARIANT in fits else next(iter(fits), "")
@@ -194,7 +274,10 @@ def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant])
     errors = {v: {trial_key(r): float(r["error"]) for r in rows} for v, rows in fits.items()}
     n_free = {v: len(variants[v].free) for v in fits}
     ref = _reference(fits)
-    audit = {a.variant: a for a in variant_audit(errors, n_free, ref)} if fits else {}
+    oos = {
+        v: {trial_key(r): _num_or_nan(r.get("oos_error")) for r in rows} for v, rows in fits.items()
+    }
+    audit = {a.variant: a for a in variant_audit(errors, n_free, ref, oos=oos)} if fits else {}
     out = []
     for v, rows in fits.items():
         a = audit[v]
@@ -213,10 +296,17 @@ def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant])
                 "mean_error": a.mean_error,
                 "median_error": a.median_error,
                 "mean_aic": a.mean_aic,
+                "mean_aicc": a.mean_aicc,
                 "reference": ref,
                 "wilcoxon_n": a.wilcoxon_n,
                 "wilcoxon_p": a.wilcoxon_p,
                 "median_difference": a.median_difference,
+                "n_lower": a.n_lower,
+                "mean_oos_error": a.mean_oos_error,
+                "oos_n": a.oos_n,
+                "oos_wilcoxon_p": a.oos_wilcoxon_p,
+                "oos_median_difference": a.oos_median_difference,
+                "oos_n_lower": a.oos_n_lower,
                 "n_converged": sum(str(r["converged"]).lower() == "true" for r in rows),
                 "nests": base_name or "",
                 "nesting_worse": worse,
@@ -234,8 +324,10 @@ def _recovery_rows(
     fitted: list[dict],
     truth: list[dict],
     settings: RecoverySettings,
+    intervals: Sequence[Mapping] = (),
 ) -> list[dict]:
     reported, _ = variant.reported_parameters()
+    cover = _coverage(intervals, truth, reported)
     out = []
     kw = {
         "max_median_rel_error": settings.max_median_rel_error,
@@ -255,10 +347,33 @@ def _recovery_rows(
                 "median_rel_error": r.median_rel_error,
                 "correlation": r.correlation,
                 "identifiable": r.identifiable,
+                "coverage": cover.get((r.parameter, r.subset), math.nan),
                 "message": r.message,
             }
         )
     return out
+
+
+def _coverage(
+    intervals: Sequence[Mapping], truth: Sequence[Mapping], parameters: Sequence[str]
+) -> dict[tuple[str, str], float]:
+    """(parameter, subset) -> share of the trials whose 95% interval holds the true
+    value (subsets as in the recovery table: ``all`` and per amplitude)."""
+    if not intervals:
+        return {}
+    true_by = {trial_key(r): r for r in with_combinations(truth)}
+    hits: dict[tuple[str, str], list[bool]] = {}
+    for c in intervals:
+        k = c["parameter"]
+        if k not in parameters or c.get("ci_low") in ("", None):
+            continue
+        t = true_by.get(trial_key(c))
+        if t is None:
+            continue
+        ok = float(c["ci_low"]) <= float(t[k]) <= float(c["ci_high"])
+        for sub in ("all", f"{float(c['amplitude_deg']):g} deg"):
+            hits.setdefault((k, sub), []).append(ok)
+    return {key: sum(h) / len(h) for key, h in hits.items()}
 
 
 def cohort_tables(
@@ -268,6 +383,7 @@ def cohort_tables(
     truth: Sequence[Mapping] | None = None,
     own_noise_mm: float | None = None,
     refits: Sequence[Mapping] = (),
+    intervals: Mapping[str, Sequence[Mapping]] | None = None,
     recovery_settings: RecoverySettings = RecoverySettings(),
     statistics_settings: StatisticsSettings = StatisticsSettings(),
 ) -> dict[str, list[dict]]:
@@ -286,14 +402,25 @@ def cohort_tables(
         with ``noise_factor`` and ``marker_noise_mm``; excluded trials carry ``excluded``).
     """
     fl = {v: _floats(r) for v, r in fits.items()}
-    out: dict[str, list[dict]] = {k: [] for k in COLUMNS if k != "between"}
+    out: dict[str, list[dict]] = {k: [] for k in COHORT_TABLES}
+    used = {}
     for v, rows in fl.items():
-        out["table2"].extend(_table2_rows(variants[v], rows))
-        out["anova"].extend(_anova_rows(variants[v], rows))
+        if statistics_settings.include_unconverged:
+            used[v] = rows
+        else:
+            used[v], gone = usable_fits(rows, variants[v], variants)
+            out["left_out"].extend(gone)
+        out["table2"].extend(_table2_rows(variants[v], used[v]))
+        out["anova"].extend(_anova_rows(variants[v], used[v]))
+        out["anova_log"].extend(_anova_rows(variants[v], used[v], log=True))
     out["table2_paper"] = _paper_layout(out["table2"])
     out["audit"] = _audit_rows(fl, variants)
     if truth is not None:
         tr = _floats(truth)
+        made = variants.get(REFERENCE_VARIANT) or next(iter(variants.values()))
+        out["truth_anova"] = _anova_rows(
+            made, tr, parameters=made.reported_parameters()[0], name="truth"
+        )
         levels: dict[tuple[float, float, str], list[dict]] = {}
         for v, rows in fl.items():
             levels[(1.0, float(own_noise_mm or math.nan), v)] = rows
@@ -302,8 +429,9 @@ def cohort_tables(
             levels.setdefault(key, []).append(r)
         for (f, mm, v), rows in sorted(levels.items(), key=lambda kv: (kv[0][2], kv[0][0])):
             if rows:
+                cis = (intervals or {}).get(v, ()) if f == 1.0 else ()
                 out["recovery"].extend(
-                    _recovery_rows(f, mm, variants[v], rows, tr, recovery_settings)
+                    _recovery_rows(f, mm, variants[v], rows, tr, recovery_settings, cis)
                 )
         ref = REFERENCE_VARIANT if REFERENCE_VARIANT in fl else None
         if ref is not None and not variants[ref].structurally_degenerate:
@@ -313,11 +441,24 @@ def cohort_tables(
                 if r["variant"] == ref and r["noise_factor"] == 1.0
             }
             cells, _ = table2_check(
-                fl[ref],
+                used[ref],
                 PAPER_TABLE2,
                 lambda k, a: bool(ident.get((k, f"{a:g} deg"), False)),
                 statistics_settings.table2_n_se,
             )
+            true_by = {trial_key(r): r for r in tr}
+            n_se = statistics_settings.table2_n_se
+
+            def true_mean(c) -> float:
+                xs = [
+                    float(true_by[trial_key(r)][c.parameter])
+                    for r in used[ref]
+                    if r["vision"] == c.vision
+                    and float(r["amplitude_deg"]) == c.amplitude_deg
+                    and trial_key(r) in true_by
+                ]
+                return sum(xs) / len(xs) if xs else math.nan
+
             out["table2_check"] = [
                 {
                     "variant": ref,
@@ -331,6 +472,7 @@ def cohort_tables(
                     "z": c.z,
                     "within": c.within,
                     "identifiable": c.identifiable,
+                    **_against_truth(c, true_mean(c), n_se),
                 }
                 for c in cells
             ]
@@ -341,18 +483,25 @@ def between_cohorts(
     fits: Mapping[str, Mapping[str, Sequence[Mapping]]],
     variants: Mapping[str, Variant],
     reference: str,
+    statistics_settings: StatisticsSettings = StatisticsSettings(),
 ) -> list[dict]:
     """Mixed models per variant and reported parameter across all cohorts.
 
-    ``fits``: cohort -> variant -> fit-table rows.  Holm across the parameters of a
-    variant, per contrast cohort.
+    ``fits``: cohort -> variant -> fit-table rows (fits that did not converge or stopped
+    at a bound left out unless ``statistics_settings.include_unconverged``).  Holm across
+    the parameters of a variant, per contrast cohort.
     """
     cohorts = list(fits)
     names = list(dict.fromkeys(v for c in cohorts for v in fits[c]))
     out = []
     for v in names:
         reported, _ = variants[v].reported_parameters()
-        rows = [{**r, "cohort": c} for c in cohorts for r in _floats(fits[c].get(v, ()))]
+        rows = []
+        for c in cohorts:
+            rs = _floats(fits[c].get(v, ()))
+            if not statistics_settings.include_unconverged:
+                rs = usable_fits(rs, variants[v], variants)[0]
+            rows.extend({**r, "cohort": c} for r in rs)
         if any(k in COMBINATIONS for k in reported):
             rows = with_combinations(rows)
         res = [mixed_model(rows, k, reference) for k in reported]

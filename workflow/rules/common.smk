@@ -28,6 +28,7 @@ from headsway import config as hcfg  # noqa: E402
 from headsway import provenance  # noqa: E402
 from headsway.cohort import CohortSpec  # noqa: E402
 from headsway.io import read_sample_sheet, subject_id, trial_id  # noqa: E402
+from headsway.tables import COHORT_TABLES  # noqa: E402
 
 validate(config, schema="../schemas/config.schema.yaml")
 
@@ -218,7 +219,10 @@ def recovery_variant_chain():
 
 def statistics_inputs(wildcards):
     c = wildcards.cohort
-    d = {"fits": [f"results/fits/{c}/{v}.tsv" for v in VARIANTS]}
+    d = {
+        "fits": [f"results/fits/{c}/{v}.tsv" for v in VARIANTS],
+        "cis": [f"results/fits/{c}/{v}.ci.tsv" for v in VARIANTS],
+    }
     if c in SYNTHETIC:
         d["truth"] = f"results/cohorts/{c}/truth.tsv"
         d["refits"] = f"results/recovery/{c}/refits.tsv"
@@ -244,7 +248,7 @@ def trial_fit_jsons(wildcards):
     ]
 
 
-STAT_TABLES = ("table2", "table2_paper", "anova", "audit", "recovery", "table2_check")
+STAT_TABLES = COHORT_TABLES
 
 
 def figure_files(cohort):

@@ -28,12 +28,14 @@ rule collect_fits:
     input:
         fits_of,
     output:
-        "results/fits/{cohort}/{variant}.tsv",
+        fits="results/fits/{cohort}/{variant}.tsv",
+        ci="results/fits/{cohort}/{variant}.ci.tsv",
     log:
         "logs/collect_fits/{cohort}/{variant}.log",
     conda:
         "../../envs/headsway.yaml"
     params:
+        variants=lambda w: variant_chain(w.variant),
         code=code_of("collect_fits"),
     script:
         "../scripts/collect_fits.py"

@@ -15,6 +15,7 @@ rule statistics:
         "../../envs/headsway.yaml"
     params:
         fits=cohort_fit_tables,
+        intervals=lambda w: {v: f"results/fits/{w.cohort}/{v}.ci.tsv" for v in VARIANTS},
         variants=PLAIN["variants"],
         synthetic=lambda w: COHORTS[w.cohort].synthetic,
         recovery=PLAIN["recovery"],
@@ -39,6 +40,7 @@ rule between_cohorts:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
         variants=PLAIN["variants"],
         reference=config["reference_cohort"],
+        settings=PLAIN["statistics"],
         code=code_of("between_cohorts"),
     script:
         "../scripts/between_cohorts.py"

@@ -28,9 +28,15 @@ properties:
             differences:
               type: object
               additionalProperties: {type: number, exclusiveMinimum: 0}
+            preset: {enum: [realistic, clean], description: "starting point of the other keys (default realistic)"}
             head_variant: {type: string}
             theta_G_deg: {type: number, minimum: 0}
+            effects: {enum: [table2, none]}
             marker_noise_mm: {type: number, minimum: 0}
+            neck_noise_nm: {type: number, minimum: 0}
+            neck_noise_corner_hz: {type: number, exclusiveMinimum: 0}
+            anthro_cv: {type: number, minimum: 0}
+            platform_corner_hz: {type: number, minimum: 0}
             platform_noise_deg: {type: number, minimum: 0}
             time_jitter_s: {type: number, minimum: 0}
             dropouts: {type: integer, minimum: 0}
@@ -177,4 +183,5 @@ properties:
     properties:
       alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
       table2_n_se: {type: number, exclusiveMinimum: 0, default: 3.0}
+      include_unconverged: {type: boolean, default: false, description: keep fits that did not converge or stopped at a bound in Table 2, the ANOVAs and the mixed models}
 required: [cohorts]

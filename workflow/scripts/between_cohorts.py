@@ -8,4 +8,6 @@ from headsway.stages import between_cohorts  # noqa: E402
 
 sm = snakemake  # noqa: F821
 p = sm.params
-between_cohorts(p.fits, sm.output[0], variants=p.variants, reference=p.reference)
+between_cohorts(
+    p.fits, sm.output[0], variants=p.variants, reference=p.reference, settings=p.settings
+)

@@ -6,4 +6,11 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
 from headsway.stages import collect_fits  # noqa: E402
 
-collect_fits(list(snakemake.input), snakemake.output[0])  # noqa: F821
+sm = snakemake  # noqa: F821
+collect_fits(
+    list(sm.input),
+    sm.output.fits,
+    sm.output.ci,
+    variant=sm.wildcards.variant,
+    variants=sm.params.variants,
+)

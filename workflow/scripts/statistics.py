@@ -17,6 +17,7 @@ statistics(
     truth=sm.input.get("truth"),
     synthetic=p.synthetic,
     refits=sm.input.get("refits"),
+    intervals=p.intervals,
     recovery=p.recovery,
     settings=p.settings,
 )

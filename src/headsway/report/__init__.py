@@ -48,7 +48,6 @@ __all__ = [
 ]
 
 TEMPLATES = Path(__file__).with_name("templates")
-STAT_TABLES = ("table2", "table2_paper", "anova", "audit", "recovery", "table2_check")
 
 
 # ------------------------------------------------------------------ formatting
@@ -205,8 +204,8 @@ def audit_table(rows: Sequence[Mapping]) -> Table:
             wil = "reference"
         elif math.isfinite(_num(r["wilcoxon_p"])):
             wil = (
-                f"median {_num(r['median_difference']):+.3g}, {_peq(r['wilcoxon_p'])} "
-                f"(n = {r['wilcoxon_n']})"
+                f"median {_num(r['median_difference']):+.3g}, lower in {r['n_lower']} of "
+                f"{r['wilcoxon_n']}, {_peq(r['wilcoxon_p'])}"
             )
         else:
             wil = r["message"]
@@ -223,6 +222,8 @@ def audit_table(rows: Sequence[Mapping]) -> Table:
                 _f(r["mean_error"]),
                 _f(r["median_error"]),
                 _f(r["mean_aic"]),
+                _f(r["mean_aicc"]),
+                _f(r.get("mean_oos_error")),
                 wil,
                 f"{r['n_converged']}/{r['n']}",
                 nest,
@@ -234,7 +235,9 @@ def audit_table(rows: Sequence[Mapping]) -> Table:
         "trials",
         "mean error",
         "median error",
-        "mean AIC (22 residuals)",
+        "mean AIC",
+        "mean AICc",
+        "mean out-of-sample error",
         f"paired error difference to {ref} (Wilcoxon)",
         "converged",
         "nesting check",
@@ -273,6 +276,9 @@ def recovery_table(rows: Sequence[Mapping], variant: str) -> Table | None:
                     if math.isfinite(_num(r["rmse"]))
                     else r["message"]
                 )
+                cov = _num(r.get("coverage"))
+                if math.isfinite(cov):
+                    txt += f" / CI coverage {100 * cov:.0f}%"
                 cells.append(
                     [
                         {"text": "✓" if ok else "✗", "cls": "ok" if ok else "bad"},
@@ -284,13 +290,17 @@ def recovery_table(rows: Sequence[Mapping], variant: str) -> Table | None:
 
 
 def check_summary(rows: Sequence[Mapping], n_se: float) -> tuple[str, Table | None, float]:
-    """The Table 2 check: its sentence, its table and the share of identifiable cells
-    within ``n_se`` standard errors (NaN: no identifiable cell)."""
+    """A synthetic cohort's Table 2 check: the fitted cell means against the cohort's own
+    true cell means (the recovery of the generator's input), with the paper's means
+    beside them for what they are (the generator drew from them).  Returns the text, the
+    table and the share of cells within ``n_se`` standard errors of the truth (NaN:
+    none)."""
     if not rows:
         return "", None, math.nan
+    ok = [r for r in rows if math.isfinite(_num(r.get("z_true")))]
+    share = sum(_true(r["within_true"]) for r in ok) / len(ok) if ok else math.nan
+    outside = [r for r in ok if not _true(r["within_true"])]
     ident = [r for r in rows if _true(r["identifiable"])]
-    share = sum(_true(r["within"]) for r in ident) / len(ident) if ident else math.nan
-    outside = [r for r in ident if not _true(r["within"])]
     body = [
         [
             _cond(r["vision"], r["amplitude_deg"]),
@@ -298,36 +308,44 @@ def check_summary(rows: Sequence[Mapping], n_se: float) -> tuple[str, Table | No
             r["n"],
             _f(r["mean"]),
             _f(r["se"], 3),
+            _f(r.get("true_mean")),
+            _f(r.get("z_true"), 3),
+            "yes" if _true(r.get("within_true")) else {"text": "no", "cls": "sig"},
             _f(r["paper_mean"]),
-            _f(r["z"], 3),
-            "yes" if _true(r["within"]) else {"text": "no", "cls": "sig"},
             "yes" if _true(r["identifiable"]) else "no",
         ]
         for r in rows
     ]
-    if ident:
+    if ok:
         txt = (
-            f"{len(ident)} of {len(rows)} cells are of parameters the recovery audit calls "
-            f"identifiable at that amplitude; of these, {100 * share:.0f}% lie within "
-            f"{n_se:g} standard errors (std / √n) of the paper's mean"
+            f"{sum(_true(r['within_true']) for r in ok)} of {len(ok)} fitted cell means "
+            f"({100 * share:.0f}%) lie within {n_se:g} standard errors (std / √n) of the "
+            "cohort's own true cell means"
+        )
+        if outside:
+            txt += "; outside: " + ", ".join(
+                f"{r['parameter']} at {_cond(r['vision'], r['amplitude_deg'])} "
+                f"(z = {_f(r['z_true'], 3)})"
+                for r in outside
+            )
+        txt += (
+            f". {len(ident)} of {len(rows)} cells are of parameters the recovery audit calls "
+            "identifiable at that amplitude. The paper's Table 2 means are shown beside: the "
+            "generator drew the cohort from them, so agreeing with them reproduces nothing of "
+            "the paper."
         )
     else:
-        txt = "No cell is of a parameter the recovery audit calls identifiable"
-    if outside:
-        txt += ". Outside: " + ", ".join(
-            f"{r['parameter']} at {_cond(r['vision'], r['amplitude_deg'])} (z = {_f(r['z'], 3)})"
-            for r in outside
-        )
-    txt += "."
+        txt = "No cell has a true mean to compare with."
     head = [
         "condition",
         "parameter",
         "n",
-        "mean",
+        "fitted mean",
         "SE",
-        "paper",
+        "true mean",
         "z",
         f"within {n_se:g} SE",
+        "paper (generator input)",
         "identifiable",
     ]
     return txt, Table(head, body), share
@@ -356,6 +374,85 @@ def between_table(rows: Sequence[Mapping], alpha: float) -> Table:
 
 
 # ------------------------------------------------------------------ decisions: text
+def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
+    """The comparison of a variant with the reference in words that agree with the
+    numbers: "better" only when the paired test is significant *and* AICc (which pays
+    for parameters) *and* the out-of-sample error (fit on one cycle, scored on the
+    other) prefer it; a variant that nests the reference cannot fit worse in sample, so
+    its in-sample improvement alone is never worded as a finding."""
+    v, ref = r["variant"], r["reference"]
+    d = _num(r["median_difference"])
+    p = _num(r["wilcoxon_p"])
+    sig = p < alpha
+    a_v, a_ref = _num(r["mean_aicc"]), _num(base["mean_aicc"])
+    aicc_prefers = v if a_v < a_ref else ref
+    od = _num(r.get("oos_median_difference"))
+    oos_prefers = (v if od < 0 else ref) if math.isfinite(od) else None
+    prefer = aicc_prefers if oos_prefers in (None, aicc_prefers) else None
+    nests = r.get("nests") == ref
+    n_lower, n_pairs = int(_num(r["n_lower"])), int(_num(r["wilcoxon_n"]))
+    numbers = (
+        f"mean error {_f(r['mean_error'], 3)} against {_f(base['mean_error'], 3)}, lower in "
+        f"{n_lower} of {n_pairs} trials, median paired difference {d:+.3g}, Wilcoxon "
+        f"{_peq(p)}; mean AICc {_f(a_v, 4)} against {_f(a_ref, 4)}"
+    )
+    if oos_prefers is not None:
+        numbers += (
+            f"; out of sample mean error {_f(r.get('mean_oos_error'), 3)} against "
+            f"{_f(base.get('mean_oos_error'), 3)}, lower in {r.get('oos_n_lower')} of "
+            f"{r.get('oos_n')} trials, median difference {od:+.3g}, Wilcoxon "
+            f"{_peq(r.get('oos_wilcoxon_p'))}"
+        )
+    if sig and d < 0 and prefer == v:
+        verdict = "better"
+        text = (
+            f"Variant {v} fits better than {ref}, also when its parameters are paid for "
+            f"({numbers})."
+        )
+    elif nests:
+        verdict = "not_supported"
+        text = (
+            f"Variant {v} nests {ref}, so its in-sample error cannot be larger; that alone "
+            f"is no finding. AICc prefers {aicc_prefers}"
+            + (f" and the out-of-sample error {oos_prefers}" if oos_prefers else "")
+            + ": "
+            + (
+                f"no evidence that {v} describes the data better ({numbers})."
+                if ref in (aicc_prefers, oos_prefers)
+                else f"the improvement is not significant ({numbers})."
+            )
+        )
+    elif sig and d > 0 and prefer == ref:
+        verdict = "worse"
+        text = f"Variant {v} fits worse than {ref} ({numbers})."
+    elif sig:
+        verdict = "unclear"
+        text = (
+            f"Variant {v} has a {'lower' if d < 0 else 'higher'} error than {ref} in sample, "
+            f"but AICc prefers {aicc_prefers}"
+            + (f" and the out-of-sample error {oos_prefers}" if oos_prefers else "")
+            + f": no clear difference ({numbers})."
+        )
+    else:
+        verdict = "no_difference"
+        text = f"Variant {v} and {ref} fit the data equally well within the test ({numbers})."
+    return Sentence(
+        "variant_comparison",
+        text,
+        {
+            "variant": v,
+            "reference": ref,
+            "verdict": verdict,
+            "median_difference": d,
+            "p": p,
+            "significant": sig,
+            "aicc_prefers": aicc_prefers,
+            "oos_prefers": oos_prefers,
+            "n_lower": n_lower,
+        },
+    )
+
+
 def what_the_data_say(
     anova: Sequence[Mapping],
     audit: Sequence[Mapping],
@@ -365,11 +462,17 @@ def what_the_data_say(
     alpha: float,
     n_se: float,
     reference_variant: str = REFERENCE_VARIANT,
+    truth_anova: Sequence[Mapping] = (),
+    left_out: Sequence[Mapping] = (),
+    n_fits: Mapping[str, int] | None = None,
 ) -> list[Sentence]:
     """Sentences on one cohort generated from its tables: the effects significant after
-    Holm's correction at ``alpha`` (reference variant), the variant comparison, the
-    nesting check, what the recovery audit says, and the Table 2 check."""
+    Holm's correction at ``alpha`` (reference variant) -- for a synthetic cohort beside
+    the effects its generator built in (``truth_anova``) --, the fits left out, the
+    variant comparison, the nesting check, what the recovery audit says, and the Table 2
+    check."""
     out: list[Sentence] = []
+    synthetic = bool(truth_anova)
     ref = reference_variant
     sel = [r for r in anova if r["variant"] == ref]
     if not sel and anova:
@@ -405,7 +508,9 @@ def what_the_data_say(
         out.append(
             Sentence(
                 "effects",
-                f"With variant {ref}, significant after Holm's correction at α = {alpha:g}: "
+                f"With variant {ref}, significant after Holm's correction at α = {alpha:g}"
+                + (" (found in the fits)" if synthetic else "")
+                + ": "
                 + "; ".join(parts)
                 + ".",
                 {
@@ -415,30 +520,54 @@ def what_the_data_say(
                 },
             )
         )
+    if synthetic:
+        built = {(r["parameter"], r["test"]) for r in truth_anova if _num(r["p_holm"]) < alpha}
+        found = {(r["parameter"], r["test"]) for r in sig}
+        name = ", ".join
+        out.append(
+            Sentence(
+                "built_in",
+                "Built in by the generator (the same ANOVA on the cohort's true parameters): "
+                + (name(f"{k}: {t}" for k, t in sorted(built)) or "no effect")
+                + ". Of the effects found, "
+                + (
+                    f"{len(found & built)} are built in and {len(found - built)} are not"
+                    if found
+                    else "none"
+                )
+                + (
+                    f"; missed: {name(f'{k}: {t}' for k, t in sorted(built - found))}"
+                    if built - found
+                    else ""
+                )
+                + ".",
+                {
+                    "built_in": sorted(built),
+                    "found": sorted(found),
+                    "spurious": sorted(found - built),
+                    "missed": sorted(built - found),
+                },
+            )
+        )
+    if left_out or n_fits:
+        counts: dict[str, int] = {}
+        for r in left_out:
+            counts[r["variant"]] = counts.get(r["variant"], 0) + 1
+        total = n_fits or {}
+        parts = [f"{v}: {counts.get(v, 0)} of {n}" for v, n in total.items()]
+        out.append(
+            Sentence(
+                "left_out",
+                "Fits left out of Table 2, the ANOVAs and the mixed models (not converged or "
+                "stopped at a bound): " + ("; ".join(parts) if parts else "none") + ".",
+                {"left_out": counts, "fits": dict(total)},
+            )
+        )
     by = {r["variant"]: r for r in audit}
     for r in audit:
         if r["variant"] == r["reference"] or not math.isfinite(_num(r["wilcoxon_p"])):
             continue
-        d = _num(r["median_difference"])
-        word = "worse" if d > 0 else "better"
-        significant = _num(r["wilcoxon_p"]) < alpha
-        base = by[r["reference"]]
-        out.append(
-            Sentence(
-                "variant_comparison",
-                f"Variant {r['variant']} fits {'' if significant else 'not significantly '}"
-                f"{word} than {r['reference']} (mean error {_f(r['mean_error'], 3)} against "
-                f"{_f(base['mean_error'], 3)}, Wilcoxon {_peq(r['wilcoxon_p'])}; mean AIC "
-                f"{_f(r['mean_aic'], 4)} against {_f(base['mean_aic'], 4)}).",
-                {
-                    "variant": r["variant"],
-                    "reference": r["reference"],
-                    "median_difference": d,
-                    "p": _num(r["wilcoxon_p"]),
-                    "significant": significant,
-                },
-            )
-        )
+        out.append(variant_verdict(r, by[r["reference"]], alpha))
     for r in audit:
         if r["nests"] and math.isfinite(_num(r["nesting_worse"])):
             w = _num(r["nesting_worse"])
@@ -459,14 +588,22 @@ def what_the_data_say(
     if own:
         good = [r["parameter"] for r in own if _true(r["identifiable"])]
         bad = [r["parameter"] for r in own if not _true(r["identifiable"])]
+        plainly = (
+            " At this noise no parameter of the model can be told apart from estimation "
+            "noise: the fitted values, and their spread across trials, say little about "
+            "the subjects."
+            if not good
+            else ""
+        )
         out.append(
             Sentence(
                 "recovery_own",
-                f"Recovery at the cohort's own marker noise (variant {ref}): identifiable "
+                f"Recovery at the cohort's own noise (variant {ref}): identifiable "
                 + (", ".join(good) if good else "none")
                 + "; not identifiable "
                 + (", ".join(bad) if bad else "none")
-                + ".",
+                + "."
+                + plainly,
                 {"variant": ref, "identifiable": good, "not_identifiable": bad},
             )
         )
@@ -489,9 +626,10 @@ def what_the_data_say(
     if math.isfinite(check_share):
         out.append(
             Sentence(
-                "table2_check",
-                f"Table 2 check: {100 * check_share:.0f}% of the identifiable cell means lie "
-                f"within {n_se:g} standard errors of the paper's (target at least 90%).",
+                "generator_recovery",
+                f"Recovery of the generator's input (variant {ref}): {100 * check_share:.0f}% of "
+                f"the fitted Table 2 cell means lie within {n_se:g} standard errors of the "
+                "cohort's true cell means.",
                 {"share": check_share, "n_se": n_se},
             )
         )
@@ -564,6 +702,13 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def _generator_settings(spec) -> list[tuple[str, str]]:
+    """A synthetic cohort's generator settings, every one, as (name, value) text."""
+    from dataclasses import fields
+
+    return [(f.name, str(getattr(spec, f.name))) for f in fields(spec)]
+
+
 def _cohort_section(
     name: str,
     data: Mapping,
@@ -589,6 +734,9 @@ def _cohort_section(
         share,
         alpha=alpha,
         n_se=n_se,
+        truth_anova=st.get("truth_anova", []),
+        left_out=st.get("left_out", []),
+        n_fits={v: len(rows) for v, rows in rows_by_v.items()},
     )
     variants = []
     specs = config.get("variants", {})
@@ -602,12 +750,14 @@ def _cohort_section(
                 "table2": t2,
                 "table2_notes": notes,
                 "anova": anova_table(st.get("anova", []), v, alpha),
+                "anova_log": anova_table(st.get("anova_log", []), v, alpha),
                 "figure": figures.get(f"parameters_{v}"),
             }
         )
     recovery = []
     syn = (config.get("cohorts", {}).get(name) or {}).get("synthetic")
-    made_by = CohortSpec.from_mapping(syn).head_variant if syn is not None else None
+    spec = CohortSpec.from_mapping(syn) if syn is not None else None
+    made_by = spec.head_variant if spec is not None else None
     for v in dict.fromkeys(r["variant"] for r in st.get("recovery", [])):
         recovery.append(
             {
@@ -621,8 +771,30 @@ def _cohort_section(
     rs = build(RecoverySettings, config.get("recovery"), "recovery")
     pngs = sorted(Path(trial_dir).glob("*.png")) if trial_dir and Path(trial_dir).is_dir() else []
     ex = data["excluded"]
+    left = st.get("left_out", [])
     return {
         "name": name,
+        "synthetic": _generator_settings(spec) if spec is not None else None,
+        "truth_anova": anova_table(st.get("truth_anova", []), "truth", alpha)
+        if st.get("truth_anova")
+        else None,
+        "left_out": Table(
+            ["variant", "subject", "vision", "amplitude", "trial", "error", "reason"],
+            [
+                [
+                    r["variant"],
+                    r["subject"],
+                    r["vision"],
+                    r["amplitude_deg"],
+                    r["trial"],
+                    _f(r["error"], 3),
+                    r["reason"],
+                ]
+                for r in left
+            ],
+        )
+        if left
+        else None,
         "n_fit": n_fit,
         "n_subjects": len(subjects),
         "n_excluded": len(ex),
