@@ -9,7 +9,9 @@ effect on the neck), fitted with variant ii through the workflow's chain in memo
 statistics (:func:`headsway.tables.cohort_tables`: fits that did not converge or stopped
 at a bound left out, Holm across the parameters per test).  A test "rejects" in a seed
 when any parameter is significant after Holm at ``statistics.alpha``; the rate over seeds
-must stay within alpha plus two binomial standard errors.
+must stay within alpha plus two binomial standard errors.  Per seed, for each way of
+handling the unusable fits: ``*`` a test rejected, ``-`` it did not, ``.`` no test was
+possible (too few complete subjects), in the order of ``headsway.tables.TESTS``.
 """
 
 from __future__ import annotations
@@ -74,19 +76,21 @@ def main() -> None:
             for r in p
             if "error" in r
         ]
+        line = []
         for m, st in modes.items():
             tabs = cohort_tables({"ii": rows}, {"ii": cfg.variants["ii"]}, statistics_settings=st)
+            hit = {}
             for t in TESTS:
                 sel = [r for r in tabs["anova"] if r["test"] == t and math.isfinite(r["p_holm"])]
                 if sel:
                     tested[m][t] += 1
-                    reject[m][t] += any(r["p_holm"] < alpha for r in sel)
-        hit = {t: any(r["p_holm"] < alpha for r in tabs["anova"] if r["test"] == t) for t in TESTS}
-        used = len(rows) - len(tabs["left_out"])
+                    hit[t] = any(r["p_holm"] < alpha for r in sel)
+                    reject[m][t] += hit[t]
+            used = len(rows) - len(tabs["left_out"])
+            marks = "".join("*" if hit.get(t) else ("-" if t in hit else ".") for t in TESTS)
+            line.append(f"{used}/{len(rows)} fits used, tests {marks}")
         print(
-            f"seed {seed}: {used} of {len(rows)} fits used; "
-            + ", ".join(f"{t} {'*' if hit[t] else '-'}" for t in TESTS)
-            + f"  ({time.perf_counter() - t0:.0f} s)",
+            f"seed {seed}: " + "; ".join(line) + f"  ({time.perf_counter() - t0:.0f} s)",
             flush=True,
         )
     for m in modes:

@@ -1,19 +1,21 @@
 """The realistic twin against the paper, and the calibration of the fit intervals (prints).
 
-    python benchmarks/bench_twin.py [--subjects 19] [--calibration-seed 7]
+    python benchmarks/bench_twin.py [--subjects N] [--calibrate]
 
 1. The default cohort (config.yaml's, the workflow's trials without the text round trip:
    :func:`headsway.recovery.refit_subject` at the cohort's own noise): mean fit error of
    every variant against the paper's (2.7 linear, 2.1 variant ii).
-2. A calibration cohort (another seed): the factor per parameter that makes 95% of the
-   local intervals cover the true value (the values of ``headsway.intervals.CALIBRATION``).
-3. The default cohort's coverage with ``CALIBRATION``, per parameter (target 90-97%).
+2. With ``--calibrate``: the calibration cohorts (``headsway.intervals.CALIBRATION_SEEDS``,
+   the default cohort's settings with other seeds): the 95% quantile per parameter of the
+   band statistic (:func:`headsway.intervals.band_error`), the values of
+   ``headsway.intervals.BAND``.
+3. The default cohort's coverage of the true values by the intervals with ``BAND``, per
+   parameter (target 90-97%).
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -23,10 +25,11 @@ import yaml
 
 from headsway.cohort import CohortSpec, synthetic_raw_trial
 from headsway.config import settings
-from headsway.intervals import CALIBRATION, Z95, trial_intervals
+from headsway.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
 from headsway.parallel import map_processes
 from headsway.recovery import refit_subject
 from headsway.simulation import time_domain_kernel
+from headsway.statistics import with_combinations
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = {"i": 2.7, "ii": 2.1}
@@ -54,35 +57,25 @@ def fits(spec: CohortSpec, cfg, names, threads: int = 2) -> list[dict]:
     return [r for p in map_processes(_one, jobs, threads, preload=time_domain_kernel) for r in p]
 
 
-def _truth(spec, r, stimulus):
+def truth_of(spec: CohortSpec, r: dict, stimulus) -> dict:
     s = int(r["subject"][1:]) - 1
-    return synthetic_raw_trial(
-        spec, s, r["vision"], r["amplitude_deg"], r["trial"], stimulus=stimulus
-    ).truth
+    t = synthetic_raw_trial(spec, s, r["vision"], r["amplitude_deg"], r["trial"], stimulus=stimulus)
+    return with_combinations([t.truth])[0]
 
 
-def standardised_errors(spec, rows, cfg, variant="ii") -> dict[str, list[float]]:
-    """Per parameter |error| / local SE (log space where the interval is)."""
+def band_statistics(spec, rows, cfg, variant="ii") -> dict[str, list[float]]:
     v = cfg.variants[variant]
     out: dict[str, list[float]] = {}
     for r in rows:
-        if r["variant"] != variant or "record" not in r:
+        if r["variant"] != variant or "error" not in r:
             continue
-        ident = r["record"].get("identifiability") or {}
-        # the fits that get intervals: converged, no parameter at a bound
-        if "covariance" not in ident or not r["converged"] or r["at_bound"]:
-            continue
-        t = _truth(spec, r, cfg.stimulus)
-        C = np.array(ident["covariance"])
-        for i, k in enumerate(ident["names"]):
-            sd = math.sqrt(max(C[i, i], 0.0))
-            if not (sd > 0 and math.isfinite(sd)) or k in v.reported_parameters()[1]:
-                continue
-            est, tru = float(r[k]), float(t[k])
-            if ident["log_scale"][i] and tru > 0:
-                out.setdefault(k, []).append(abs(math.log(est / tru)) / sd)
-            else:
-                out.setdefault(k, []).append(abs(est - tru) / sd)
+        t = truth_of(spec, r, cfg.stimulus)
+        for c in trial_intervals(r["record"], v):
+            k = c["parameter"]
+            if "ci_low" in c:
+                out.setdefault(k, []).append(
+                    band_error(k, c["estimate"], float(t[k]), float(r["error"]), v)
+                )
     return out
 
 
@@ -92,19 +85,18 @@ def coverage(spec, rows, cfg, variant="ii") -> dict[str, tuple[float, int]]:
     for r in rows:
         if r["variant"] != variant or "record" not in r:
             continue
-        t = _truth(spec, r, cfg.stimulus)
+        t = truth_of(spec, r, cfg.stimulus)
         for c in trial_intervals(r["record"], v):
-            if "ci_low" in c and c["parameter"] in t:
-                hit.setdefault(c["parameter"], []).append(
-                    c["ci_low"] <= float(t[c["parameter"]]) <= c["ci_high"]
-                )
+            if "ci_low" in c:
+                k = c["parameter"]
+                hit.setdefault(k, []).append(c["ci_low"] <= float(t[k]) <= c["ci_high"])
     return {k: (float(np.mean(h)), len(h)) for k, h in hit.items()}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--subjects", type=int, default=None)
-    ap.add_argument("--calibration-seed", type=int, default=7)
+    ap.add_argument("--calibrate", action="store_true")
     a = ap.parse_args()
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
@@ -118,16 +110,18 @@ def main() -> None:
         e = [r["error"] for r in rows if r["variant"] == v and "error" in r]
         paper = f" (paper {PAPER[v]})" if v in PAPER else ""
         print(f"  variant {v:6s} mean error {np.mean(e):.3f}, median {np.median(e):.3f}{paper}")
-    cal_spec = replace(spec, seed=a.calibration_seed)
-    cal = fits(cal_spec, cfg, ["ii"])
-    print(f"calibration cohort (seed {a.calibration_seed}): factors for 95% coverage")
-    for k, z in standardised_errors(cal_spec, cal, cfg).items():
-        c = float(np.quantile(z, 0.95)) / Z95
-        raw_cov = float(np.mean(np.array(z) <= Z95))
-        print(f"  {k:12s} {c:.3f}   (n = {len(z)}; uncalibrated coverage {raw_cov:.2f})")
-    print("default cohort coverage with headsway.intervals.CALIBRATION (target 0.90-0.97):")
+    if a.calibrate:
+        stats: dict[str, list[float]] = {}
+        for seed in CALIBRATION_SEEDS:
+            cs = replace(spec, seed=seed)
+            for k, z in band_statistics(cs, fits(cs, cfg, ["ii"]), cfg).items():
+                stats.setdefault(k, []).extend(z)
+        print(f"calibration cohorts {CALIBRATION_SEEDS}: headsway.intervals.BAND =")
+        for k, z in stats.items():
+            print(f'    "{k}": {float(np.quantile(z, 0.95)):.4g},  # n = {len(z)}')
+    print("default cohort coverage with headsway.intervals.BAND (target 0.90-0.97):")
     for k, (cov, n) in coverage(spec, rows, cfg).items():
-        print(f"  {k:12s} {cov:.3f} (n = {n}, factor {CALIBRATION.get(k, 1.0):g})")
+        print(f"  {k:12s} {cov:.3f} (n = {n})")
 
 
 if __name__ == "__main__":

@@ -250,6 +250,7 @@ def _refit_default(subject: int) -> list[dict]:
         variants=cfg.variants,
         names=["i", "ii"],
         settings=cfg.fit,
+        records=True,
     )
 
 
@@ -289,6 +290,24 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
     assert n_used == len(ii) - len(bad)
     assert {r["variant"] for r in tabs["truth_anova"]} == {"truth"}
     assert {r["test"] for r in tabs["truth_anova"]} >= {"vision", "amplitude"}
+    # the intervals (calibrated on other seeds of the twin) on this cohort: the recovery
+    # table's coverage; 90-97% for what the audit calls identifiable at this noise
+    from headsway.intervals import CI_COLUMNS, trial_intervals
+
+    cis = [
+        {**{k: r[k] for k in CI_COLUMNS[:4]}, **c}
+        for r in ii
+        for c in trial_intervals(r["record"], vs["ii"])
+    ]
+    rec = cohort_tables(
+        {"ii": ii}, {"ii": vs["ii"]}, truth=truth, own_noise_mm=0.1, intervals={"ii": cis}
+    )["recovery"]
+    own = {r["parameter"]: r for r in rec if r["noise_factor"] == 1.0 and r["subset"] == "all"}
+    print({k: round(r["coverage"], 3) for k, r in own.items()})
+    for k, r in own.items():
+        assert 0.8 <= r["coverage"] <= 0.99, (k, r["coverage"])
+        if r["identifiable"]:
+            assert 0.90 <= r["coverage"] <= 0.97, (k, r["coverage"])
 
 
 def _audit(variant, mean_error, aicc, p, d, n_lower, oos_d=float("nan"), nests=""):

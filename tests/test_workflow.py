@@ -265,9 +265,9 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
     # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 fit tables, excluded,
     # recovery 2 + 1, statistics 6 + 1; figures: (fig5, fig6, errors, 4 parameters,
     # 4 recovery) x 2 formats, trials 4 x 2
-    # + the interval tables (4) and the new statistics tables (anova_log, truth_anova,
-    # left_out)
-    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 3
+    # + the interval tables (4) and the statistics tables anova_log, truth_anova,
+    # left_out, intervals
+    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 4
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 

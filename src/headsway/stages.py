@@ -218,10 +218,6 @@ def collect_fits(
     from .model import Variant
 
     v = Variant.from_mapping(variant, variants[variant])
-    extra: tuple[str, ...] = ()
-    if v.nests is not None:
-        inner = Variant.from_mapping(v.nests, variants[v.nests])
-        extra = tuple(k for k in v.free if k not in inner.free)
     rows, cis = [], []
     for p in fit_jsons:
         if read_exclusion(p) is not None:
@@ -229,7 +225,7 @@ def collect_fits(
         rec = read_fit_json(p)
         rows.append(fit_row(rec))
         ident = {k: rows[-1][k] for k in CI_COLUMNS[:4]}
-        cis.extend({**ident, **c} for c in trial_intervals(rec, v, may_sit_at_bound=extra))
+        cis.extend({**ident, **c} for c in trial_intervals(rec, v))
     write_fit_table(out_tsv, rows)
     write_rows(out_ci, CI_COLUMNS, cis)
 

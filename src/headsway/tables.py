@@ -16,6 +16,10 @@
   the generator built in, beside those the fits find;
 * ``left_out`` -- the fits left out of Table 2, the ANOVAs and the mixed models (not
   converged, or stopped at a bound), with the reason;
+* ``intervals`` -- per variant and parameter, how many trials have a 95% interval and
+  whether the intervals are informative: narrower, in the median, than the spread of
+  the estimates across the cohort (else the trial-to-trial differences are within what
+  one trial's fit cannot tell apart);
 * ``between`` -- the between-cohort mixed models (all cohorts at once).
 
 Numbers only; no HTML, no files (see :mod:`headsway.stages` and :mod:`headsway.report`).
@@ -99,6 +103,10 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     "left_out": (
         "variant", "subject", "vision", "amplitude_deg", "trial", "error", "converged",
         "at_bound", "reason",
+    ),
+    "intervals": (
+        "variant", "parameter", "n_trials", "n_intervals", "median_width", "cohort_range",
+        "informative",
     ),
     "between": (
         "variant", "parameter", "cohort", "reference", "estimate", "se", "z", "p", "p_holm",
@@ -354,6 +362,33 @@ def _recovery_rows(
     return out
 
 
+def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mapping]) -> list[dict]:
+    reported = variant.reported_parameters()[0]
+    est = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
+    out = []
+    for k in reported:
+        vals = [float(r[k]) for r in est]
+        widths = sorted(
+            float(c["ci_high"]) - float(c["ci_low"])
+            for c in intervals
+            if c["parameter"] == k and c.get("ci_low") not in ("", None)
+        )
+        rng = (max(vals) - min(vals)) if len(vals) > 1 else math.nan
+        med = widths[len(widths) // 2] if widths else math.nan
+        out.append(
+            {
+                "variant": variant.name,
+                "parameter": k,
+                "n_trials": len(vals),
+                "n_intervals": len(widths),
+                "median_width": med,
+                "cohort_range": rng,
+                "informative": bool(widths) and math.isfinite(rng) and med < rng,
+            }
+        )
+    return out
+
+
 def _coverage(
     intervals: Sequence[Mapping], truth: Sequence[Mapping], parameters: Sequence[str]
 ) -> dict[tuple[str, str], float]:
@@ -415,6 +450,8 @@ def cohort_tables(
         out["anova_log"].extend(_anova_rows(variants[v], used[v], log=True))
     out["table2_paper"] = _paper_layout(out["table2"])
     out["audit"] = _audit_rows(fl, variants)
+    for v, rows in fl.items():
+        out["intervals"].extend(_interval_rows(variants[v], rows, (intervals or {}).get(v, ())))
     if truth is not None:
         tr = _floats(truth)
         made = variants.get(REFERENCE_VARIANT) or next(iter(variants.values()))

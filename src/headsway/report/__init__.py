@@ -465,6 +465,7 @@ def what_the_data_say(
     truth_anova: Sequence[Mapping] = (),
     left_out: Sequence[Mapping] = (),
     n_fits: Mapping[str, int] | None = None,
+    intervals: Sequence[Mapping] = (),
 ) -> list[Sentence]:
     """Sentences on one cohort generated from its tables: the effects significant after
     Holm's correction at ``alpha`` (reference variant) -- for a synthetic cohort beside
@@ -561,6 +562,26 @@ def what_the_data_say(
                 "Fits left out of Table 2, the ANOVAs and the mixed models (not converged or "
                 "stopped at a bound): " + ("; ".join(parts) if parts else "none") + ".",
                 {"left_out": counts, "fits": dict(total)},
+            )
+        )
+    sel_i = [r for r in intervals if r["variant"] == ref]
+    if sel_i:
+        good = [r["parameter"] for r in sel_i if _true(r["informative"])]
+        n_int = max(int(_num(r["n_intervals"])) for r in sel_i)
+        n_tr = max(int(_num(r["n_trials"])) for r in sel_i)
+        out.append(
+            Sentence(
+                "intervals",
+                f"95% intervals (variant {ref}, {n_int} of {n_tr} trials have them): "
+                + (
+                    "informative, narrower than the parameter's spread across the cohort, for "
+                    + ", ".join(good)
+                    if good
+                    else "no parameter's intervals are narrower than its spread across the "
+                    "cohort: the differences between trials are within what one fit can tell"
+                )
+                + ".",
+                {"variant": ref, "informative": good, "n_intervals": n_int},
             )
         )
     by = {r["variant"]: r for r in audit}
@@ -737,6 +758,7 @@ def _cohort_section(
         truth_anova=st.get("truth_anova", []),
         left_out=st.get("left_out", []),
         n_fits={v: len(rows) for v, rows in rows_by_v.items()},
+        intervals=st.get("intervals", []),
     )
     variants = []
     specs = config.get("variants", {})
