@@ -63,14 +63,15 @@ def truth_of(spec: CohortSpec, r: dict, stimulus) -> dict:
     return with_combinations([t.truth])[0]
 
 
-def band_statistics(spec, rows, cfg, variant="ii") -> dict[str, list[float]]:
+def band_statistics(spec, rows, cfg, variant) -> dict[str, list[float]]:
     v = cfg.variants[variant]
     out: dict[str, list[float]] = {}
+    calibrating = {variant: dict.fromkeys(v.free + tuple(v.reported_parameters()[0]), 1.0)}
     for r in rows:
         if r["variant"] != variant or "error" not in r:
             continue
         t = truth_of(spec, r, cfg.stimulus)
-        for c in trial_intervals(r["record"], v):
+        for c in trial_intervals(r["record"], v, calibrating):
             k = c["parameter"]
             if "ci_low" in c:
                 out.setdefault(k, []).append(
@@ -79,7 +80,7 @@ def band_statistics(spec, rows, cfg, variant="ii") -> dict[str, list[float]]:
     return out
 
 
-def coverage(spec, rows, cfg, variant="ii") -> dict[str, tuple[float, int]]:
+def coverage(spec, rows, cfg, variant) -> dict[str, tuple[float, int]]:
     v = cfg.variants[variant]
     hit: dict[str, list[bool]] = {}
     for r in rows:
@@ -111,17 +112,24 @@ def main() -> None:
         paper = f" (paper {PAPER[v]})" if v in PAPER else ""
         print(f"  variant {v:6s} mean error {np.mean(e):.3f}, median {np.median(e):.3f}{paper}")
     if a.calibrate:
-        stats: dict[str, list[float]] = {}
+        stats: dict[str, dict[str, list[float]]] = {}
         for seed in CALIBRATION_SEEDS:
             cs = replace(spec, seed=seed)
-            for k, z in band_statistics(cs, fits(cs, cfg, ["ii"]), cfg).items():
-                stats.setdefault(k, []).extend(z)
-        print(f"calibration cohorts {CALIBRATION_SEEDS}: headsway.intervals.BAND =")
-        for k, z in stats.items():
-            print(f'    "{k}": {float(np.quantile(z, 0.95)):.4g},  # n = {len(z)}')
+            cal = fits(cs, cfg, list(cfg.variants))
+            for v in cfg.variants:
+                for k, z in band_statistics(cs, cal, cfg, v).items():
+                    stats.setdefault(v, {}).setdefault(k, []).extend(z)
+        print(f"calibration cohorts {CALIBRATION_SEEDS}: headsway.intervals.BAND = {{")
+        for v, by in stats.items():
+            print(f'    "{v}": {{')
+            for k, z in by.items():
+                print(f'        "{k}": {float(np.quantile(z, 0.95)):.4g},  # n = {len(z)}')
+            print("    },")
+        print("}")
     print("default cohort coverage with headsway.intervals.BAND (target 0.90-0.97):")
-    for k, (cov, n) in coverage(spec, rows, cfg).items():
-        print(f"  {k:12s} {cov:.3f} (n = {n})")
+    for v in cfg.variants:
+        for k, (cov, n) in coverage(spec, rows, cfg, v).items():
+            print(f"  {v:6s} {k:12s} {cov:.3f} (n = {n})")
 
 
 if __name__ == "__main__":

@@ -14,9 +14,8 @@ the fit's own error ``E`` (the noise of the trial shows in it), has a 95% quanti
 
 and holds the true value in 95% of the calibration trials by construction; its coverage
 on the default cohort is a test of it (``tests/test_report.py``).  It assumes data whose
-errors behave as the twin's, and it is measured for variant ii (the twin's own model);
-other variants use the same bands (their method says so).  A parameter with no measured
-band (theta_G of iii, the combinations of variant i) gets no interval.
+errors behave as the twin's.  Bands are measured per variant (:data:`BAND`); a variant
+without one (a user's own) gets no intervals, and its method says so.
 """
 
 from __future__ import annotations
@@ -29,24 +28,51 @@ from .model import COMBINATIONS, Variant
 __all__ = ["BAND", "BAND_SHIFT", "CALIBRATION_SEEDS", "CI_COLUMNS", "band_error", "trial_intervals"]
 
 #: The seeds of the calibration cohorts (the default cohort's is 2024).
-CALIBRATION_SEEDS: tuple[int, ...] = (7, 8, 9, 10)
+CALIBRATION_SEEDS: tuple[int, ...] = (7, 8, 9, 10, 11, 12)
 
 #: Shift of the log scale of the combinations (those of the parameters are their
 #: variant's ``zero_step``).
 BAND_SHIFT: dict[str, float] = {"K_P(1+K_G)": 1.0, "K_D(1+K_G)": 0.2}
 
-#: 95% quantile of ``|log(x_hat + s) - log(x + s)| / E`` per parameter on the
-#: calibration cohorts (``python benchmarks/bench_twin.py --calibrate``: 4 cohorts of
-#: 19 subjects, 304 variant-ii fits of the realistic twin).
-BAND: dict[str, float] = {
-    "K_P": 1.259,
-    "K_D": 1.295,
-    "K_PP": 1.036,
-    "K_PD": 1.4,
-    "K_G": 3.066,
-    "delay_s": 1.193,
-    # theta_G (variant iii) and the combinations (variant i) are not fitted in variant ii:
-    # no band measured, no interval
+#: 95% quantile of ``|log(x_hat + s) - log(x + s)| / E`` per variant and parameter on the
+#: calibration cohorts (``python benchmarks/bench_twin.py --calibrate``: the default
+#: cohort's settings with the seeds :data:`CALIBRATION_SEEDS`, every fit of every variant:
+#: 456 fits per variant and parameter).
+#: The truth is made by variant ii; another variant's band measures its error against
+#: that truth, misspecification included.
+BAND: dict[str, dict[str, float]] = {
+    "i": {
+        "K_PP": 1.289,
+        "K_PD": 1.342,
+        "delay_s": 1.142,
+        "K_P(1+K_G)": 0.4648,
+        "K_D(1+K_G)": 0.8756,
+    },
+    "ii": {
+        "K_P": 1.43,
+        "K_D": 1.383,
+        "K_PP": 1.077,
+        "K_PD": 1.367,
+        "K_G": 3.394,
+        "delay_s": 1.315,
+    },
+    "iii": {
+        "K_P": 1.426,
+        "K_D": 1.457,
+        "K_PP": 1.218,
+        "K_PD": 1.462,
+        "K_G": 4.76,
+        "delay_s": 1.331,
+        "theta_G_deg": 2.921,
+    },
+    "ii_ht": {
+        "K_P": 1.105,
+        "K_D": 1.317,
+        "K_PP": 2.155,
+        "K_PD": 1.567,
+        "K_G": 2.291,
+        "delay_s": 1.116,
+    },
 }
 
 #: Columns of ``results/fits/{cohort}/{variant}.ci.tsv``.
@@ -83,7 +109,7 @@ def _estimates(params: Mapping[str, float], variant: Variant) -> dict[str, float
 
 
 def trial_intervals(
-    record: Mapping, variant: Variant, band: Mapping[str, float] = BAND
+    record: Mapping, variant: Variant, band: Mapping[str, Mapping[str, float]] | None = None
 ) -> list[dict]:
     """The intervals of one fit (a fit record, :func:`headsway.analysis.fit_record`): a
     row per free parameter, and per identifiable combination of a structurally
@@ -91,10 +117,8 @@ def trial_intervals(
     non-identifiable parameter gets no interval."""
     error = float(record["error"])
     bad = set(variant.reported_parameters()[1])
-    own = variant.name == "ii"
-    how = "twin-calibrated 95% band, scaled by the fit error" + (
-        "" if own else " (calibrated for variant ii)"
-    )
+    measured = (BAND if band is None else band).get(variant.name, {})
+    how = "twin-calibrated 95% band, scaled by the fit error"
     rows = []
     for k, est in _estimates(record["params"], variant).items():
         if k in bad:
@@ -106,13 +130,12 @@ def trial_intervals(
                 }
             )
             continue
-        if k not in band:
-            rows.append(
-                {"parameter": k, "estimate": est, "method": "no band measured: no interval"}
-            )
+        if k not in measured:
+            why = "no band measured for this variant: no interval"
+            rows.append({"parameter": k, "estimate": est, "method": why})
             continue
         s = _shift(k, variant)
-        w = min(band[k] * error, 700.0)
+        w = min(measured[k] * error, 700.0)
         lo, hi = variant.bound(k) if k in variant.free else (0.0, math.inf)
         a = max(math.exp(math.log(est + s) - w) - s, lo)
         b = min(math.exp(math.log(est + s) + w) - s, hi)

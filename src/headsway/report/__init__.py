@@ -660,6 +660,7 @@ def what_the_data_say(
 def methods(config: Mapping) -> dict:
     """The numbers the methods text states, from the run's settings (config sections as
     plain data; a missing section is its settings class's defaults)."""
+    from ..cohort import CohortSpec
     from ..config import build
     from ..fitting import FitSettings
     from ..frf import FRFSettings
@@ -685,6 +686,10 @@ def methods(config: Mapping) -> dict:
         "n_starts": fit.n_starts,
         "n_polish": fit.n_polish,
         "n_residuals": 2 * len(st.band_groups),
+        "twin": CohortSpec(),  # the realistic twin's defaults
+        "synthetic": any(
+            (c or {}).get("synthetic") is not None for c in (config.get("cohorts") or {}).values()
+        ),
     }
 
 
