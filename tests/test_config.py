@@ -158,3 +158,35 @@ def test_schema_lists_every_synthetic_cohort_setting():
     assert set(props["properties"]) == fields | {"preset"}
     # its defaults are CohortSpec's alone: the schema repeats none
     assert not any("default" in p for p in props["properties"].values())
+
+
+@pytest.mark.parametrize("bad", ["..", "", "a/b", "S{01}", "../../../../ESCAPED", ".hidden"])
+def test_names_that_would_escape_or_break_file_paths_are_refused(bad, tmp_path):
+    """Hostile input: cohort and variant names and subject ids become file paths."""
+    from headsway.io import NAME_PATTERN, read_sample_sheet
+
+    with pytest.raises(hcfg.ConfigError, match="not a valid name"):
+        hcfg.cohorts({bad: {"synthetic": {"n_subjects": 1}}})
+    with pytest.raises(hcfg.ConfigError, match="not a valid name"):
+        hcfg.variants({bad: {"theta_fs_deg_s": 0.0}})
+    (tmp_path / "a.tsv").write_text("x")
+    sheet = tmp_path / "trials.tsv"
+    sheet.write_text(f"subject\tvision\tamplitude_deg\tpath\n{bad}\tEO\t1\ta.tsv\n")
+    with pytest.raises(
+        ValueError, match=r"trials.tsv:2: (subject .* not a valid name|subject is empty)"
+    ):
+        read_sample_sheet(sheet)
+    # the schema says the same as the package
+    assert SCHEMA["properties"]["cohorts"]["propertyNames"]["pattern"] == NAME_PATTERN
+    assert SCHEMA["properties"]["variants"]["propertyNames"]["pattern"] == NAME_PATTERN
+
+
+def test_a_sheet_path_must_stay_in_the_sheets_folder(tmp_path):
+    from headsway.io import read_sample_sheet
+
+    (tmp_path / "outside.tsv").write_text("x")
+    (tmp_path / "lab").mkdir()
+    sheet = tmp_path / "lab" / "trials.tsv"
+    sheet.write_text("subject\tvision\tamplitude_deg\tpath\nS01\tEO\t1\t../outside.tsv\n")
+    with pytest.raises(ValueError, match="lies outside the sample sheet's folder"):
+        read_sample_sheet(sheet)

@@ -350,3 +350,38 @@ def test_sample_sheet_errors(tmp_path):
     (row,) = read_sample_sheet(sheet)
     assert row.subject == "007" and row.trial == 1 and row.exclude == "fell asleep"
     assert row.trial_id == "007_EC_0.5_1"
+
+
+def test_amplitudes_that_print_alike_are_one_trial_not_two_silently(tmp_path):
+    """Hostile input: rows with amplitudes 1 and 1.0000001 (same subject, vision, trial)
+    would share a trial id and one would vanish; the sheet is refused, naming both rows."""
+    from headsway.io import read_sample_sheet
+
+    (tmp_path / "a.tsv").write_text("x")
+    sheet = tmp_path / "trials.tsv"
+    sheet.write_text(
+        "subject\tvision\tamplitude_deg\ttrial\tpath\n"
+        "S01\tEO\t1\t1\ta.tsv\n"
+        "S01\tEO\t1.0000001\t1\ta.tsv\n"
+    )
+    with pytest.raises(ValueError, match=r"trials.tsv:3: duplicate of row 2"):
+        read_sample_sheet(sheet)
+
+
+def test_a_file_of_another_trial_is_a_quality_failure(tmp_path):
+    """Hostile input: a file whose header says S01/EO listed in the sheet as OTH/EC is
+    not silently relabelled: ingestion fails it, naming both."""
+    from headsway.ingest import QualityError, ingest_file
+
+    rt = synthetic_raw_trial(SPEC, 0, "EO", 1.0)
+    raw = _write(tmp_path, rt)
+    with pytest.raises(
+        QualityError, match=r"header says subject 'S01', its sample-sheet row 'OTH'"
+    ):
+        ingest_file(
+            raw,
+            tmp_path / "u.tsv.gz",
+            tmp_path / "q.json",
+            extra_meta={"subject": "OTH", "vision": "EC"},
+        )
+    assert not (tmp_path / "u.tsv.gz").exists()

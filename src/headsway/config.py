@@ -141,6 +141,7 @@ def section(name: str, obj) -> dict:
 
 def variants(spec: Mapping | None) -> dict:
     """Variants by name from ``config["variants"]``, nesting checked."""
+    from .io import check_name
     from .model import Variant, variant_order
 
     if not spec:
@@ -148,6 +149,7 @@ def variants(spec: Mapping | None) -> dict:
     out = {}
     for name, v in spec.items():
         try:
+            check_name(str(name), "variant name")
             out[name] = Variant.from_mapping(str(name), v or {})
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"config key variants.{name}: {exc}") from exc
@@ -248,8 +250,14 @@ def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortCon
     if not spec:
         raise ConfigError("config key cohorts: at least one cohort is needed")
     out = {}
+    from .io import check_name
+
     for name, c in spec.items():
         key = f"cohorts.{name}"
+        try:
+            check_name(str(name), "cohort name")
+        except ValueError as exc:
+            raise ConfigError(f"config key {key}: {exc}") from exc
         c = dict(c or {})
         if ("trials" in c) == ("synthetic" in c):
             raise ConfigError(f"config key {key}: give exactly one of 'trials' or 'synthetic'")

@@ -326,6 +326,7 @@ def ingest_file(
     from .raw import RawFormat, read_raw_trial, write_raw_trial
 
     raw = read_raw_trial(raw_path, fmt or RawFormat())
+    _check_identity(raw_path, raw.meta, extra_meta or {})
     uni, q = ingest(raw, settings)
     meta = {**uni.meta, **(extra_meta or {})}
     write_raw_trial(
@@ -341,6 +342,18 @@ def ingest_file(
         json.dump(q.to_dict(), f, indent=1, sort_keys=True)
         f.write("\n")
     return q
+
+
+def _check_identity(path, header: dict, sheet: dict) -> None:
+    """A file whose header names another trial than its sheet row is another trial's
+    file: a quality failure naming both (the sheet must not silently override it)."""
+    for k in ("subject", "vision"):
+        h, s = header.get(k), sheet.get(k)
+        if h not in (None, "") and s not in (None, "") and str(h) != str(s):
+            raise QualityError(
+                f"{path}: the file's header says {k} {h!r}, its sample-sheet row {s!r}: "
+                "is it this trial's file?"
+            )
 
 
 def _check_units(src: str, units: str, leg_m: float, trunk_m: float, s: IngestSettings) -> None:

@@ -80,6 +80,23 @@ _REQUIRED_KEYS = ("fs_hz", "amplitude_deg")
 _FLOAT_KEYS = ("fs_hz", "amplitude_deg", "onset_s")
 
 
+#: What a subject, cohort or variant name may be: it becomes part of file paths.
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+def check_name(name: str, what: str) -> str:
+    """``name`` if it is a safe file-name component (:data:`NAME_PATTERN`: no path
+    separator, no leading dot, no wildcard braces), else a ValueError naming ``what``."""
+    import re
+
+    if not isinstance(name, str) or not re.fullmatch(NAME_PATTERN, name):
+        raise ValueError(
+            f"{what} {name!r} is not a valid name: use letters, digits, '_', '.', '-', "
+            "starting with a letter or digit (it becomes part of file paths)"
+        )
+    return name
+
+
 def subject_id(index: int) -> str:
     """A synthetic subject's identifier from its 0-based index: ``S01``, ``S02``, ..."""
     return f"S{index + 1:02d}"
@@ -621,6 +638,9 @@ def read_truth_table(path: str | os.PathLike) -> list[dict[str, str]]:
     return read_rows(path)
 
 
+#: Two sample-sheet amplitudes on the same grid step of this size (deg) are one amplitude.
+AMPLITUDE_TOL_DEG = 1e-6
+
 #: Columns of a sample sheet as the generator writes it (a user's sheet may also have
 #: ``exclude``, and needs only ``subject, vision, amplitude_deg, path``).
 SHEET_COLUMNS: tuple[str, ...] = ("subject", "vision", "amplitude_deg", "trial", "path")
@@ -676,6 +696,7 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
         raise ValueError(f"{path}: unknown sample-sheet column(s) {unknown}")
     rows: list[SheetRow] = []
     seen: dict[tuple, int] = {}
+    ids: dict[str, int] = {}
     for ln_no, ln in enumerate(lines[1:], 2):
         parts = [p.strip() for p in ln.split("\t")]
         parts += [""] * (len(header) - len(parts))
@@ -685,6 +706,7 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
         where = f"{path}:{ln_no}"
         if not r["subject"]:
             raise ValueError(f"{where}: subject is empty")
+        check_name(r["subject"], f"{where}: subject")
         if r["vision"] not in ("EO", "EC"):
             raise ValueError(f"{where}: vision must be EO or EC, got {r['vision']!r}")
         try:
@@ -700,16 +722,30 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
             trial = int(tr)
         except ValueError:
             raise ValueError(f"{where}: trial {tr!r} is not an integer") from None
-        key = (r["subject"], r["vision"], amp, trial)
+        # amplitudes within AMPLITUDE_TOL_DEG are one amplitude (1 and 1.0000001)
+        key = (r["subject"], r["vision"], round(amp / AMPLITUDE_TOL_DEG), trial)
         if key in seen:
             raise ValueError(
                 f"{where}: duplicate of row {seen[key]} (subject {key[0]}, {key[1]}, "
-                f"{amp:g} deg, trial {trial})"
+                f"{amp:g} deg, trial {trial}; amplitudes within {AMPLITUDE_TOL_DEG:g} deg "
+                "are the same)"
             )
         seen[key] = ln_no
+        tid = trial_id(r["subject"], r["vision"], amp, trial)
+        if tid in ids:  # a collision of the file names: never let one trial vanish
+            raise ValueError(
+                f"{where}: trial id {tid!r} is also that of row {ids[tid]}; the two rows would "
+                "write the same files"
+            )
+        ids[tid] = ln_no
         p = (path.parent / r["path"]).resolve() if r["path"] else None
         if p is None:
             raise ValueError(f"{where}: path is empty")
+        if not p.is_relative_to(path.parent.resolve()):
+            raise ValueError(
+                f"{where}: trial file {r['path']!r} lies outside the sample sheet's folder "
+                f"{path.parent.resolve()}; put the trials beside or below their sheet"
+            )
         if check_paths and not p.exists():
             raise ValueError(f"{where}: trial file {r['path']!r} does not exist (looked at {p})")
         rows.append(SheetRow(r["subject"], r["vision"], amp, p, trial, r.get("exclude", "")))

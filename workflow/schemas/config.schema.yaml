@@ -7,6 +7,7 @@ properties:
     type: object
     description: "cohort name -> trials: a sample sheet, or synthetic: generator settings"
     minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
     additionalProperties:
       type: object
       additionalProperties: false
@@ -142,6 +143,7 @@ properties:
   variants:
     type: object
     minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
     description: "variant name -> headsway.model.Variant settings (default: the built-in i, ii, iii, ii_ht)"
     additionalProperties:
       type: object

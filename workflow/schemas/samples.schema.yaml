@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: one row of a cohort's sample sheet (trials.tsv)
 type: object
 properties:
-  subject: {type: string, minLength: 1}
+  subject: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
   vision: {enum: [EO, EC]}
   amplitude_deg: {type: string, pattern: "^[0-9]*\\.?[0-9]+$"}
   path: {type: string, minLength: 1}
