@@ -190,3 +190,18 @@ def test_a_sheet_path_must_stay_in_the_sheets_folder(tmp_path):
     sheet.write_text("subject\tvision\tamplitude_deg\tpath\nS01\tEO\t1\t../outside.tsv\n")
     with pytest.raises(ValueError, match="lies outside the sample sheet's folder"):
         read_sample_sheet(sheet)
+
+
+@pytest.mark.parametrize(
+    "stimulus,match",
+    [
+        ({"n_stages": 5}, "n_stages = 5 entries"),
+        ({"feedback": [0, 0, 0, 0]}, "not maximal length"),
+        ({"n_stages": 30, "feedback": [0] * 30, "initial": [1] * 30}, "n_stages must be"),
+    ],
+)
+def test_a_stimulus_that_cannot_be_made_stops_at_start_up(stimulus, match):
+    """Hostile input: a register that does not fit its taps is a config error naming the
+    key when the settings are built, not a crash inside a job (nor an endless loop)."""
+    with pytest.raises(hcfg.ConfigError, match=rf"config key stimulus: .*{match}"):
+        hcfg.settings({"stimulus": stimulus})

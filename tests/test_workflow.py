@@ -302,6 +302,11 @@ def test_example_patient_config_runs(tmp_path):
         ),
         (lambda c: c.update(cohorts={"x": {"trials": "nowhere/trials.tsv"}}), "cohorts.x.trials"),
         (lambda c: c["variants"]["iii"].update(nests="iv"), "nests unknown variant"),
+        (lambda c: c["stimulus"].update(n_stages=5), "config key stimulus"),
+        (
+            lambda c: c.update(cohorts={"..": {"synthetic": {"n_subjects": 1}}}),
+            "['cohorts']['propertyNames']",
+        ),
         (lambda c: c.update(reference_cohort="nobody"), "reference_cohort"),
     ],
 )

@@ -104,6 +104,10 @@ def prts_states(n_stages: int, feedback: tuple[int, ...], initial: tuple[int, ..
     return out
 
 
+#: Largest shift register: 3^8 - 1 = 6560 states (the lab's has 4 stages, Peterka's 5).
+MAX_STAGES = 8
+
+
 @functools.lru_cache(maxsize=16)
 def _states_cached(n_stages: int, feedback: tuple[int, ...], initial: tuple[int, ...]):
     # a stimulus asks for its states many times (profile, spectrum, windows); the register
@@ -198,6 +202,14 @@ class PRTSStimulus:
                 f"band group ({lo}, {hi}) reaches {f_top:g} Hz, at or above the Nyquist "
                 f"frequency {self.command_fs_hz / 2:g} Hz of the commanded profile"
             )
+        if not 1 <= self.n_stages <= MAX_STAGES:
+            raise ValueError(
+                f"n_stages must be 1..{MAX_STAGES} ({3**MAX_STAGES - 1} states), "
+                f"got {self.n_stages}"
+            )
+        # the register itself: a wrong feedback or register length is a settings error
+        # now, at start-up, not inside a job (cached: later copies cost nothing)
+        _states_cached(self.n_stages, tuple(self.feedback), tuple(self.initial))
 
     # --- derived quantities -------------------------------------------------------
     @property
