@@ -377,3 +377,25 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
             assert v == expect, audit["iii"]
         else:
             assert v != "better", audit["iii"]
+
+
+def test_every_fitted_parameter_gets_an_interval_a_users_variant_a_borrowed_one():
+    from headsway.intervals import trial_intervals
+    from headsway.model import BUILTIN_VARIANTS, Variant
+
+    params = {"K_P": 5.0, "K_D": 1.0, "K_PP": 10.0, "K_PD": 2.0, "K_G": 0.8,
+              "delay_s": 0.05, "theta_G_deg": 0.1}  # fmt: skip
+    rec = {"params": params, "error": 2.0}
+    for name, v in BUILTIN_VARIANTS.items():
+        rows = {r["parameter"]: r for r in trial_intervals(rec, v)}
+        reported, bad = v.reported_parameters()
+        assert set(rows) == set(v.free) | set(reported), name
+        for k, r in rows.items():
+            if k in bad:
+                assert "ci_low" not in r and "not identifiable" in r["method"]
+            else:
+                assert r["ci_low"] <= r["estimate"] <= r["ci_high"], (name, k)
+    mine = Variant("stiff", 0.065, free=("K_P", "K_D", "K_PP", "delay_s"),
+                   fixed={"K_PD": 2.0, "K_G": 0.9, "theta_G_deg": 0.0})  # fmt: skip
+    rows = trial_intervals(rec, mine)
+    assert all("ci_low" in r and "band of variant ii" in r["method"] for r in rows)

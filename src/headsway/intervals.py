@@ -14,8 +14,9 @@ the fit's own error ``E`` (the noise of the trial shows in it), has a 95% quanti
 
 and holds the true value in 95% of the calibration trials by construction; its coverage
 on the default cohort is a test of it (``tests/test_report.py``).  It assumes data whose
-errors behave as the twin's.  Bands are measured per variant (:data:`BAND`); a variant
-without one (a user's own) gets no intervals, and its method says so.
+errors behave as the twin's.  Bands are measured per built-in variant (:data:`BAND`); a
+variant of the user's borrows, per parameter, a built-in variant's band (the reference
+variant's first), and its method says whose.
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ def trial_intervals(
     non-identifiable parameter gets no interval."""
     error = float(record["error"])
     bad = set(variant.reported_parameters()[1])
-    measured = (BAND if band is None else band).get(variant.name, {})
+    bands = BAND if band is None else band
     how = "twin-calibrated 95% band, scaled by the fit error"
     rows = []
     for k, est in _estimates(record["params"], variant).items():
@@ -130,14 +131,29 @@ def trial_intervals(
                 }
             )
             continue
-        if k not in measured:
-            why = "no band measured for this variant: no interval"
+        source = _band_of(bands, variant.name, k)
+        if source is None:
+            why = "no band measured for this parameter: no interval"
             rows.append({"parameter": k, "estimate": est, "method": why})
             continue
         s = _shift(k, variant)
-        w = min(measured[k] * error, 700.0)
+        w = min(bands[source][k] * error, 700.0)
         lo, hi = variant.bound(k) if k in variant.free else (0.0, math.inf)
         a = max(math.exp(math.log(est + s) - w) - s, lo)
         b = min(math.exp(math.log(est + s) + w) - s, hi)
-        rows.append({"parameter": k, "estimate": est, "ci_low": a, "ci_high": b, "method": how})
+        m = how if source == variant.name else f"{how} (the band of variant {source})"
+        rows.append({"parameter": k, "estimate": est, "ci_low": a, "ci_high": b, "method": m})
     return rows
+
+
+def _band_of(bands: Mapping[str, Mapping[str, float]], variant: str, k: str) -> str | None:
+    """The variant whose band a parameter uses: its own, else (a variant of the user's)
+    the first built-in one that has it, the reference variant first."""
+    if k in bands.get(variant, {}):
+        return variant
+    if variant in bands:
+        return None
+    for v in ("ii", "iii", "i", "ii_ht"):
+        if k in bands.get(v, {}):
+            return v
+    return None
