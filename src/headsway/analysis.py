@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fitting import FitResult, FitSettings, TrialObjective, fit_trial
+from .fitting import FitResult, FitSettings, TrialObjective, fit_trial, refine
 from .frf import FRFPlan, FRFResult, FRFSettings
 from .model import Anthropometrics, Variant, variant_order
 from .simulation import TrialInputs, prepare_inputs
@@ -195,8 +195,6 @@ def out_of_sample(
 
     Returns ``{"error": mean, "errors": [...], "in_sample": [...]}`` (``error`` null when
     there is nothing to hold out)."""
-    from .fitting import refine
-
     plan = trial.plan
     n = plan.starts.size
     if n < 2:

@@ -57,6 +57,7 @@ __all__ = [
     "read_frf_table",
     "read_rows",
     "read_sample_sheet",
+    "read_table",
     "read_truth_table",
     "read_two_column_csv",
     "subject_id",
@@ -596,16 +597,24 @@ def write_fit_table(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
 
 def read_fit_table(path: str | os.PathLike) -> list[dict[str, str]]:
     """A fit table's rows (strings, as :func:`read_rows`), its columns checked."""
-    head = _header_of(path)
-    if head and tuple(head) != FIT_COLUMNS:
-        raise ValueError(f"{path}: columns {head}, expected {list(FIT_COLUMNS)}")
-    return read_rows(path)
+    return read_table(path, FIT_COLUMNS)
 
 
-def _header_of(path: str | os.PathLike) -> list[str]:
+def read_table(path: str | os.PathLike, columns: Sequence[str]) -> list[dict[str, str]]:
+    """A row table's rows (strings, as :func:`read_rows`) after checking that its header
+    is ``columns``.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the columns found and those expected.
+    """
     with open(path, encoding="utf-8") as f:
-        head = next((ln for ln in f if not ln.startswith("#")), "")
-    return head.rstrip("\n").split("\t") if head else []
+        line = next((ln for ln in f if not ln.startswith("#")), "")
+    head = line.rstrip("\n").split("\t") if line else []
+    if tuple(head) != tuple(columns):
+        raise ValueError(f"{path}: columns {head}, expected {list(columns)}")
+    return read_rows(path)
 
 
 # ------------------------------------------------------------------ cohorts
@@ -632,10 +641,7 @@ def write_truth_table(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
 
 def read_truth_table(path: str | os.PathLike) -> list[dict[str, str]]:
     """A ground-truth table's rows (strings), its columns checked."""
-    head = _header_of(path)
-    if tuple(head) != TRUTH_COLUMNS:
-        raise ValueError(f"{path}: columns {head}, expected {list(TRUTH_COLUMNS)}")
-    return read_rows(path)
+    return read_table(path, TRUTH_COLUMNS)
 
 
 #: Two sample-sheet amplitudes on the same grid step of this size (deg) are one amplitude.

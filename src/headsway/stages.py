@@ -320,15 +320,9 @@ def recovery_fit(
 def collect_recovery(paths: Sequence[str], out_tsv: str) -> None:
     """Rule ``collect_recovery``: the recovery tables of every noise level in one
     (inputs' order); their columns must agree."""
-    from .io import read_rows, write_rows
+    from .io import read_table, write_rows
 
-    rows = []
-    for p in paths:
-        with open(p, encoding="utf-8") as f:
-            head = next((ln for ln in f if not ln.startswith("#")), "").rstrip("\n").split("\t")
-        if tuple(head) != RECOVERY_COLUMNS:
-            raise ValueError(f"{p}: columns {head}, expected {list(RECOVERY_COLUMNS)}")
-        rows.extend(read_rows(p))
+    rows = [r for p in paths for r in read_table(p, RECOVERY_COLUMNS)]
     write_rows(out_tsv, RECOVERY_COLUMNS, rows)
 
 

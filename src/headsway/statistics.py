@@ -345,8 +345,6 @@ def variant_audit(
         variant -> trial key -> out-of-sample error (fit on one cycle, evaluated on the
         other): the same paired comparison out of sample.
     """
-    from scipy.stats import wilcoxon
-
     out = []
     ref = errors.get(reference, {})
     for v, e in errors.items():
@@ -369,18 +367,13 @@ def variant_audit(
             continue
         a = float(np.mean([aic(x, n_free[v]) for x in vals]))
         ac = float(np.mean([aicc(x, n_free[v]) for x in vals]))
-        keys = sorted(set(e) & set(ref))
-        d = np.array([e[k] - ref[k] for k in keys])
-        d[np.abs(d) < tie_tolerance] = 0.0
+        keys, d, p, med = _paired(e, ref, tie_tolerance)
         n_lower = int(np.count_nonzero(d < 0))
-        p, med, msg = math.nan, math.nan, ""
+        msg = ""
         if v == reference:
             msg = "reference"
         elif np.count_nonzero(d) < 2:
             msg = f"no paired differences above {tie_tolerance:g} (n = {len(keys)})"
-        else:
-            p = float(wilcoxon(d, zero_method="wilcox").pvalue)
-            med = float(np.median(d))
         o = {"mean_oos_error": math.nan}
         if oos is not None and v in oos:
             ov = np.array([x for x in oos[v].values() if math.isfinite(x)])
