@@ -61,3 +61,10 @@ variants:
     theta_fs_deg_s: 0.065
     controlled: head_trunk
     description: variant ii controlling the head-to-trunk angle
+
+# model-free FRF statistics (bands, paired/unpaired permutation tests, PERMANOVA, trial scores)
+frf_statistics:
+  resamples: 2000
+  seed: 0
+  segments: [legs, trunk, head, head_trunk]
+  comparisons: [vision, amplitude, conditions, cohorts]

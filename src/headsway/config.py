@@ -15,6 +15,7 @@ readers, and a test checks that they agree):
 ``variants``        name -> :class:`headsway.model.Variant`
 ``recovery``        :class:`headsway.statistics.RecoverySettings`
 ``statistics``      :class:`headsway.statistics.StatisticsSettings`
+``frf_statistics``  :class:`headsway.frfstats.FRFStatisticsSettings`
 ``cohorts``         name -> :class:`CohortConfig`
 ==================  ==============================================
 
@@ -56,6 +57,7 @@ def _classes() -> dict[str, type]:
     """Section name -> its settings class (imported here, when a section is built)."""
     from .fitting import FitSettings
     from .frf import FRFSettings
+    from .frfstats import FRFStatisticsSettings
     from .ingest import IngestSettings
     from .model import Anthropometrics
     from .raw import RawFormat
@@ -71,6 +73,7 @@ def _classes() -> dict[str, type]:
         "fit": FitSettings,
         "recovery": RecoverySettings,
         "statistics": StatisticsSettings,
+        "frf_statistics": FRFStatisticsSettings,
     }
 
 
@@ -85,6 +88,7 @@ SECTIONS = (
     "fit",
     "recovery",
     "statistics",
+    "frf_statistics",
 )
 
 #: Fields of a settings class that are not configuration (set per trial).
@@ -173,6 +177,7 @@ class Settings:
     variants: Mapping[str, Any]
     recovery: Any
     statistics: Any
+    frf_statistics: Any
 
     def plain(self, name: str) -> dict:
         """Section ``name`` as plain data (:func:`section`); ``variants`` by name."""

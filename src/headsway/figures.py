@@ -183,7 +183,7 @@ def prts_figure(stimulus, amplitude_deg: float, frf_result, title: str = ""):
 
 
 # ------------------------------------------------------------------ Fig. 6
-def cohort_frf_figure(trials: Sequence[Mapping], title: str = ""):
+def cohort_frf_figure(trials: Sequence[Mapping], title: str = "", bands: Mapping | None = None):
     """Fig. 6 analogue: head-in-space gain, phase and coherence per vision condition.
 
     Parameters
@@ -192,6 +192,9 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = ""):
         One mapping per trial: ``vision``, ``amplitude_deg``, ``freq_hz``, ``H``
         (complex band FRF) and ``coherence``.  Means are taken in the complex domain
         (``|mean H|``, ``arg mean H``); coherence is averaged as a number.
+    bands
+        ``(vision, amplitude_deg)`` -> ``{"gain": (lower, upper), "phase_deg": (lower,
+        upper)}``: the simultaneous confidence bands of the mean (shaded).
     """
     fig = _figure(7.2, 7.0)
     axs = fig.subplots(3, 2, sharex=True, sharey="row")
@@ -216,6 +219,11 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = ""):
             axs[0, j].plot(f, np.abs(m), "-o", color=col, ms=3.5, lw=1.6, label=lab)
             axs[1, j].plot(f, _unwrap_deg(m), "-o", color=col, ms=3.5, lw=1.6)
             axs[2, j].plot(f, C.mean(axis=0), "-o", color=col, ms=3.5, lw=1.6)
+            b = (bands or {}).get((vis, amp))
+            if b:
+                for row, q in ((0, "gain"), (1, "phase_deg")):
+                    if q in b:
+                        axs[row, j].fill_between(f, *b[q], color=col, alpha=0.25, lw=0)
         axs[0, j].set_title(f"eyes {'closed' if vis == 'EC' else 'open'} ({vis})")
         axs[0, j].legend(loc="lower left", frameon=False)
         axs[2, j].set_xlabel("frequency [Hz]")
@@ -227,6 +235,63 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = ""):
     axs[1, 0].set_ylabel("phase [deg]")
     axs[2, 0].set_ylabel("coherence")
     axs[2, 0].set_ylim(0, 1.02)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def difference_band_figure(rows: Sequence[Mapping], title: str = ""):
+    """Difference bands of tested comparisons: per comparison (rows) and segment
+    (columns) the mean PIR difference, its simultaneous confidence band (shaded) and
+    the time points where the test is significant (marked along zero).
+
+    Parameters
+    ----------
+    rows
+        ``frf_differences`` rows (:mod:`headsway.frftables`), numbers as strings or
+        floats; rows with a ``status`` and no values are drawn as a note.
+    """
+    comps = list(dict.fromkeys(r["comparison"] for r in rows))
+    segs = list(dict.fromkeys(r["segment"] for r in rows))
+    fig = _figure(2.2 * max(len(segs), 1) + 1.0, 1.7 * max(len(comps), 1) + 0.8)
+    if not comps:
+        ax = fig.subplots()
+        ax.text(0.5, 0.5, "no comparison", ha="center", va="center")
+        ax.set_axis_off()
+        return fig
+    axs = np.atleast_2d(fig.subplots(len(comps), len(segs), sharex=True, squeeze=False))
+    for i, c in enumerate(comps):
+        for j, s in enumerate(segs):
+            ax = axs[i, j]
+            sel = [r for r in rows if r["comparison"] == c and r["segment"] == s]
+            if not sel or str(sel[0].get("difference", "")) == "":
+                ax.text(
+                    0.5,
+                    0.5,
+                    (sel[0].get("status") if sel else "") or "no data",
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    wrap=True,
+                    transform=ax.transAxes,
+                )
+            else:
+                t = np.array([float(r["t_s"]) for r in sel])
+                d = np.array([float(r["difference"]) for r in sel])
+                lo = np.array([float(r["lower"]) for r in sel])
+                hi = np.array([float(r["upper"]) for r in sel])
+                sig = np.array([str(r["significant"]).lower() == "true" for r in sel])
+                ax.fill_between(t, lo, hi, color=OKABE_ITO[0], alpha=0.3, lw=0)
+                ax.plot(t, d, color=OKABE_ITO[0], lw=1.2)
+                ax.axhline(0.0, color="0.3", lw=0.6)
+                if sig.any():
+                    ax.plot(t[sig], np.zeros(sig.sum()), "|", color=OKABE_ITO[1], ms=6)
+            if i == 0:
+                ax.set_title(s, fontsize=8)
+            if j == 0:
+                ax.set_ylabel(c, fontsize=6)
+            if i == len(comps) - 1:
+                ax.set_xlabel("t [s]")
     if title:
         fig.suptitle(title)
     return fig
@@ -312,9 +377,15 @@ def _parameter_panels(axs, df, parameters, order, pal, not_identifiable) -> None
 
     for a, p in zip(axs, parameters, strict=False):
         common = dict(
-            data=df, x="condition", y=p, order=order, ax=a, hue="condition", palette=pal,
+            data=df,
+            x="condition",
+            y=p,
+            order=order,
+            ax=a,
+            hue="condition",
+            palette=pal,
             legend=False,
-        )  # fmt: skip
+        )
         sns.boxplot(**common, fliersize=0, width=0.6, boxprops={"alpha": 0.35}, linewidth=0.8)
         sns.stripplot(**common, size=2.6, jitter=0.18, alpha=0.85)
         a.set_xlabel("")

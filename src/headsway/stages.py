@@ -33,12 +33,15 @@ __all__ = [
     "excluded",
     "figure_errors",
     "figure_frf",
+    "figure_frf_between",
     "figure_parameters",
     "figure_prts",
     "figure_recovery",
     "figures_trials",
     "fit",
     "frf",
+    "frf_between",
+    "frf_statistics",
     "ingest",
     "recovery_fit",
     "report",
@@ -395,6 +398,86 @@ def between_cohorts(
     write_rows(out_tsv, COLUMNS["between"], rows)
 
 
+def _frf_records(records: Sequence[Mapping]) -> list[dict]:
+    """Per trial (``trial, subject, vision, amplitude_deg, path`` of its FRF table): the
+    band FRFs, or ``excluded`` with the reason."""
+    from .io import read_frf_table
+
+    out = []
+    for r in records:
+        ident = {
+            "trial": str(r["trial_id"]),
+            "subject": str(r["subject"]),
+            "vision": str(r["vision"]),
+            "amplitude_deg": float(r["amplitude_deg"]),
+        }
+        rec = read_exclusion(r["path"])
+        if rec is not None:
+            out.append({**ident, "excluded": f"{rec[0]}: {rec[1]}"})
+            continue
+        _, segs = read_frf_table(r["path"])
+        freq = next(iter(segs.values()))["freq_hz"] if segs else []
+        out.append({**ident, "freq_hz": freq, "H": {k: v["H"] for k, v in segs.items()}})
+    return out
+
+
+def frf_statistics(
+    records: Sequence[Mapping],
+    reference_records: Sequence[Mapping],
+    out: Mapping[str, str],
+    *,
+    cohort: str,
+    reference: str,
+    settings: Mapping,
+    statistics: Mapping,
+) -> None:
+    """Rule ``frf_statistics``: a cohort's model-free FRF statistics
+    (:func:`headsway.frftables.cohort_frf_tables`): ``out`` maps ``frf_bands``,
+    ``frf_differences``, ``frf_cohort_tests`` and ``trial_scores`` to their TSVs."""
+    from .config import build
+    from .frfstats import FRFStatisticsSettings
+    from .frftables import COLUMNS, assemble, cohort_frf_tables
+    from .io import write_rows
+    from .statistics import StatisticsSettings
+
+    st = build(FRFStatisticsSettings, settings, "frf_statistics")
+    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    own = assemble(_frf_records(records), st.segments)
+    ref = own if cohort == reference else assemble(_frf_records(reference_records), st.segments)
+    tabs = cohort_frf_tables(own, cohort, ref, reference, st, alpha)
+    for name, rows in tabs.items():
+        write_rows(out[name], COLUMNS[name], rows)
+
+
+def frf_between(
+    records: Mapping[str, Sequence[Mapping]],
+    cohort_tests: Sequence[str],
+    out_tests: str,
+    out_differences: str,
+    *,
+    reference: str,
+    settings: Mapping,
+    statistics: Mapping,
+) -> None:
+    """Rule ``frf_between``: ``results/statistics/frf_tests.tsv`` (every cohort's tests
+    and the between-cohort ones, Holm-corrected together) and
+    ``results/statistics/frf_differences.tsv`` (the between-cohort difference bands)."""
+    from .config import build
+    from .frfstats import FRFStatisticsSettings
+    from .frftables import COHORT_TEST_COLUMNS, COLUMNS, assemble, between_frf_tables, final_tests
+    from .io import read_table, write_rows
+    from .statistics import StatisticsSettings
+
+    st = build(FRFStatisticsSettings, settings, "frf_statistics")
+    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    rows = [r for p in cohort_tests for r in read_table(p, COHORT_TEST_COLUMNS)]
+    trials = {c: assemble(_frf_records(rs), st.segments) for c, rs in records.items()}
+    tests, diffs = between_frf_tables(trials, reference, st, alpha)
+    write_rows(out_tests, COLUMNS["frf_tests"], final_tests([*rows, *tests], alpha))
+    comments = [] if len(records) > 1 else ["one cohort: no between-cohort comparison"]
+    write_rows(out_differences, COLUMNS["frf_differences"], diffs, comments)
+
+
 # ------------------------------------------------------------------ figures
 def figure_prts(
     angles_paths: Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping
@@ -428,11 +511,20 @@ def figure_prts(
     save(fig, out_stem)
 
 
-def figure_frf(cohort: str, frfs: Sequence[str], out_stem: str) -> None:
+def figure_frf(
+    cohort: str,
+    frfs: Sequence[str],
+    out_stem: str,
+    bands: str | None = None,
+    differences: str | None = None,
+    out_differences: str | None = None,
+) -> None:
     """Rule ``figure_frf``: a cohort's Fig. 6 analogue from its trials' FRF tables
-    (excluded ones skipped)."""
-    from .figures import cohort_frf_figure, save
-    from .io import read_frf_table
+    (excluded ones skipped) with the confidence bands of its means (``frf_bands``), and
+    the difference bands of its paired comparisons (``frf_differences``)."""
+    from .figures import cohort_frf_figure, difference_band_figure, save
+    from .frftables import COLUMNS
+    from .io import read_frf_table, read_table
 
     trials = []
     for p in frfs:
@@ -449,7 +541,33 @@ def figure_frf(cohort: str, frfs: Sequence[str], out_stem: str) -> None:
                 "coherence": h["coherence"],
             }
         )
-    save(cohort_frf_figure(trials, f"Cohort {cohort}: head-in-space FRF"), out_stem)
+    by: dict = {}
+    if bands:
+        for r in read_table(bands, COLUMNS["frf_bands"]):
+            if (r["segment"], r["domain"], r["kind"]) != ("head", "frf", "confidence"):
+                continue
+            if r["lower"] == "":
+                continue
+            d = by.setdefault((r["vision"], float(r["amplitude_deg"])), {})
+            lo, hi = d.setdefault(r["quantity"], ([], []))
+            lo.append(float(r["lower"]))
+            hi.append(float(r["upper"]))
+    title = f"Cohort {cohort}: head-in-space FRF"
+    save(cohort_frf_figure(trials, title, by), out_stem)
+    if differences and out_differences:
+        rows = read_table(differences, COLUMNS["frf_differences"])
+        title = f"Cohort {cohort}: paired differences of the PIR (95% simultaneous bands)"
+        save(difference_band_figure(rows, title), out_differences)
+
+
+def figure_frf_between(differences: str, out_stem: str) -> None:
+    """Rule ``figure_frf_between``: the between-cohort PIR difference bands."""
+    from .figures import difference_band_figure, save
+    from .frftables import COLUMNS
+    from .io import read_table
+
+    rows = read_table(differences, COLUMNS["frf_differences"])
+    save(difference_band_figure(rows, "Between cohorts: PIR differences (95% bands)"), out_stem)
 
 
 def figure_parameters(
@@ -581,6 +699,8 @@ def report(
     fig5: str,
     figures: Sequence[str],
     trial_figures: Sequence[str],
+    frf_tests: str | None = None,
+    frf_between_figure: str | None = None,
 ) -> None:
     """Rule ``report``: the self-contained HTML report (:func:`headsway.report.write_report`).
 
@@ -602,4 +722,6 @@ def report(
         fig5=fig5,
         figures=by_cohort,
         trial_figures={Path(d).parent.name: d for d in trial_figures},
+        frf_tests=frf_tests,
+        frf_between_figure=frf_between_figure,
     )

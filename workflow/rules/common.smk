@@ -196,6 +196,21 @@ def all_frfs(wildcards):
     return [f"results/trials/{c}/frf/{t}.tsv" for (c, t) in TRIALS]
 
 
+def frf_records(cohort):
+    """A cohort's trials for the FRF statistics: identity and FRF table, sheet order."""
+    return [
+        dict(
+            trial_id=t,
+            subject=r["subject"],
+            vision=r["vision"],
+            amplitude_deg=r["amplitude_deg"],
+            path=f"results/trials/{c}/frf/{t}.tsv",
+        )
+        for (c, t), r in TRIALS.items()
+        if c == cohort
+    ]
+
+
 def all_fit_tables(wildcards):
     return [f"results/fits/{c}/{v}.tsv" for c in COHORTS for v in VARIANTS]
 
@@ -249,12 +264,15 @@ def trial_fit_jsons(wildcards):
 
 
 STAT_TABLES = COHORT_TABLES
+#: A cohort's FRF statistics tables that the report reads.
+FRF_TABLES = ("frf_bands", "frf_differences", "trial_scores")
 
 
 def figure_files(cohort):
     """The summary figures of a cohort (PNG), as the report embeds them."""
     out = [
         f"results/figures/{cohort}/fig6_head_frf.png",
+        f"results/figures/{cohort}/frf_differences.png",
         f"results/figures/{cohort}/paired_errors.png",
     ]
     out += [f"results/figures/{cohort}/parameters_{v}.png" for v in VARIANTS]
@@ -274,5 +292,11 @@ def report_inputs(wildcards):
         ],
         "figures": [f for c in COHORTS for f in figure_files(c)],
         "trial_figures": [f"results/figures/{c}/trials" for c in COHORTS],
+        "frf_tests": "results/statistics/frf_tests.tsv",
+        "frf_stats": [
+            f"results/statistics/{c}/{t}.tsv" for c in COHORTS for t in FRF_TABLES
+        ],
     }
+    if len(COHORTS) > 1:
+        d["frf_between_figure"] = "results/figures/frf_between.png"
     return d

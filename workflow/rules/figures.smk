@@ -32,7 +32,9 @@ rule figure_prts:
 
 rule figure_frf:
     input:
-        frfs_of,
+        frfs=frfs_of,
+        bands="results/statistics/{cohort}/frf_bands.tsv",
+        differences="results/statistics/{cohort}/frf_differences.tsv",
     output:
         png=report(
             "results/figures/{cohort}/fig6_head_frf.png",
@@ -41,6 +43,13 @@ rule figure_frf:
             subcategory="{cohort}",
         ),
         svg="results/figures/{cohort}/fig6_head_frf.svg",
+        diff_png=report(
+            "results/figures/{cohort}/frf_differences.png",
+            caption="../report/frf_differences.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        diff_svg="results/figures/{cohort}/frf_differences.svg",
     log:
         "logs/figures/{cohort}/fig6.log",
     benchmark:
@@ -51,6 +60,29 @@ rule figure_frf:
         code=code_of("figure_frf"),
     script:
         "../scripts/figure_frf.py"
+
+
+rule figure_frf_between:
+    input:
+        "results/statistics/frf_differences.tsv",
+    output:
+        png=report(
+            "results/figures/frf_between.png",
+            caption="../report/frf_differences.rst",
+            category="Figures",
+            subcategory="Between cohorts",
+        ),
+        svg="results/figures/frf_between.svg",
+    log:
+        "logs/figures/frf_between.log",
+    benchmark:
+        "results/benchmarks/figure_frf_between/all.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        code=code_of("figure_frf_between"),
+    script:
+        "../scripts/figure_frf_between.py"
 
 
 # One job per cohort draws every variant's figure: seaborn's import (scipy.stats) costs

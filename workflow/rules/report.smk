@@ -38,7 +38,10 @@ rule report:
     params:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
         statistics={
-            c: {t: f"results/statistics/{c}/{t}.tsv" for t in STAT_TABLES}
+            c: {
+                t: f"results/statistics/{c}/{t}.tsv"
+                for t in (*STAT_TABLES, *FRF_TABLES)
+            }
             for c in COHORTS
         },
         config=RUN_CONFIG,

@@ -186,4 +186,27 @@ properties:
       alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
       table2_n_se: {type: number, exclusiveMinimum: 0, default: 3.0}
       include_unconverged: {type: boolean, default: false, description: keep fits that did not converge or stopped at a bound in Table 2, the ANOVAs and the mixed models}
+  frf_statistics:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: model-free FRF group statistics (headsway.frfstats); the level is statistics.alpha
+    properties:
+      resamples: {type: integer, minimum: 99, default: 2000, description: bootstrap resamples and permutations per band or test}
+      seed: {type: integer, minimum: 0, default: 0, description: seed of every resampling (each result mixes in its own name)}
+      segments:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {enum: [legs, trunk, head, head_trunk]}
+        default: [legs, trunk, head, head_trunk]
+        description: segments whose PIRs form the supervector of the tests and trial scores
+      comparisons:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {enum: [vision, amplitude, conditions, cohorts]}
+        default: [vision, amplitude, conditions, cohorts]
+        description: vision and amplitude (paired), conditions (PERMANOVA within subjects), cohorts (unpaired against the reference cohort, PERMANOVA across cohorts)
+      min_subjects: {type: integer, minimum: 3, default: 3, description: fewest subjects for a band or test}
 required: [cohorts]

@@ -18,4 +18,6 @@ report(
     fig5=i.fig5,
     figures=list(i.figures),
     trial_figures=list(i.trial_figures),
+    frf_tests=i.frf_tests,
+    frf_between_figure=i.get("frf_between_figure"),
 )

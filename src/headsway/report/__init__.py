@@ -373,6 +373,142 @@ def between_table(rows: Sequence[Mapping], alpha: float) -> Table:
     return Table(head, body, "between")
 
 
+def _pir_points(bands: str) -> int:
+    """How many PIR time points a ``significant_bands`` text of the PIR domain names
+    (spans ``a-b`` per segment)."""
+    return sum(part.count("-") for part in bands.split(";")) if bands else 0
+
+
+def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
+    """One FRF test in words, from its ``frf_tests`` row: significant (Holm p at most
+    ``alpha``) or not, where (the FRF domain's bands), or why no test was possible."""
+    what = {
+        "paired": "paired sign-flip test over subjects",
+        "unpaired": "unpaired permutation test of subjects",
+        "permanova": "PERMANOVA" + (" within subjects" if r.get("cohort") else " of subjects"),
+    }[r["design"]]
+    dom = "pseudo impulse responses" if r["domain"] == "pir" else "band FRFs"
+    head = f"{r['comparison']}"
+    if r.get("cohort") and r["design"] != "unpaired":
+        head = f"{r['cohort']}: {head}"
+    vals = {
+        k: r.get(k, "")
+        for k in (
+            "comparison",
+            "cohort",
+            "design",
+            "domain",
+            "p",
+            "p_holm",
+            "significant",
+            "significant_bands",
+            "status",
+        )
+    }
+    if r.get("status") or not math.isfinite(_num(r.get("p"))):
+        return Sentence("frf_none", f"{head} ({dom}): no test, {r.get('status')}.", vals)
+    p = f"{_peq(r['p'])}, Holm {_peq(r['p_holm'])}"
+    n = r.get("n_subjects", "")
+    if _true(r.get("significant")):
+        where = ""
+        if r["design"] != "permanova" and r.get("significant_bands"):
+            where = (
+                f"; jointly significant at {r['significant_bands']}"
+                if r["domain"] == "frf"
+                else f"; jointly significant at {_pir_points(r['significant_bands'])} "
+                "time span(s) of the PIR"
+            )
+        return Sentence(
+            "frf_significant",
+            f"{head} ({dom}, {what}, {n} subjects): the FRFs differ ({p}){where}.",
+            vals,
+        )
+    return Sentence(
+        "frf_not_significant",
+        f"{head} ({dom}, {what}, {n} subjects): no difference shown ({p}, not significant "
+        f"at α = {alpha}).",
+        vals,
+    )
+
+
+def trial_score_sentence(rows: Sequence[Mapping], cohort: str, alpha: float) -> Sentence:
+    """How many of a cohort's trials lie outside the reference cohort's prediction band
+    (typicality at most ``alpha``), and how many could not be scored."""
+    scored = [r for r in rows if math.isfinite(_num(r.get("typicality")))]
+    out = [r for r in scored if not _true(r.get("in_band"))]
+    unscored = len(rows) - len(scored)
+    ref = rows[0]["reference"] if rows else ""
+    own = cohort == ref
+    vals = {
+        "n_scored": len(scored),
+        "n_outside": len(out),
+        "n_unscored": unscored,
+        "reference": ref,
+    }
+    if not scored:
+        why = rows[0].get("status", "") if rows else "no trials"
+        return Sentence("frf_scores", f"No trial could be scored against {ref}: {why}.", vals)
+    # with n reference subjects the smallest typicality is 1 / (n + 1): below 1/alpha - 1
+    # of them no trial can be called atypical at alpha
+    blind = [r for r in scored if 1.0 / (_num(r.get("n_reference")) + 1.0) > alpha]
+    vals["n_cannot_be_outside"] = len(blind)
+    text = (
+        f"{len(out)} of {len(scored)} trials lie outside the {1 - alpha:.0%} prediction band "
+        f"of the reference cohort {ref}"
+        + (" (each against the other subjects)" if own else "")
+        + (
+            f"; for {len(blind)} of them the reference has too few subjects for any trial to "
+            f"lie outside (the smallest typicality with n reference subjects is 1/(n + 1), "
+            f"above α = {alpha})"
+            if blind
+            else ""
+        )
+        + (f"; {unscored} trial(s) not scored (listed in trial_scores.tsv)" if unscored else "")
+        + "."
+    )
+    return Sentence("frf_scores", text, vals)
+
+
+def frf_tests_table(rows: Sequence[Mapping], alpha: float) -> Table:
+    body = []
+    for r in rows:
+        holm = _p(r.get("p_holm"))
+        sig = _true(r.get("significant"))
+        bands = r.get("significant_bands", "")
+        if r["domain"] == "pir" and bands:
+            bands = f"{_pir_points(bands)} time span(s)"
+        body.append(
+            [
+                r["comparison"],
+                r["design"],
+                r["domain"],
+                r.get("n_subjects", ""),
+                _f(r.get("statistic"), 4),
+                _p(r.get("p")),
+                {"text": holm, "cls": "sig"} if sig else holm,
+                bands if sig else "",
+                r.get("status", ""),
+            ]
+        )
+    head = [
+        "comparison",
+        "design",
+        "domain",
+        "subjects",
+        "statistic",
+        "p",
+        "Holm p",
+        "significant at",
+        "note",
+    ]
+    return Table(head, body, "frftests")
+
+
+def frf_band_notes(rows: Sequence[Mapping]) -> list[str]:
+    """The distinct reasons a band is missing (``status`` of ``frf_bands``)."""
+    return list(dict.fromkeys(r["status"] for r in rows if r.get("status")))
+
+
 # ------------------------------------------------------------------ decisions: text
 def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     """The comparison of a variant with the reference in words that agree with the
@@ -743,6 +879,7 @@ def _cohort_section(
     config: Mapping,
     alpha: float,
     n_se: float,
+    frf_tests: Sequence[Mapping] = (),
 ) -> dict:
     from ..cohort import CohortSpec
     from ..config import build
@@ -844,6 +981,23 @@ def _cohort_section(
         if ex
         else None,
         "trial_pngs": [str(p) for p in pngs],
+        **_frf_section(name, st, frf_tests, figures, alpha),
+    }
+
+
+def _frf_section(
+    name: str, st: Mapping, frf_tests: Sequence[Mapping], figures: Mapping, alpha: float
+) -> dict:
+    """The model-free FRF statistics of a cohort: its tests in words and as a table,
+    its trials' typicality, the reasons for missing bands, the difference figure."""
+    own = [r for r in frf_tests if r.get("cohort") == name and r["design"] != "unpaired"]
+    scores = st.get("trial_scores", [])
+    return {
+        "frf_say": [frf_test_sentence(r, alpha) for r in own]
+        + ([trial_score_sentence(scores, name, alpha)] if scores else []),
+        "frf_tests": frf_tests_table(own, alpha) if own else None,
+        "frf_notes": frf_band_notes(st.get("frf_bands", [])),
+        "frf_differences": figures.get("frf_differences"),
     }
 
 
@@ -858,6 +1012,8 @@ def write_report(
     fig5: str,
     figures: Mapping[str, Mapping[str, str]],
     trial_figures: Mapping[str, str],
+    frf_tests: str | None = None,
+    frf_between_figure: str | None = None,
 ) -> None:
     """Write ``results/report.html``.
 
@@ -875,6 +1031,8 @@ def write_report(
         ``results/statistics/between_cohorts.tsv``.
     fig5, figures, trial_figures
         The Fig. 5 PNG; cohort -> figure name -> PNG; cohort -> per-trial figure directory.
+    frf_tests, frf_between_figure
+        ``results/statistics/frf_tests.tsv`` and the between-cohort difference figure.
     """
     import yaml
 
@@ -885,6 +1043,7 @@ def write_report(
     stats = build(StatisticsSettings, config.get("statistics"), "statistics")
     alpha, n_se = stats.alpha, stats.table2_n_se
     excl = read_rows(excluded)
+    tests = read_rows(frf_tests) if frf_tests else []
     cohorts = [
         _cohort_section(
             c,
@@ -894,9 +1053,11 @@ def write_report(
             config,
             alpha,
             n_se,
+            tests,
         )
         for c, by_v in fits.items()
     ]
+    between_frf = [r for r in tests if r["design"] == "unpaired" or not r.get("cohort")]
     now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     context = {
         "now": now,
@@ -912,6 +1073,10 @@ def write_report(
         "cohorts": cohorts,
         "between": between_table(read_rows(between), alpha),
         "between_comments": read_comments(between),
+        "frf_between_say": [frf_test_sentence(r, alpha) for r in between_frf],
+        "frf_between": frf_tests_table(between_frf, alpha) if between_frf else None,
+        "frf_between_figure": frf_between_figure,
+        "frf_n_tests": sum(math.isfinite(_num(r.get("p"))) for r in tests),
         "css": (TEMPLATES / "report.css").read_text(encoding="utf-8"),
     }
     html = _environment().get_template("report.html.j2").render(**context)

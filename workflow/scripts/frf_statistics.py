@@ -1,0 +1,19 @@
+"""Rule frf_statistics: a cohort's model-free FRF statistics."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
+
+from headsway.stages import frf_statistics  # noqa: E402
+
+sm = snakemake  # noqa: F821
+p = sm.params
+frf_statistics(
+    p.records,
+    p.reference_records,
+    dict(sm.output.items()),
+    cohort=sm.wildcards.cohort,
+    reference=p.reference,
+    settings=p.settings,
+    statistics=p.statistics,
+)
