@@ -267,7 +267,9 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
     # 4 recovery) x 2 formats, trials 4 x 2
     # + the interval tables (4) and the statistics tables anova_log, truth_anova,
     # left_out, intervals
-    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 4
+    # + the FRF statistics: 4 per cohort, frf_tests and frf_differences, the difference
+    # figure x 2 formats
+    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 4 + 4 + 2 + 2
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 
