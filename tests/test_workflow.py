@@ -427,8 +427,9 @@ def test_report_renders_in_headless_chromium(small_run, tmp_path):
         _html.unescape(dom[start + len('<pre id="hs-probe">') : dom.find("</pre>", start)])
     )
     assert res["bad"] == [], f"images that did not load: {res['bad']}"
-    # fig5, per cohort fig6 + errors + 4 parameter figures, healthy 4 recovery; trials 8 + 2
-    assert res["n"] == 1 + 2 * 6 + 4 + 8 + 2
+    # fig5, per cohort fig6 + FRF differences + errors + 4 parameter figures, healthy 4
+    # recovery; trials 8 + 2; the between-cohort FRF differences
+    assert res["n"] == 1 + 2 * 7 + 4 + 8 + 2 + 1
     for sec in ("summary", "provenance", "methods", "cohort-healthy", "cohort-lab", "between"):
         assert sec in res["secs"]
     for h in (
