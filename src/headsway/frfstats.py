@@ -187,15 +187,6 @@ def _check_units(X: np.ndarray, min_units: int, what: str) -> np.ndarray:
     return X
 
 
-def _moments(W: np.ndarray, X: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Means and ddof-1 variances (of the modulus for complex ``X``) of the resamples
-    with multiplicities ``W`` (resamples x units, rows summing to ``n``)."""
-    m = W @ X / n
-    s2 = W @ (np.abs(X) ** 2) / n
-    var = np.maximum(s2 - np.abs(m) ** 2, 0.0) * (n / (n - 1))
-    return m, var
-
-
 def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
     """``num / den`` with 0 / 0 = 0 (a point without spread and without deviation) and
     x / 0 = inf."""

@@ -246,11 +246,6 @@ def _flat(H: np.ndarray) -> np.ndarray:
     return H.reshape(H.shape[0], int(np.prod(H.shape[1:])))
 
 
-def _num(x: float) -> float:
-    return float(x)
-
-
-# ------------------------------------------------------------------ bands
 def _band_rows(
     ident: Mapping, seg: str, domain: str, quantity: str, kind: str, x, band, status=""
 ) -> list[dict]:
@@ -263,7 +258,7 @@ def _band_rows(
             "domain": domain,
             "quantity": quantity,
             "kind": kind,
-            key: _num(at),
+            key: float(at),
             "n_subjects": band.n_units if band else "",
             "status": status,
         }
