@@ -89,25 +89,51 @@ def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, di
 
 
 def startup_cost(cores: int, n: int = 40) -> float:
-    """Seconds of one empty script job importing what a fit job imports (from a
-    byte-compiled copy of the package, as the workflow's jobs do)."""
+    """Seconds of one ``headsway stage fit`` shell job, as the workflow runs it, whose
+    input is an exclusion record: the process, the command and every import of a fit job
+    (from a byte-compiled copy of the package), then no science."""
+    import json
+
     wd = Path(tempfile.mkdtemp(prefix="hs-start-"))
     shutil.copytree(REPO / "src", wd / "src", ignore=shutil.ignore_patterns("__pycache__"))
     compileall.compile_dir(str(wd / "src"), quiet=2)
-    (wd / "s.py").write_text(
-        "import headsway.stages, headsway.fitting, headsway.analysis, headsway.angles\n"
-        "open(snakemake.output[0], 'w').write('x')\n"
-    )
+    env = dict(os.environ, PYTHONPATH=str(wd / "src"))
+    subprocess.run(
+        [sys.executable, "-c", "from headsway.io import write_exclusion as w; "
+         "w('excluded.tsv.gz', 'ingest', 'benchmark input')"],
+        check=True, cwd=wd, env=env,
+    )  # fmt: skip
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    sys.path.insert(0, str(wd / "src"))
+    from headsway import config as hcfg
+
+    s = hcfg.settings(cfg)
+    args = {
+        "angles_path": "excluded.tsv.gz",
+        "variant": "ii",
+        "variants": {"ii": s.plain("variants")["ii"]},
+        "settings": s.plain("fit"),
+        "anthropometrics": s.plain("anthropometrics"),
+        "stimulus": s.plain("stimulus"),
+        "frf": s.plain("frf"),
+    }
+    exe = Path(sys.executable).with_name("headsway")
+    cmd = str(exe) if exe.exists() else f"{sys.executable} -m headsway"
+    (wd / "args.py").write_text(f"ARGS = {json.dumps(args)!r}\n")
     (wd / "Snakefile").write_text(
-        f"rule all:\n    input: expand('o/{{i}}.txt', i=range({n}))\n"
-        "rule one:\n    output: 'o/{i}.txt'\n    benchmark: 'b/{i}.tsv'\n    script: 's.py'\n"
+        "import json\n"
+        "from args import ARGS\n"
+        f"rule all:\n    input: expand('o/{{i}}.json', i=range({n}))\n"
+        "rule one:\n    output: 'o/{i}.json'\n    benchmark: 'b/{i}.tsv'\n"
+        "    params: a=lambda w, output: json.dumps(dict(json.loads(ARGS), out_json=output[0]))\n"
+        f"    shell: '{cmd} stage fit {{params.a:q}} 2> /dev/null'\n"
     )
     subprocess.run(
         ["snakemake", "-c", str(cores), "-q", "-d", str(wd), "--scheduler", "greedy"],
         check=True,
         capture_output=True,
         cwd=wd,
-        env=dict(os.environ, PYTHONPATH=str(wd / "src")),
+        env=dict(env, PYTHONPATH=f"{wd / 'src'}{os.pathsep}{wd}"),
     )
     times = [
         float((wd / "b" / f"{i}.tsv").read_text().splitlines()[1].split("\t")[0]) for i in range(n)
@@ -136,12 +162,16 @@ def main() -> None:
         print(f"{rule:<16}{len(v):>6}{sum(v):>10.1f}{sum(v) / len(v):>9.2f}")
     print(f"job time in all {n_jobs} benchmarked jobs: {busy:.1f} s (of {a.cores} x {wall:.1f} s)")
     print(
-        f"process start + imports of one script job: {start:.2f} s -> "
-        f"{100 * start * n_jobs / busy:.0f}% of the job time"
+        f"process start + imports of one job (headsway stage fit, no science): {start:.2f} s"
+        f" -> {100 * start * n_jobs / busy:.0f}% of the job time"
     )
     print(
         f"Snakemake's own process (DAG, scheduling, job set-up): {main_cpu:.1f} core-s "
         f"= {main_cpu / n_jobs:.3f} s a job"
+    )
+    print(
+        f"per-job fixed cost (start-up + Snakemake's share): "
+        f"{start + main_cpu / n_jobs:.3f} s   (target <= 0.15 s)"
     )
     fixed = n_jobs * start + main_cpu
     print(

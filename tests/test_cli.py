@@ -196,3 +196,81 @@ def test_frf_refuses_signals_at_different_rates(tmp_path, capsys):
     rc = main(["frf", "--stimulus", str(a), "--response", str(b), "-o", str(tmp_path / "f.tsv")])
     assert rc == 2
     assert "different rates" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ headsway stage
+def _angles_table(path):
+    st = lab_stimulus(1.0)
+    tr = synthetic_trial(NeckParams(8.48, 1.50, 13.58, 2.38, 0.90, 0.036), st, seed=4)
+    write_angles_table(
+        path,
+        {"fs_hz": 100.0, "amplitude_deg": 1.0, "onset_s": tr.onset_s},
+        {
+            "time_s": tr.t_s,
+            "stimulus_deg": tr.stimulus_deg,
+            "legs_deg": tr.legs_deg,
+            "trunk_deg": tr.trunk_deg,
+            "head_deg": tr.head_deg,
+        },
+    )
+
+
+def _plain():
+    from headsway.config import settings
+
+    s = settings({})
+    return {n: s.plain(n) for n in ("stimulus", "frf")}
+
+
+def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsys):
+    """``headsway stage frf JSON`` writes what ``headsway.stages.frf`` writes (the shell
+    rules' adapter adds nothing), the first line of its log is the command itself, and an
+    ``@FILE`` argument is the same as the JSON inline."""
+    from headsway.stages import frf
+
+    table = tmp_path / "a.tsv.gz"
+    _angles_table(table)
+    p = _plain()
+    frf(str(table), str(tmp_path / "direct.tsv"), stimulus=p["stimulus"], settings=p["frf"])
+    args = {
+        "angles_path": str(table),
+        "out_frf": str(tmp_path / "cmd.tsv"),
+        "stimulus": p["stimulus"],
+        "settings": p["frf"],
+    }
+    assert main(["stage", "frf", json.dumps(args)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("headsway stage frf '{") and len(err) == 1
+    assert (tmp_path / "cmd.tsv").read_bytes() == (tmp_path / "direct.tsv").read_bytes()
+    (tmp_path / "args.json").write_text(json.dumps(dict(args, out_frf=str(tmp_path / "f.tsv"))))
+    assert main(["stage", "frf", f"@{tmp_path / 'args.json'}"]) == 0
+    assert (tmp_path / "f.tsv").read_bytes() == (tmp_path / "direct.tsv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    "argv,says",
+    [
+        (["stage"], "usage"),
+        (["stage", "frf"], "one JSON object"),
+        (["stage", "frf", "{not json"], "not valid JSON"),
+        (["stage", "frf", "[1, 2]"], "JSON object"),
+        (["stage", "nosuch", "{}"], "no stage 'nosuch'"),
+        (["stage", "_refit", "{}"], "no stage '_refit'"),
+        (["stage", "frf", '{"angles_path": "a", "bogus": 1}'], "bogus"),
+        (["stage", "frf", '{"angles_path": "a"}'], "out_frf"),
+        (["stage", "frf", "--threads", "0", "{}"], "--threads"),
+        (["stage", "frf", "--threads", "two", "{}"], "--threads"),
+        (["stage", "frf", "@/nonexistent/args.json"], "/nonexistent/args.json"),
+        (
+            ["stage", "frf", '{"angles_path": "/nonexistent/a.tsv", "out_frf": "o.tsv", '
+             '"stimulus": {}, "settings": {}}'],
+            "/nonexistent/a.tsv",
+        ),
+    ],
+)  # fmt: skip
+def test_stage_refuses_a_wrong_command_with_one_line_naming_it(argv, says, capsys, tmp_path):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("headsway stage "), err
+    assert says in err[-1], err[-1]
+    assert "Traceback" not in "\n".join(err)

@@ -8,7 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from headsway.provenance import code_closure, code_hash, package_hash, script_entries
+from headsway.provenance import (
+    code_closure,
+    code_hash,
+    package_hash,
+    script_entries,
+    stage_entries,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / "src" / "headsway"
@@ -126,22 +132,39 @@ def test_package_hash_covers_every_file(tmp_path):
     ],
 )
 def test_each_stage_reaches_what_it_needs_and_not_more(script, absent, present):
-    mods = set(
-        _names(code_closure(script_entries(REPO / "workflow" / "scripts" / f"{script}.py"), SRC))
-    )
+    mods = set(_names(code_closure(_entries(script), SRC)))
     assert present <= mods, present - mods
     assert not (absent & mods), absent & mods
 
 
-def test_every_script_rule_hashes_its_own_script():
-    """A rule's ``code=code_of(...)`` names the script its ``script:`` runs."""
+def _entries(name: str) -> set[tuple[str, str]]:
+    """What a rule's job runs: its script's imports, or a ``headsway stage`` command's."""
+    path = REPO / "workflow" / "scripts" / f"{name}.py"
+    return script_entries(path) if path.exists() else stage_entries(name)
+
+
+def test_a_stage_command_reaches_the_dispatcher_and_runner_but_not_the_tools():
+    mods = set(_names(code_closure(stage_entries("ingest"), SRC)))
+    assert {"cli", "runner", "stages", "parallel"} <= mods
+    assert "tools" not in mods and "fitting" not in mods
+
+
+def test_every_rule_hashes_the_code_it_runs():
+    """A rule's ``code=code_of(...)`` names the script its ``script:`` runs, and a shell
+    rule's ``code=stage_code(...)`` the stage its ``headsway stage`` command runs."""
     n = 0
     for f in sorted((REPO / "workflow" / "rules").glob("*.smk")):
         for block in re.split(r"\n(?=rule \w+:)", f.read_text()):
             m = re.search(r'script:\s*\n\s*"\.\./scripts/(\w+)\.py"', block)
-            if not m:
+            s = re.search(r'shell:\s*\n\s*"headsway stage (\w+) ', block)
+            if m:
+                codes = re.findall(r'code=code_of\("(\w+)"\)', block)
+                assert codes == [m.group(1)], f"{f.name}: {block.splitlines()[0]}"
+            elif s:
+                codes = re.findall(r'code=stage_code\("(\w+)"\)', block)
+                assert codes == [s.group(1)], f"{f.name}: {block.splitlines()[0]}"
+                assert "code_of(" not in block
+            else:
                 continue
             n += 1
-            codes = re.findall(r'code=code_of\("(\w+)"\)', block)
-            assert codes == [m.group(1)], f"{f.name}: {block.splitlines()[0]}"
-    assert n >= 18
+    assert n >= 21

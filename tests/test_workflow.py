@@ -472,34 +472,38 @@ def _recorded(wd: Path) -> dict[str, set[str]]:
     return out
 
 
-def _rule_scripts() -> dict[str, str]:
+def _rule_entries(wd: Path) -> dict[str, set]:
+    """rule -> the package names its job runs: its script's imports, or those of the
+    ``headsway stage`` command its shell runs."""
     import re
+
+    from headsway.provenance import script_entries, stage_entries
 
     out = {}
     for f in sorted((REPO / "workflow" / "rules").glob("*.smk")):
         for block in re.split(r"\n(?=rule \w+:)", f.read_text()):
             m = re.match(r"rule (\w+):", block.lstrip())
             sc = re.search(r'script:\s*\n\s*"\.\./scripts/(\w+)\.py"', block)
+            sh = re.search(r'shell:\s*\n\s*"headsway stage (\w+) ', block)
             if m and sc:
-                out[m.group(1)] = sc.group(1)
+                out[m.group(1)] = script_entries(wd / "workflow" / "scripts" / f"{sc.group(1)}.py")
+            elif m and sh:
+                out[m.group(1)] = stage_entries(sh.group(1))
     return out
 
 
 def test_each_jobs_imports_are_covered_by_its_rules_code_hash(small_run):
     """What every job really imported (recorded at run time, forked workers included)
     lies inside the import closure that its rule's code hash covers."""
-    from headsway.provenance import code_closure, script_entries
+    from headsway.provenance import code_closure
 
     wd, _, _ = small_run
     seen = _recorded(wd)
-    scripts = _rule_scripts()
-    assert set(seen) == set(scripts), set(scripts) ^ set(seen)  # every rule ran and recorded
+    entries = _rule_entries(wd)
+    assert set(seen) == set(entries), set(entries) ^ set(seen)  # every rule ran and recorded
     for rule, mods in seen.items():
         pkg = {m for m in mods if m.split(".")[0] == "headsway"}
-        closure = code_closure(
-            script_entries(wd / "workflow" / "scripts" / f"{scripts[rule]}.py"),
-            wd / "src" / "headsway",
-        )
+        closure = code_closure(entries[rule], wd / "src" / "headsway")
         assert pkg, rule
         assert pkg <= closure, f"rule {rule} imported {sorted(pkg - closure)} outside its hash"
 
@@ -558,7 +562,7 @@ def test_the_command_fits_a_trial_as_the_workflow_does(small_run, tmp_path):
             [
                 sys.executable,
                 "-m",
-                "headsway.cli",
+                "headsway",
                 "fit",
                 "--config",
                 str(wd / "config.yaml"),

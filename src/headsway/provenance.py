@@ -16,7 +16,8 @@ A module's *content* is hashed whole: editing any line of ``fitting.py`` reruns 
 rule that can reach anything in it, and nothing else.  A subpackage (a folder with
 ``__init__.py``) is hashed with every file in it, so templates and style sheets beside
 its code count as its code.  The analysis cannot see imports built from strings
-(``importlib.import_module(name)``); the package has none, and the workflow's test
+(``importlib.import_module(name)``); the package has one, the stage runner's import of
+:mod:`headsway.stages`, which :func:`stage_entries` states, and the workflow's test
 records what each job really imported and checks it against this closure.
 
 Standard library only: the workflow's start-up imports this module.
@@ -30,7 +31,14 @@ from collections.abc import Iterable
 from functools import cache
 from pathlib import Path
 
-__all__ = ["PACKAGE", "code_closure", "code_hash", "package_hash", "script_entries"]
+__all__ = [
+    "PACKAGE",
+    "code_closure",
+    "code_hash",
+    "package_hash",
+    "script_entries",
+    "stage_entries",
+]
 
 PACKAGE = "headsway"
 _ROOT = Path(__file__).resolve().parent
@@ -69,6 +77,7 @@ class _Module:
         self.root = root
         self.top: dict[str, list[ast.AST]] = {}
         self.module_edges: set[tuple[str, str]] = set()
+        self._edge_cache: dict[str, frozenset[tuple[str, str]]] = {}
         for node in tree.body:
             names = self._bound(node)
             if isinstance(node, ast.Import | ast.ImportFrom):
@@ -132,7 +141,13 @@ class _Module:
         return out
 
     def edges(self, name: str) -> set[tuple[str, str]]:
-        """What using top-level ``name`` can reach (its import edges and names)."""
+        """What using top-level ``name`` can reach (its import edges and names);
+        computed once per name (the workflow's start-up asks for every rule's)."""
+        if name not in self._edge_cache:
+            self._edge_cache[name] = frozenset(self._name_edges(name))
+        return set(self._edge_cache[name])
+
+    def _name_edges(self, name: str) -> set[tuple[str, str]]:
         if name == _ALL:
             out = set(self.module_edges)
             for n in self.top:
@@ -282,3 +297,15 @@ def script_entries(path: str | Path) -> set[tuple[str, str]]:
             if n.module == PACKAGE or n.module.startswith(PACKAGE + "."):
                 out |= {(n.module, a.name) for a in n.names}
     return out
+
+
+def stage_entries(stage: str) -> set[tuple[str, str]]:
+    """The package names a ``headsway stage STAGE`` job runs: the command's dispatcher
+    (its module-level code only: it imports the tools of the other subcommands lazily),
+    the stage runner (:mod:`headsway.runner`, which imports the stages module by name,
+    invisibly to the analysis: hence this function) and the stage's function."""
+    return {
+        (f"{PACKAGE}.cli", _IMPORT),
+        (f"{PACKAGE}.runner", "main"),
+        (f"{PACKAGE}.stages", stage),
+    }

@@ -13,9 +13,11 @@ rule angles:
     conda:
         "../../envs/headsway.yaml"
     params:
-        amplitude_deg=lambda w: trial_row(w)["amplitude_deg"],
-        meta=trial_meta,
-        stimulus=PLAIN["stimulus"],
-        code=code_of("angles"),
-    script:
-        "../scripts/angles.py"
+        args=lambda w: stage_args(
+            stimulus=PLAIN["stimulus"],
+            amplitude_deg=trial_row(w)["amplitude_deg"],
+            meta=trial_meta(w),
+        ),
+        code=stage_code("angles"),
+    shell:
+        "headsway stage angles {params.args:q} uniform={input:q} out_angles={output:q} 2> {log}"

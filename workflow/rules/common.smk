@@ -1,6 +1,9 @@
 # Helpers, validation and input functions shared by the rule files.
 import importlib.util
+import json
+import os
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -67,6 +70,26 @@ def compile_package():
     compileall.compile_dir(str(SRC), quiet=2)
 
 
+# The shell rules run the `headsway` command of the Python that runs this workflow: its
+# folder goes first on the jobs' PATH (with --use-conda, the rule's environment goes
+# before it, with its own `headsway`).
+_BIN = Path(sys.executable).parent
+if (_BIN / "headsway").exists():
+    os.environ["PATH"] = f"{_BIN}{os.pathsep}{os.environ.get('PATH', '')}"
+elif shutil.which("headsway") is None:
+    raise WorkflowError(
+        f"the shell rules run the `headsway` command, which is neither next to "
+        f"{sys.executable} nor on PATH: run `pip install -e .` in {REPO}"
+    )
+
+
+def stage_args(**kwargs):
+    """The JSON argument of ``headsway stage NAME``: the keyword arguments of
+    ``headsway.stages.NAME`` (paths and settings as plain data), keys sorted so that the
+    text, a param of the rule, changes only when an argument does."""
+    return json.dumps(kwargs, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
 _CODE = {}
 
 
@@ -80,6 +103,17 @@ def code_of(script):
         mods = provenance.code_closure(provenance.script_entries(path), SRC)
         _CODE[script] = provenance.code_hash(mods, SRC, extra=[path])
     return _CODE[script]
+
+
+def stage_code(stage):
+    """Content hash of what a ``headsway stage {stage}`` job can import
+    (:func:`headsway.provenance.stage_entries`): the shell rules' counterpart of
+    :func:`code_of`."""
+    key = ("stage", stage)
+    if key not in _CODE:
+        mods = provenance.code_closure(provenance.stage_entries(stage), SRC)
+        _CODE[key] = provenance.code_hash(mods, SRC)
+    return _CODE[key]
 
 
 def _trials():

@@ -13,15 +13,18 @@ rule fit:
     conda:
         "../../envs/headsway.yaml"
     params:
-        variant=lambda w: w.variant,
-        variants=lambda w: variant_chain(w.variant),
-        settings=PLAIN["fit"],
-        anthropometrics=PLAIN["anthropometrics"],
-        stimulus=PLAIN["stimulus"],
-        frf=PLAIN["frf"],
-        code=code_of("fit"),
-    script:
-        "../scripts/fit.py"
+        args=lambda w: stage_args(
+            variant=w.variant,
+            variants=variant_chain(w.variant),
+            settings=PLAIN["fit"],
+            anthropometrics=PLAIN["anthropometrics"],
+            stimulus=PLAIN["stimulus"],
+            frf=PLAIN["frf"],
+            nested_json=fit_inputs(w).get("nested"),
+        ),
+        code=stage_code("fit"),
+    shell:
+        "headsway stage fit {params.args:q} angles_path={input.angles:q} out_json={output:q} 2> {log}"
 
 
 rule collect_fits:

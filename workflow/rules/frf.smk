@@ -13,8 +13,10 @@ rule frf:
     conda:
         "../../envs/headsway.yaml"
     params:
-        stimulus=PLAIN["stimulus"],
-        settings=PLAIN["frf"],
-        code=code_of("frf"),
-    script:
-        "../scripts/frf.py"
+        args=stage_args(
+            stimulus=PLAIN["stimulus"],
+            settings=PLAIN["frf"],
+        ),
+        code=stage_code("frf"),
+    shell:
+        "headsway stage frf {params.args:q} angles_path={input:q} out_frf={output:q} 2> {log}"

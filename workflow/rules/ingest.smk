@@ -14,11 +14,13 @@ rule ingest:
     conda:
         "../../envs/headsway.yaml"
     params:
-        raw=lambda w: trial_row(w)["path"],
-        exclude=lambda w: trial_row(w)["exclude"],
-        meta=trial_meta,
-        raw_format=PLAIN["raw_format"],
-        settings=PLAIN["ingest"],
-        code=code_of("ingest"),
-    script:
-        "../scripts/ingest.py"
+        args=lambda w: stage_args(
+            raw_path=trial_row(w)["path"],
+            raw_format=PLAIN["raw_format"],
+            settings=PLAIN["ingest"],
+            meta=trial_meta(w),
+            exclude=trial_row(w)["exclude"],
+        ),
+        code=stage_code("ingest"),
+    shell:
+        "headsway stage ingest {params.args:q} out_uniform={output.trial:q} out_quality={output.quality:q} 2> {log}"

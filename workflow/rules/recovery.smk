@@ -21,17 +21,20 @@ rule recovery_fit:
         "../../envs/headsway.yaml"
     threads: 2
     params:
-        synthetic=lambda w: COHORTS[w.cohort].synthetic,
-        variants=recovery_variant_chain(),
-        names=list(SETTINGS.recovery.variants),
-        settings=PLAIN["fit"],
-        anthropometrics=PLAIN["anthropometrics"],
-        stimulus=PLAIN["stimulus"],
-        ingest=PLAIN["ingest"],
-        frf=PLAIN["frf"],
-        code=code_of("recovery_fit"),
-    script:
-        "../scripts/recovery_fit.py"
+        args=lambda w: stage_args(
+            synthetic=COHORTS[w.cohort].synthetic,
+            noise_factor=float(w.noise),
+            variants=recovery_variant_chain(),
+            names=list(SETTINGS.recovery.variants),
+            settings=PLAIN["fit"],
+            anthropometrics=PLAIN["anthropometrics"],
+            stimulus=PLAIN["stimulus"],
+            ingest=PLAIN["ingest"],
+            frf=PLAIN["frf"],
+        ),
+        code=stage_code("recovery_fit"),
+    shell:
+        "headsway stage recovery_fit --threads {threads} {params.args:q} out_tsv={output:q} 2> {log}"
 
 
 rule collect_recovery:

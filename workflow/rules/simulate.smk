@@ -18,8 +18,9 @@ rule simulate_cohort:
         "../../envs/headsway.yaml"
     threads: 2
     params:
-        synthetic=lambda w: COHORTS[w.cohort].synthetic,
-        stimulus=PLAIN["stimulus"],
-        code=code_of("simulate_cohort"),
-    script:
-        "../scripts/simulate_cohort.py"
+        args=lambda w: stage_args(
+            synthetic=COHORTS[w.cohort].synthetic, stimulus=PLAIN["stimulus"]
+        ),
+        code=stage_code("simulate_cohort"),
+    shell:
+        "headsway stage simulate_cohort --threads {threads} {params.args:q} out_sheet={output.sheet:q} out_truth={output.truth:q} raw_dir={output.raw:q} 2> {log}"

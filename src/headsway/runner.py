@@ -1,0 +1,146 @@
+"""``headsway stage NAME [--threads N] ARGS``: one workflow stage from a shell.
+
+The workflow's per-trial and per-cohort rules run their stage as a shell command::
+
+    headsway stage fit '{"variant": "ii", "settings": {...}, ...}' \\
+        angles_path=results/trials/... out_json=results/trials/...
+
+``ARGS`` is one JSON object of the keyword arguments of :func:`headsway.stages.NAME`
+(settings as plain data), or ``@FILE`` naming a file that holds it, followed by
+``NAME=PATH`` words for the input and output paths.  (The workflow keeps the two apart:
+a rule's JSON is a param, which Snakemake compares with the last run's to decide a rerun,
+and Snakemake does that only for params that do not depend on the job's files.)  The
+command writes its own command line as the first line of standard error (the job's log),
+so the log reproduces the job by hand.  A job started this way costs a Python process and
+numpy, not Snakemake's script preamble (``benchmarks/bench_workflow.py`` measures it).
+
+Exit status: 0 done; 2 refused or failed with one line ``headsway stage NAME: error: ...``
+naming the argument or file (a wrong argument, an unreadable input, a wrong setting);
+any other exception is a bug and ends in its traceback.
+
+The module imports nothing at module level but the standard library: the stage's own
+imports are those of its function (:mod:`headsway.stages`), which is what the rule's
+code hash follows (:func:`headsway.provenance.stage_entries`).
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from collections.abc import Sequence
+
+__all__ = ["main", "parse"]
+
+_USAGE = "usage: headsway stage NAME [--threads N] JSON|@FILE [NAME=PATH ...]"
+
+
+class _Refused(Exception):
+    """A command line that cannot run: one line, exit 2."""
+
+
+def parse(argv: Sequence[str]) -> tuple[str, int | None, dict]:
+    """``(stage name, threads or None, keyword arguments)`` of a ``headsway stage`` line.
+
+    Raises
+    ------
+    ValueError
+        Naming the part of the command line that is wrong.
+    """
+    args = list(argv)
+    if not args or args[0] in ("-h", "--help"):
+        raise ValueError(_USAGE)
+    name, rest = args[0], args[1:]
+    threads = None
+    if rest[:1] == ["--threads"]:
+        if len(rest) < 2:
+            raise ValueError("--threads needs a number")
+        try:
+            threads = int(rest[1])
+        except ValueError:
+            raise ValueError(f"--threads must be a whole number >= 1, got {rest[1]!r}") from None
+        if threads < 1:
+            raise ValueError(f"--threads must be a whole number >= 1, got {threads}")
+        rest = rest[2:]
+    if not rest:
+        raise ValueError(f"expected one JSON object of arguments after the stage name; {_USAGE}")
+    text, words = rest[0], rest[1:]
+    where = "the JSON argument"
+    if text.startswith("@"):
+        where = text[1:]
+        try:
+            with open(where, encoding="utf-8") as f:
+                text = f.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{where}: cannot read the arguments file ({exc})") from None
+    try:
+        kwargs = json.loads(text)
+    except ValueError as exc:
+        raise ValueError(f"{where} is not valid JSON: {exc}") from None
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{where} must be a JSON object of keyword arguments")
+    for w in words:
+        key, eq, value = w.partition("=")
+        if not eq or not key.isidentifier():
+            raise ValueError(f"expected NAME=PATH after the JSON argument, got {w!r}; {_USAGE}")
+        if key in kwargs:
+            raise ValueError(f"argument {key} is given twice (in the JSON and as {w!r})")
+        kwargs[key] = value
+    return name, threads, kwargs
+
+
+def main(argv: Sequence[str]) -> int:
+    """Run ``headsway stage`` with ``argv`` (the words after ``stage``)."""
+    if list(argv[:1]) in (["-h"], ["--help"]):
+        print(__doc__.split("\n\n")[0] + "\n\n" + _USAGE)
+        return 0
+    print(shlex.join(["headsway", "stage", *argv]), file=sys.stderr, flush=True)
+    name = argv[0] if argv else "?"
+    try:
+        name, threads, kwargs = parse(argv)
+        fn = _stage(name)
+        if threads is not None:
+            kwargs["threads"] = threads
+        _bind(fn, name, kwargs)
+        fn(**kwargs)
+    except _Refused as exc:
+        print(f"headsway stage {name}: error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, KeyError, OSError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"headsway stage {name}: error: {msg}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _stage(name: str):
+    # every stage job is a process of its own: one BLAS thread, so that numbers do not
+    # depend on the core count (multi-threaded stages use worker processes)
+    from .parallel import one_blas_thread
+
+    one_blas_thread()
+    import importlib
+
+    # the only import by name in the package: the stage's code is what the rule's hash
+    # covers (provenance.stage_entries), not the whole stages module's
+    stages = importlib.import_module(f"{__package__}.stages")
+    if name.startswith("_") or name not in stages.__all__ or not callable(getattr(stages, name)):
+        known = ", ".join(n for n in stages.__all__ if callable(getattr(stages, n)))
+        raise _Refused(f"no stage {name!r}; the stages are: {known}")
+    return getattr(stages, name)
+
+
+def _bind(fn, name: str, kwargs: dict) -> None:
+    import inspect
+
+    sig = inspect.signature(fn)
+    unknown = sorted(set(kwargs) - set(sig.parameters))
+    if unknown:
+        raise _Refused(
+            f"unknown argument(s) {', '.join(unknown)}; headsway.stages.{name} takes "
+            f"{', '.join(sig.parameters)}"
+        )
+    try:
+        sig.bind(**kwargs)
+    except TypeError as exc:
+        raise _Refused(f"arguments do not fit headsway.stages.{name}: {exc}") from None
