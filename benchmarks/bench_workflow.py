@@ -5,10 +5,12 @@
 Runs ``snakemake -c2`` on the default config with N synthetic subjects (default 19, the
 paper's study) in a temporary copy of the repository, then with K x N subjects
 (default K = 4; ``--scale 0`` skips it), and prints: the wall time of each run (target
-<= 180 s for the default config, stretch 90 s), the time per rule from the ``benchmark:``
-files, the share spent starting processes and importing modules (measured with empty
-script jobs that import what the stages import), and the scaling ratio (target <= 4.5 x
-for 4 x the subjects).  Run it in the README's virtual environment.
+<= 180 s for the default config, stretch 120 s), the time per rule from the ``benchmark:``
+files, the share spent starting processes and importing modules (measured with
+``headsway stage fit`` shell jobs on an exclusion record: every import of a fit job, no
+science), Snakemake's own CPU time per job, their sum as the per-job fixed cost (target
+<= 0.15 s), and the scaling ratio (target <= 4.5 x for 4 x the subjects).  Run it in
+the README's virtual environment.
 """
 
 from __future__ import annotations
@@ -154,7 +156,7 @@ def main() -> None:
     busy = sum(sum(v) for v in per_rule.values())
     print(
         f"clean snakemake -c{a.cores}, {a.subjects} subjects ({4 * a.subjects} trials): "
-        f"{wall:.1f} s wall   (target <= 180 s, stretch 90 s)"
+        f"{wall:.1f} s wall   (target <= 180 s, stretch 120 s)"
     )
     print(f"{'rule':<16}{'jobs':>6}{'total s':>10}{'mean s':>9}")
     for rule in sorted(per_rule, key=lambda r: -sum(per_rule[r])):

@@ -245,6 +245,11 @@ def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsy
     (tmp_path / "args.json").write_text(json.dumps(dict(args, out_frf=str(tmp_path / "f.tsv"))))
     assert main(["stage", "frf", f"@{tmp_path / 'args.json'}"]) == 0
     assert (tmp_path / "f.tsv").read_bytes() == (tmp_path / "direct.tsv").read_bytes()
+    # paths as NAME=PATH words, as the workflow's shell rules pass them
+    words = {k: v for k, v in args.items() if k in ("stimulus", "settings")}
+    out = tmp_path / "words.tsv"
+    assert main(["stage", "frf", json.dumps(words), f"angles_path={table}", f"out_frf={out}"]) == 0
+    assert out.read_bytes() == (tmp_path / "direct.tsv").read_bytes()
 
 
 @pytest.mark.parametrize(
@@ -261,6 +266,9 @@ def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsy
         (["stage", "frf", "--threads", "0", "{}"], "--threads"),
         (["stage", "frf", "--threads", "two", "{}"], "--threads"),
         (["stage", "frf", "@/nonexistent/args.json"], "/nonexistent/args.json"),
+        (["stage", "frf", '{"angles_path": "a"}', "angles_path=b"], "given twice"),
+        (["stage", "frf", "{}", "no-equals-sign"], "NAME=PATH"),
+        (["stage", "frf", "{}", "out frf=x"], "NAME=PATH"),
         (
             ["stage", "frf", '{"angles_path": "/nonexistent/a.tsv", "out_frf": "o.tsv", '
              '"stimulus": {}, "settings": {}}'],
