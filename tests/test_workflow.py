@@ -580,3 +580,67 @@ def test_the_command_fits_a_trial_as_the_workflow_does(small_run, tmp_path):
         assert r.returncode == 0, r.stderr
         ref = wd / f"results/trials/healthy/fits/{variant}/S02_EO_0.5_1.json"
         assert out.read_bytes() == ref.read_bytes(), variant
+
+
+# ------------------------------------------------------------------ faults
+def _tables_of(wd: Path) -> dict[str, bytes]:
+    res = wd / "results"
+    out = {str(p.relative_to(res)): p.read_bytes() for p in res.glob("fits/**/*.tsv")}
+    out.update({str(p.relative_to(res)): p.read_bytes() for p in res.glob("statistics/**/*.tsv")})
+    return out
+
+
+@pytest.mark.slow
+def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tmp_path):
+    """The OOM killer's case: SIGKILL to the parent of a fork-pool job
+    (``simulate_cohort``, two workers) mid-run.  Its workers die with it (checked by pid),
+    no file appears in the cohort's folder after the kill, and a rerun completes with
+    the tables of a clean run."""
+    import signal
+
+    import psutil
+
+    cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": 3, "seed": 5}}})
+    clean = _copy_repo(tmp_path / "clean")
+    (clean / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _smk(clean, "-c2")
+    wd = _copy_repo(tmp_path / "killed")
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    env = {**os.environ, "PYTHONPATH": str(wd / "src")}
+    run = subprocess.Popen(
+        # --keep-going: Snakemake does not kill the failed job's process group on its way
+        # out (without it, it does, and would hide the fault)
+        ["snakemake", "-s", str(wd / "Snakefile"), "-d", str(wd), "-c2", "--keep-going"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
+    job, workers, t0 = None, [], time.monotonic()
+    while not workers:
+        assert run.poll() is None and time.monotonic() - t0 < 120, "no pool job seen"
+        for p in psutil.Process(run.pid).children(recursive=True):
+            try:
+                # the job's Python (headsway stage simulate_cohort), not the bash around it
+                cmd = p.cmdline()
+                if "stage" in cmd and "simulate_cohort" in cmd and len(p.children()) >= 2:
+                    job, workers = p, p.children()
+            except psutil.NoSuchProcess:
+                continue
+        time.sleep(0.01)
+    pids = [w.pid for w in workers]
+    os.kill(job.pid, signal.SIGKILL)
+    t1 = time.monotonic()
+    while any(psutil.pid_exists(p) and psutil.Process(p).status() != "zombie" for p in pids):
+        assert time.monotonic() - t1 < 2.0, f"workers {pids} outlived their job"
+        time.sleep(0.02)
+    cohort = wd / "results/cohorts/healthy"
+    before = sorted(cohort.rglob("*")) if cohort.exists() else []
+    time.sleep(3.0)  # a surviving worker would have written its next trial by now
+    after = sorted(cohort.rglob("*")) if cohort.exists() else []
+    assert after == before, f"files appeared after the kill: {set(after) - set(before)}"
+    run.communicate(timeout=300)
+    assert run.returncode != 0
+    _smk(wd, "-c2")
+    a, b = _tables_of(clean), _tables_of(wd)
+    assert len(a) > 10 and a == b

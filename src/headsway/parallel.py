@@ -12,7 +12,7 @@ import os
 from collections.abc import Callable, Iterable
 from typing import TypeVar
 
-__all__ = ["BLAS_VARIABLES", "map_processes", "one_blas_thread"]
+__all__ = ["BLAS_VARIABLES", "die_with_parent", "map_processes", "one_blas_thread"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -27,6 +27,31 @@ def one_blas_thread() -> None:
         os.environ[v] = "1"
 
 
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this (forked worker) process die with ``parent_pid``, its parent.
+
+    A job killed by the system (the OOM killer) or by ``kill -KILL`` cannot stop its
+    workers; without this they would go on writing into outputs that Snakemake has
+    already removed.  On Linux the kernel sends SIGKILL to the worker when the parent
+    dies (``prctl(PR_SET_PDEATHSIG)``); a parent that died before that call was made is
+    caught by comparing ``getppid``.  Elsewhere only the second check applies.
+    """
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
 def map_processes(
     fn: Callable[[T], R],
     items: Iterable[T],
@@ -38,6 +63,7 @@ def map_processes(
 
     ``preload`` runs once in the parent before forking (for example loading a compiled
     kernel, which the workers then inherit).  One process, or one item, runs inline.
+    The workers die with the parent, however it ends (:func:`die_with_parent`).
 
     Raises
     ------
@@ -56,7 +82,12 @@ def map_processes(
     if preload is not None:
         preload()
     try:
-        with ProcessPoolExecutor(processes, mp_context=mp.get_context("fork")) as pool:
+        with ProcessPoolExecutor(
+            processes,
+            mp_context=mp.get_context("fork"),
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool:
             return list(pool.map(fn, items, chunksize=chunksize))
     except BrokenProcessPool as exc:
         raise RuntimeError(
