@@ -47,10 +47,10 @@ fit:
 variants:
   i:
     theta_fs_deg_s: 0.0
-    description: linear, no dead zones
+    description: "linear: no dead zones"
   ii:
     theta_fs_deg_s: 0.065
-    description: tilt dead zone theta_FS = 0.065 deg/s (the paper's model)
+    description: tilt dead zone theta_FS = 0.065 deg/s (paper's model)
   iii:
     theta_fs_deg_s: 0.065
     free: [K_P, K_D, K_PP, K_PD, K_G, delay_s, theta_G_deg]

@@ -1,6 +1,8 @@
 # Example: the healthy cohort plus two synthetic patient cohorts with hypothesised neck
 # differences, so that the between-cohort comparison can be exercised before real patient
-# data arrive.  Run with:  snakemake -c2 --configfile config/example_patients.yaml
+# data arrive.  Run with:
+#   snakemake -c2 --configfile config/example_patients.yaml --replace-workflow-config
+# (without the flag, config.yaml's settings and cohorts are merged in as well)
 # The differences are hypotheses (factors on the healthy Table 2 means), not findings.
 
 cohorts:

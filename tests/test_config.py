@@ -68,11 +68,10 @@ def test_shipped_config_shows_the_defaults(section):
 def test_shipped_variants_are_the_builtin_ones():
     vs = hcfg.variants(SHIPPED["variants"])
     assert set(vs) == set(BUILTIN_VARIANTS)
+    # descriptions too: they are part of the fits' params, so a run of a user's file with
+    # --replace-workflow-config (built-in variants) must not rerun the shipped config's fits
     for name, v in vs.items():
-        b = BUILTIN_VARIANTS[name]
-        assert dataclasses.replace(v, description="") == dataclasses.replace(b, description=""), (
-            name
-        )
+        assert v == BUILTIN_VARIANTS[name], name
 
 
 def test_settings_round_trip_through_plain_data():

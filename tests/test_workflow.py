@@ -644,3 +644,28 @@ def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tm
     _smk(wd, "-c2")
     a, b = _tables_of(clean), _tables_of(wd)
     assert len(a) > 10 and a == b
+
+
+def test_an_empty_or_merged_cohorts_mapping_is_said_plainly(tmp_path):
+    """``cohorts: {}`` is an error wherever it is; a --configfile's cohorts are merged
+    with config.yaml's (Snakemake's rule) and the run says so; with
+    ``--replace-workflow-config`` (the README's way) only the file's cohorts run."""
+    wd = _copy_repo(tmp_path / "wf")
+    shutil.copy2(REPO / "config.yaml", wd / "config.yaml")
+    empty, mine = tmp_path / "empty.yaml", tmp_path / "mine.yaml"
+    empty.write_text("cohorts: {}\n")
+    mine.write_text("cohorts:\n  mine:\n    synthetic: {n_subjects: 1, seed: 7}\n")
+    r = _smk(wd, "-n", "--configfile", str(empty), check=False)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0 and "config key cohorts in" in out and str(empty) in out
+    assert "--replace-workflow-config" in out
+    r = _smk(wd, "-n", "--configfile", str(mine))
+    out = r.stdout + r.stderr
+    assert "cohorts healthy come from the workflow's config.yaml" in out
+    r = _smk(wd, "-n", "--configfile", str(mine), "--replace-workflow-config")
+    out = r.stdout + r.stderr
+    assert "results/cohorts/mine/" in out and "healthy" not in out
+    assert _jobs(r).get("simulate_cohort") == 1
+    (wd / "config.yaml").write_text("cohorts: {}\n")
+    r = _smk(wd, "-n", check=False)
+    assert r.returncode != 0 and "config key cohorts: at least one cohort" in r.stdout + r.stderr

@@ -33,6 +33,42 @@ from headsway.cohort import CohortSpec  # noqa: E402
 from headsway.io import read_sample_sheet, subject_id, trial_id  # noqa: E402
 from headsway.tables import COHORT_TABLES  # noqa: E402
 
+
+def _check_configfile_cohorts():
+    """Snakemake merges each ``--configfile`` into config.yaml, dictionaries key by key:
+    a file's ``cohorts: {}`` removes nothing, and config.yaml's cohorts join the file's.
+    Say so, instead of running cohorts the user did not ask for."""
+    from snakemake.common.configfile import load_configfile
+    from snakemake.logging import logger
+
+    replaced = getattr(workflow.config_settings, "replace_workflow_config", False)
+    asked = set()
+    for f in workflow.overwrite_configfiles or ():
+        user = load_configfile(f) or {}
+        if "cohorts" not in user:
+            continue
+        if not user["cohorts"]:
+            raise WorkflowError(
+                f"config key cohorts in {f}: an empty mapping cannot remove the cohorts "
+                "of the workflow's config.yaml (Snakemake merges config files); give "
+                "your cohorts, and to run only those: snakemake --configfile "
+                f"{f} --replace-workflow-config"
+            )
+        asked |= set(user["cohorts"])
+    added = sorted(set(config.get("cohorts") or {}) - asked) if asked else []
+    if added and not replaced:
+        logger.warning(
+            f"cohorts {', '.join(added)} come from the workflow's config.yaml (Snakemake "
+            "merges --configfile into it); to run only your file's cohorts add "
+            "--replace-workflow-config"
+        )
+
+
+_check_configfile_cohorts()
+if not config.get("cohorts"):
+    raise WorkflowError(
+        "config key cohorts: at least one cohort is needed (none given)"
+    )
 validate(config, schema="../schemas/config.schema.yaml")
 
 try:
