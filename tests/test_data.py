@@ -385,3 +385,43 @@ def test_a_file_of_another_trial_is_a_quality_failure(tmp_path):
             extra_meta={"subject": "OTH", "vision": "EC"},
         )
     assert not (tmp_path / "u.tsv.gz").exists()
+
+
+@pytest.mark.parametrize("factor,hint", [(1000.0, "(time in ms?)"), (1e6, ""), (1e-3, "")])
+def test_a_time_column_not_in_seconds_stops_with_a_unit_error(tmp_path, clean_trial, factor, hint):
+    """ms read as s looked like every marker missing (the trial excluded, and a whole
+    cohort could be so); it is a unit error naming the file, which stops the run."""
+    from headsway.stages import ingest as ingest_stage
+
+    rt = clean_trial
+    p = tmp_path / "ms.tsv.gz"
+    write_raw_trial(p, rt.t_raw_s * factor, rt.platform_deg, rt.markers_mm, rt.meta)
+    with pytest.raises(DataError, match=r"ms\.tsv\.gz: time_s is not in seconds") as e:
+        ingest(read_raw_trial(p))
+    assert hint in str(e.value)
+    # the workflow's stage lets it through (the job fails, naming the file), it writes no
+    # exclusion record that would let the cohort go on without the trial
+    out = tmp_path / "u.tsv.gz"
+    with pytest.raises(DataError, match="not in seconds"):
+        ingest_stage(str(p), str(out), str(tmp_path / "q.json"), raw_format={},
+                     settings={}, meta={})  # fmt: skip
+    assert not out.exists()
+    # a clean record at its own rates passes
+    ingest(read_raw_trial(_write(tmp_path, rt, "ok.tsv.gz")))
+
+
+@pytest.mark.parametrize("damage", ["duplicated", "collinear"])
+def test_degenerate_head_markers_are_a_quality_failure_naming_the_file(
+    tmp_path, clean_trial, damage
+):
+    rt = clean_trial
+    mk = rt.markers_mm.copy()
+    if damage == "duplicated":
+        mk[:, 1, :] = mk[:, 0, :]  # marker 2 recorded as marker 1
+    else:
+        mk[:, 2, :] = 2 * mk[:, 1, :] - mk[:, 0, :]  # marker 3 on the line of 1 and 2
+    p = tmp_path / "head.tsv.gz"
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta)
+    uni, _ = ingest(read_raw_trial(p))
+    with pytest.raises(QualityError, match=r"head\.tsv\.gz: the head markers are .*collinear"):
+        trial_angles(uni, lab_stimulus(), 1.0)

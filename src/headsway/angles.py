@@ -69,7 +69,8 @@ def trial_angles(
     Raises
     ------
     QualityError
-        Platform track not the PRTS, amplitude mismatch, too little quiet stance.
+        Platform track not the PRTS, amplitude mismatch, too little quiet stance,
+        collinear or duplicated head markers.
     """
     st = stimulus.with_amplitude(amplitude_deg)
     src = uni.source
@@ -85,15 +86,19 @@ def trial_angles(
             f"head's reference posture needs at least {min_quiet_s} s of quiet stance"
         )
     m = uni.markers_mm
+    head = m[:, [_IDX[k] for k in (1, 2, 3)], :]
+    try:
+        head_deg = head_pitch_deg(head, np.flatnonzero(quiet))
+    except ValueError as exc:  # collinear or duplicated head markers: no pitch to measure
+        raise QualityError(f"{src}: {exc} (markers 1-3)") from None
     hip = m[:, _IDX[7], :]
     chest = m[:, [_IDX[k] for k in (4, 5, 6)], :]
-    head = m[:, [_IDX[k] for k in (1, 2, 3)], :]
     cols = {
         "time_s": t,
         "stimulus_deg": st.as_function(al.onset_s)(t),
         "legs_deg": legs_deg(hip),
         "trunk_deg": trunk_deg(hip, chest),
-        "head_deg": head_pitch_deg(head, np.flatnonzero(quiet)),
+        "head_deg": head_deg,
         "platform_deg": uni.platform_deg,
     }
     meta = {"fs_hz": uni.fs_hz, "amplitude_deg": float(amplitude_deg)}

@@ -184,7 +184,8 @@ def ingest(
         A gap longer than the limit (names the file, channel and time range) or too
         short a record.
     DataError
-        Segment lengths implausible for the declared units (names both numbers).
+        Segment lengths implausible for the declared units (names both numbers); a time
+        column that is not in seconds (``TIME_RATE_RANGE_HZ``, ``MAX_RECORD_S``).
     """
     from .numerics import cubic_interp, median, pchip_interp
 
@@ -192,6 +193,7 @@ def ingest(
     t = raw.t_s
     fs = settings.fs_hz
     n_raw = t.size
+    _check_time_unit(src, t)
     channels: dict[str, np.ndarray] = {"platform_deg": raw.platform_deg.copy()}
     for mi, k in enumerate(MARKERS):
         for ai, a in enumerate("xyz"):
@@ -354,6 +356,32 @@ def _check_identity(path, header: dict, sheet: dict) -> None:
                 f"{path}: the file's header says {k} {h!r}, its sample-sheet row {s!r}: "
                 "is it this trial's file?"
             )
+
+
+#: Sampling rates of a motion-capture record with its time in seconds (Hz).
+TIME_RATE_RANGE_HZ = (10.0, 10_000.0)
+#: Longest plausible record (s): a trial, not a day.
+MAX_RECORD_S = 3600.0
+
+
+def _check_time_unit(src: str, t: np.ndarray) -> None:
+    """A time column in ms (or us, or minutes) is a unit error, not missing data:
+    without this a ms column reads as 10 s steps and every marker seems missing."""
+    from .numerics import median
+
+    if t.size < 2:
+        return
+    step = float(median(np.diff(t)))
+    rate = 1.0 / step if step > 0 else math.inf
+    span = float(t[-1] - t[0])
+    lo, hi = TIME_RATE_RANGE_HZ
+    if not (lo <= rate <= hi) or span > MAX_RECORD_S:
+        hint = " (time in ms?)" if 1e-3 * lo <= rate < lo else ""
+        raise DataError(
+            f"{src}: time_s is not in seconds{hint}: its median step {step:g} gives "
+            f"{rate:g} samples a second over {span:g} s; expected a rate of {lo:g}-{hi:g} Hz "
+            f"over at most {MAX_RECORD_S:g} s: convert the time column to seconds"
+        )
 
 
 def _check_units(src: str, units: str, leg_m: float, trunk_m: float, s: IngestSettings) -> None:
