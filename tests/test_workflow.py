@@ -669,3 +669,50 @@ def test_an_empty_or_merged_cohorts_mapping_is_said_plainly(tmp_path):
     (wd / "config.yaml").write_text("cohorts: {}\n")
     r = _smk(wd, "-n", check=False)
     assert r.returncode != 0 and "config key cohorts: at least one cohort" in r.stdout + r.stderr
+
+
+@pytest.mark.slow
+def test_an_interrupted_run_leaves_whole_outputs_and_asks_for_rerun_incomplete(tmp_path):
+    """Ctrl-C (SIGINT) while fits run: every output is whole (JSON parses, gzip ends, no
+    temporary file left), the running jobs' outputs are marked incomplete, a plain rerun
+    refuses and names --rerun-incomplete (README, Troubleshooting), and with it the run
+    completes with a clean run's tables."""
+    import gzip
+    import json
+    import signal
+
+    import psutil
+
+    cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": 2, "seed": 5}}})
+    clean = _copy_repo(tmp_path / "clean")
+    (clean / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _smk(clean, "-c2")
+    wd = _copy_repo(tmp_path / "int")
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    run = subprocess.Popen(
+        ["snakemake", "-s", str(wd / "Snakefile"), "-d", str(wd), "-c2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(wd / "src")},
+    )
+    t0 = time.monotonic()
+    while not any("fit" in c.cmdline() for c in psutil.Process(run.pid).children(recursive=True)):
+        assert run.poll() is None and time.monotonic() - t0 < 120, "no fit job seen"
+        time.sleep(0.02)
+    time.sleep(0.3)
+    run.send_signal(signal.SIGINT)
+    out, _ = run.communicate(timeout=120)
+    assert run.returncode != 0 and "Terminating processes on user request" in out
+    res = wd / "results"
+    for f in res.rglob("*"):
+        assert not (f.name.startswith(".") and f.name.endswith(".tmp")), f"left behind: {f}"
+        if f.suffix == ".json":
+            json.loads(f.read_text())
+        elif f.suffix == ".gz":
+            gzip.decompress(f.read_bytes())
+    r = _smk(wd, "-n", check=False)
+    assert r.returncode != 0 and "--rerun-incomplete" in r.stdout + r.stderr
+    _smk(wd, "-c2", "--rerun-incomplete")
+    a, b = _tables_of(clean), _tables_of(wd)
+    assert len(a) > 10 and a == b
