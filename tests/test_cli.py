@@ -282,3 +282,172 @@ def test_stage_refuses_a_wrong_command_with_one_line_naming_it(argv, says, capsy
     assert err[-1].startswith("headsway stage "), err
     assert says in err[-1], err[-1]
     assert "Traceback" not in "\n".join(err)
+
+
+# ------------------------------------------------------------------ hostile use of the tools
+def _run(argv):
+    """(status, stderr lines) of the command, in-process; argparse's exits included."""
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            rc = main(argv)
+        except SystemExit as e:
+            rc = e.code
+    return rc, err.getvalue().strip().splitlines()
+
+
+@pytest.fixture
+def files(tmp_path):
+    import gzip
+    import os
+
+    stim = tmp_path / "stim.csv"
+    assert main(["prts", "-o", str(stim)]) == 0
+    data = gzip.compress(stim.read_bytes())
+    (tmp_path / "cut.csv.gz").write_bytes(data[: len(data) // 2])
+    (tmp_path / "garbage.csv").write_bytes(os.urandom(300))
+    table = tmp_path / "a.tsv"
+    _angles_table(table)
+    text = table.read_text().splitlines()
+    (tmp_path / "cut.tsv").write_text("\n".join(text[:-1]) + "\n" + text[-1][:5])
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    "argv,says",
+    [
+        (["prts", "--fs", "1e9", "-o", "{d}/o.csv"], "--fs"),
+        (["prts", "--fs", "0.001", "-o", "{d}/o.csv"], "--fs"),
+        (["prts", "--pp-deg", "1e300", "-o", "{d}/o.csv"], "--pp-deg"),
+        (["prts", "--pp-deg", "nan", "-o", "{d}/o.csv"], "--pp-deg"),
+        (["prts", "--cycles", "1000000", "-o", "{d}/o.csv"], "--cycles"),
+        (["prts", "--fs", "fast", "-o", "{d}/o.csv"], "--fs"),
+        (["prts", "-o", "{d}/nodir/o.csv"], "nodir"),
+        (["prts", "-o", "/dev/null"], "not a regular file"),
+        (["frf", "--stimulus", "{d}/cut.csv.gz", "--response", "{d}/stim.csv", "-o", "{d}/o.tsv"],
+         "cut.csv.gz"),
+        (["frf", "--stimulus", "{d}/garbage.csv", "--response", "{d}/stim.csv", "-o", "{d}/o.tsv"],
+         "garbage.csv"),
+        (["frf", "--stimulus", "{d}/stim.csv", "--response", "{d}/stim.csv", "-o", "{d}/stim.csv"],
+         "is the input"),
+        (["fit", "--trial", "{d}/a.tsv", "--starts", "0", "-o", "{d}/f.json"], "--starts"),
+        (["fit", "--trial", "{d}/a.tsv", "--seed", "-1", "-o", "{d}/f.json"], "--seed"),
+        (["fit", "--trial", "{d}/cut.tsv", "-o", "{d}/f.json"], "cut.tsv"),
+        (["fit", "--trial", "{d}/a.tsv", "-o", "{d}/a.tsv"], "is the input"),
+        (["fit", "--trial", "{d}/a.tsv", "--variant", "nosuch", "-o", "{d}/f.json"], "nosuch"),
+    ],
+)  # fmt: skip
+def test_the_tools_refuse_nonsense_with_one_line(files, argv, says):
+    argv = [a.format(d=files) for a in argv]
+    before = {p: p.read_bytes() for p in files.iterdir() if p.is_file()}
+    rc, err = _run(argv)
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith(f"headsway {argv[0]}: error:") and says in err[0], err
+    assert "Traceback" not in err[0]
+    after = {p: p.read_bytes() for p in files.iterdir() if p.is_file()}
+    assert after == before  # nothing written, nothing overwritten
+
+
+def test_the_tools_refuse_a_wrong_config_naming_the_key(files):
+    for text, says in [
+        ("fit: [1, 2\n", "not valid YAML"),
+        ("fit: 5\n", "config key fit: expected a mapping"),
+        ("fit: {n_starts: abc}\n", "config key fit.n_starts: expected a whole number"),
+        ("stimulus: {n_stages: 5}\n", "config key stimulus"),
+    ]:
+        cfg = files / "c.yaml"
+        cfg.write_text(text)
+        rc, err = _run(["fit", "--trial", str(files / "a.tsv"), "--config", str(cfg),
+                        "-o", str(files / "f.json")])  # fmt: skip
+        assert rc == 2 and len(err) == 1 and says in err[0], (text, err)
+
+
+def test_a_spiking_or_constant_head_is_refused_not_fitted(tmp_path):
+    from headsway.io import read_angles_table
+
+    _angles_table(tmp_path / "a.tsv")
+    tab = read_angles_table(tmp_path / "a.tsv")
+    for name, change in [("spike", lambda h: h.__setitem__(3000, 1e6)), ("zero", None)]:
+        cols = {k: v.copy() for k, v in tab.columns.items()}
+        if change is None:
+            cols["head_deg"][:] = 0.0
+        else:
+            change(cols["head_deg"])
+        write_angles_table(tmp_path / f"{name}.tsv", tab.meta, cols)
+        rc, err = _run(["fit", "--trial", str(tmp_path / f"{name}.tsv"), "-o",
+                        str(tmp_path / "f.json")])  # fmt: skip
+        assert rc == 2 and len(err) == 1 and "head_deg" in err[0], err
+        assert not (tmp_path / "f.json").exists()
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_NUM = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(["0", "-1", "1e300", "1e-300", "x", "", "100", "12.5"]),
+)
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    pp=_NUM,
+    fs=st.one_of(st.none(), _NUM),
+    cycles=st.one_of(st.none(), st.integers(-5, 10**7).map(str), st.just("two")),
+    states=st.sampled_from(["80", "242", "81", "-1", "x"]),
+    profile=st.sampled_from(["lab", "plain", "other"]),
+)
+def test_fuzz_prts_gives_a_valid_file_or_one_line(tmp_path, pp, fs, cycles, states, profile):
+    """Every outcome: exit 0 and a readable profile, or exit 2 and one line."""
+    from headsway.io import read_two_column_csv
+
+    out = tmp_path / "fz.csv"
+    out.unlink(missing_ok=True)
+    argv = ["prts", "--pp-deg", str(pp), "--states", states, "--profile", profile, "-o", str(out)]
+    if fs is not None:
+        argv += ["--fs", str(fs)]
+    if cycles is not None:
+        argv += ["--cycles", cycles]
+    rc, err = _run(argv)
+    if rc == 0:
+        t, v = read_two_column_csv(out)
+        assert t.size > 10 and np.all(np.isfinite(v))
+    else:
+        assert rc == 2 and len(err) == 1 and err[0].startswith("headsway prts: error:"), err
+        assert not out.exists()
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    cut=st.integers(0, 4000),
+    junk=st.binary(max_size=40),
+    fs=st.one_of(st.none(), _NUM),
+    method=st.sampled_from(["onset", "lab"]),
+)
+def test_fuzz_frf_gives_a_valid_table_or_one_line(files, cut, junk, fs, method):
+    """A damaged stimulus file (cut short, bytes appended) and wild options."""
+    stim = (files / "stim.csv").read_bytes()
+    bad = files / "fz_stim.csv"
+    bad.write_bytes(stim[: len(stim) - cut] + junk)
+    out = files / "fz.tsv"
+    out.unlink(missing_ok=True)
+    argv = ["frf", "--stimulus", str(bad), "--response", str(files / "stim.csv"),
+            "--method", method, "-o", str(out)]  # fmt: skip
+    if fs is not None:
+        argv += ["--fs", str(fs)]
+    rc, err = _run(argv)
+    if rc == 0:
+        lines = out.read_text().splitlines()
+        body = [ln for ln in lines if not ln.startswith("#")]
+        assert body[0].split("\t")[0] == "freq_hz" and len(body) > 5
+        assert "nan" not in out.read_text().lower()
+    else:
+        assert rc == 2 and len(err) == 1 and err[0].startswith("headsway frf: error:"), err
+        assert not out.exists()

@@ -112,6 +112,10 @@ def build(cls: type, spec: Mapping | None, key: str):
     ConfigError
         Naming ``key`` and the entry for an unknown entry or an invalid value.
     """
+    if spec is not None and not isinstance(spec, Mapping):
+        raise ConfigError(
+            f"config key {key}: expected a mapping of settings, got {type(spec).__name__} {spec!r}"
+        )
     spec = dict(spec or {})
     names = {f.name for f in fields(cls)} - set(NOT_CONFIGURED.get(key, ()))
     unknown = sorted(set(spec) - names)
@@ -119,12 +123,37 @@ def build(cls: type, spec: Mapping | None, key: str):
         raise ConfigError(
             f"config key {key}: unknown entr(y/ies) {unknown}; allowed {sorted(names)}"
         )
+    for f in fields(cls):
+        if f.name in spec:
+            _check_type(f"{key}.{f.name}", f.default, spec[f.name])
     try:
         if hasattr(cls, "from_mapping"):
             return cls.from_mapping(spec)
         return cls(**{k: _tuples(v) for k, v in spec.items()})
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"config key {key}: {exc}") from exc
+
+
+def _check_type(key: str, default: Any, value: Any) -> None:
+    """A value of the kind of the field's default (a number for a number, a list for a
+    tuple), or ConfigError naming the key: a wrong type would otherwise fail deep inside
+    a job, or compare a string with a number."""
+    want = None
+    if isinstance(default, bool):
+        ok, want = isinstance(value, bool), "true or false"
+    elif isinstance(default, int):
+        ok, want = isinstance(value, int) and not isinstance(value, bool), "a whole number"
+    elif isinstance(default, float):
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        want = "a number"
+    elif isinstance(default, str):
+        ok, want = isinstance(value, str), "a string"
+    elif isinstance(default, tuple):
+        ok, want = isinstance(value, list | tuple), "a list"
+    else:
+        return
+    if not ok:
+        raise ConfigError(f"config key {key}: expected {want}, got {value!r}")
 
 
 def _plain(v: Any) -> Any:

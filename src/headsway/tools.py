@@ -23,6 +23,8 @@ __all__ = ["main"]
 def _stimulus(states: int, pp_deg: float, cycles: int | None):
     from .stimulus import lab_stimulus, peterka242_stimulus
 
+    if not 0 < pp_deg <= MAX_PP_DEG:
+        raise ValueError(f"--pp-deg must be in (0, {MAX_PP_DEG:g}] deg, got {pp_deg:g}")
     if states == 80:
         st = lab_stimulus(pp_deg)
     elif states == 242:
@@ -30,8 +32,8 @@ def _stimulus(states: int, pp_deg: float, cycles: int | None):
     else:
         raise ValueError(f"--states must be 80 (the lab's) or 242 (Peterka's), got {states}")
     if cycles is not None:
-        if cycles < 1:
-            raise ValueError(f"--cycles must be >= 1, got {cycles}")
+        if not 1 <= cycles <= MAX_CYCLES:
+            raise ValueError(f"--cycles must be 1-{MAX_CYCLES}, got {cycles}")
         from dataclasses import replace
 
         st = replace(st, n_cycles=cycles)
@@ -51,8 +53,7 @@ def _cmd_prts(a: argparse.Namespace) -> None:
         t0 = 0.0
         dur = (y.size - 1) / st.command_fs_hz + 1.0 / st.command_fs_hz
     fs = st.command_fs_hz if a.fs is None else a.fs
-    if not fs > 0:
-        raise ValueError(f"--fs must be positive, got {fs}")
+    _check_fs(fs)
     if fs != st.command_fs_hz:
         n = round(dur * fs)
         t = np.arange(n) / fs
@@ -61,18 +62,45 @@ def _cmd_prts(a: argparse.Namespace) -> None:
     write_two_column_csv(a.output, t, y)
 
 
+#: Sampling rates a profile or signal may have (Hz): at least two samples a PRTS state.
+FS_RANGE_HZ = (10.0, 100_000.0)
+#: Peak-to-peak tilt a platform can make (deg).
+MAX_PP_DEG = 90.0
+#: Most stimulus cycles of one profile (the lab's trials have 3).
+MAX_CYCLES = 100
+#: Largest segment angle an upright stance can show (deg).
+MAX_ANGLE_DEG = 90.0
+
+
+def _check_fs(fs: float) -> None:
+    lo, hi = FS_RANGE_HZ
+    if not lo <= fs <= hi:
+        raise ValueError(f"--fs must be between {lo:g} and {hi:g} Hz, got {fs:g}")
+
+
 def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
     from .io import read_two_column_csv
 
-    t, v = read_two_column_csv(path)
+    try:
+        t, v = read_two_column_csv(path)
+    except _read_errors() as exc:
+        raise ValueError(f"{path}: damaged or not a CSV ({type(exc).__name__}: {exc})") from None
     if fs is not None:
-        if not fs > 0:
-            raise ValueError(f"--fs must be positive, got {fs}")
+        _check_fs(fs)
         return v, fs
     dt = np.diff(t)
+    if dt.size == 0:
+        raise ValueError(f"{path}: fewer than two samples")
     if np.any(dt <= 0) or np.ptp(dt) > 1e-6 * np.mean(dt):
         raise ValueError(f"{path}: time column is not uniform; give the rate with --fs")
-    return v, 1.0 / float(np.mean(dt))
+    fs = 1.0 / float(np.mean(dt))
+    try:
+        _check_fs(fs)
+    except ValueError as exc:
+        raise ValueError(
+            f"{path}: its time column gives a rate that is out of range: {exc}"
+        ) from None
+    return v, fs
 
 
 def _cmd_frf(a: argparse.Namespace) -> None:
@@ -94,6 +122,23 @@ def _cmd_frf(a: argparse.Namespace) -> None:
     write_response_frf(a.output, r, bounds=a.bounds)
 
 
+def _check_angles(path: str, tab) -> None:
+    """Angles an upright stance can have, and a head that moves: a spike of 1e6 deg or a
+    constant head would otherwise be fitted (and could even be called converged)."""
+    t = tab.columns["time_s"]
+    for name in ("legs_deg", "trunk_deg", "head_deg"):
+        x = tab.columns[name]
+        bad = np.flatnonzero(~(np.abs(x) <= MAX_ANGLE_DEG))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"{path}: {name} is {x[i]:g} at {t[i]:.3f} s; an upright stance stays within "
+                f"+-{MAX_ANGLE_DEG:g} deg"
+            )
+    if np.ptp(tab.columns["head_deg"]) == 0.0:
+        raise ValueError(f"{path}: head_deg is constant: no head sway to fit")
+
+
 def _cmd_fit(a: argparse.Namespace) -> None:
     """Fit one variant (and the variants it nests, first) with the settings of a config
     file, the workflow's by default: the same record as the workflow's ``fit`` rule."""
@@ -109,6 +154,8 @@ def _cmd_fit(a: argparse.Namespace) -> None:
         raise ValueError(f"unknown variant {a.variant!r}; available: {sorted(variants)}")
     fit = cfg.fit
     if a.seed is not None:
+        if a.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {a.seed}")
         fit = replace(fit, seed=a.seed)
     if a.starts is not None:
         if a.starts < 1:
@@ -116,6 +163,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
         fit = replace(fit, n_starts=a.starts)
     st = cfg.stimulus if a.states is None else _stimulus(a.states, 1.0, None)
     tab = read_angles_table(a.trial)
+    _check_angles(a.trial, tab)
     chain = [a.variant]
     while variants[chain[-1]].nests is not None:
         chain.append(variants[chain[-1]].nests)
@@ -134,10 +182,15 @@ def _cmd_fit(a: argparse.Namespace) -> None:
     write_fit_json(a.output, record)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a wrong option is one line (and exit 2), like every other error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="headsway", description="headsway: workflow stages and single-trial tools"
-    )
+    p = _Parser(prog="headsway", description="headsway: workflow stages and single-trial tools")
     sub = p.add_subparsers(dest="command", required=True)
 
     # dispatched by headsway.cli before this parser; listed here for --help
@@ -203,13 +256,72 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _inputs(a: argparse.Namespace) -> list[str]:
+    return [x for x in (getattr(a, k, None) for k in ("stimulus", "response", "trial", "config"))
+            if x]  # fmt: skip
+
+
+def _check_output(a: argparse.Namespace) -> None:
+    """``-o`` must be a new or a regular file that is none of the inputs: writing goes to
+    a temporary name renamed onto it, which would replace a symlink, a pipe or a device
+    by a plain file (or overwrite an input)."""
+    import os
+    from pathlib import Path
+
+    out = Path(a.output)
+    if out.is_symlink():
+        raise ValueError(f"-o {a.output}: is a symbolic link; give the file itself")
+    if out.exists() and not out.is_file():
+        raise ValueError(f"-o {a.output}: not a regular file (a directory, pipe or device)")
+    if not out.parent.is_dir():
+        raise ValueError(f"-o {a.output}: folder {out.parent} does not exist")
+    for i in _inputs(a):
+        if out.exists() and Path(i).exists() and os.path.samefile(i, out):
+            raise ValueError(f"-o {a.output}: is the input {i}; give another output")
+        if not out.exists() and Path(i).resolve() == out.resolve():
+            raise ValueError(f"-o {a.output}: is the input {i}; give another output")
+
+
+#: Errors of reading damaged input that Python raises as other types (named in one line).
+def _read_errors() -> tuple[type[BaseException], ...]:
+    import gzip
+    import zlib
+
+    return (EOFError, gzip.BadGzipFile, zlib.error, UnicodeDecodeError)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run a tool; 0 with a valid output, or 2 with one line naming the input."""
+    import os
+
     args = _parser().parse_args(argv)
     try:
+        _check_output(args)
         args.func(args)
-    except (ValueError, KeyError, FileNotFoundError, OSError) as exc:
+    except (ValueError, KeyError, OSError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"headsway {args.command}: error: {msg}", file=sys.stderr)
+        return 2
+    except _read_errors() as exc:
+        names = ", ".join(_inputs(args))
+        print(
+            f"headsway {args.command}: error: {names}: damaged or not the expected file "
+            f"({type(exc).__name__}: {exc})",
+            file=sys.stderr,
+        )
+        return 2
+    except MemoryError:
+        print(f"headsway {args.command}: error: not enough memory for these options",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    except Exception as exc:  # a bug: one line, the traceback on request
+        if os.environ.get("HEADSWAY_DEBUG"):
+            raise
+        print(
+            f"headsway {args.command}: error: {type(exc).__name__}: {exc} (an internal "
+            "error; HEADSWAY_DEBUG=1 shows where)",
+            file=sys.stderr,
+        )
         return 2
     return 0
 
