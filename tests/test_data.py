@@ -425,3 +425,37 @@ def test_degenerate_head_markers_are_a_quality_failure_naming_the_file(
     uni, _ = ingest(read_raw_trial(p))
     with pytest.raises(QualityError, match=r"head\.tsv\.gz: the head markers are .*collinear"):
         trial_angles(uni, lab_stimulus(), 1.0)
+
+
+@pytest.mark.parametrize(
+    "damage,says",
+    [
+        ("x and z swapped", "not in the vertical order"),
+        ("head and chest markers swapped", "not in the vertical order"),
+        ("leaning 60 deg", "not an upright stance"),
+        ("frozen head markers", "head markers 1-3 do not move"),
+        ("hip marker jumps", "hip-to-ankle distance varies"),
+    ],
+)
+def test_implausible_body_geometry_is_a_quality_failure(tmp_path, clean_trial, damage, says):
+    """Hostile input (#14 item 4): geometry that no standing person has passed ingestion
+    and was fitted (x/z swapped: legs at 88 deg).  Each is a quality failure with its
+    reason, so the trial is excluded and listed."""
+    rt = clean_trial
+    mk = rt.markers_mm.copy()
+    if damage == "x and z swapped":
+        mk = mk[:, :, [2, 1, 0]]
+    elif damage == "head and chest markers swapped":
+        mk[:, [0, 1, 2, 3, 4, 5]] = mk[:, [3, 4, 5, 0, 1, 2]]
+    elif damage == "leaning 60 deg":  # the whole body rotated about the ankle
+        a = np.radians(60.0)
+        x, z = mk[..., 0].copy(), mk[..., 2].copy()
+        mk[..., 0], mk[..., 2] = np.cos(a) * x + np.sin(a) * z, -np.sin(a) * x + np.cos(a) * z
+    elif damage == "frozen head markers":
+        mk[:, 0:3] = mk[0:1, 0:3]
+    else:  # the hip marker (7) drifts up by 25 cm over the trial (a loose marker)
+        mk[:, 6, 2] += np.linspace(0.0, 250.0, mk.shape[0])
+    p = tmp_path / "body.tsv.gz"
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta)
+    with pytest.raises(QualityError, match=rf"body\.tsv\.gz: .*{says}"):
+        ingest(read_raw_trial(p))

@@ -253,6 +253,7 @@ def ingest(
     leg_m = median(np.hypot(hip[:, 0], hip[:, 2])) / 1000.0
     trunk_m = median(np.linalg.norm(chest - hip, axis=1)) / 1000.0
     _check_units(src, raw.meta.get("units", "mm"), leg_m, trunk_m, settings)
+    _check_body(src, markers)
 
     per_coord = marker_noise_mm(
         t, raw.markers_mm.reshape(n_raw, -1), projectors=projectors
@@ -356,6 +357,64 @@ def _check_identity(path, header: dict, sheet: dict) -> None:
                 f"{path}: the file's header says {k} {h!r}, its sample-sheet row {s!r}: "
                 "is it this trial's file?"
             )
+
+
+#: Largest mean lean of the legs or the trunk from vertical in an upright stance (deg).
+MAX_LEAN_DEG = 45.0
+#: Largest relative spread of a rigid segment's length over a trial.
+MAX_LENGTH_CV = 0.05
+#: Head markers whose positions spread less than this over a trial are frozen (mm).
+MIN_HEAD_MOTION_MM = 0.01
+
+
+def _check_body(src: str, markers: np.ndarray) -> None:
+    """Plausibility of the reconstructed body: a swapped axis or marker assignment gives
+    numbers that no standing person gives, and would be fitted without a word.
+
+    Checks (each a :class:`QualityError` naming the file and the numbers): markers in the
+    vertical order of a standing body (head above chest above hip above knees), legs and
+    trunk within ``MAX_LEAN_DEG`` of vertical on average, hip-to-ankle and hip-to-chest
+    distances constant over the trial (``MAX_LENGTH_CV``), head markers that move
+    (``MIN_HEAD_MOTION_MM``).  Not detectable here: a flipped anterior axis and swapped
+    horizontal axes keep every one of these (README, Reliability).
+    """
+    idx = {k: i for i, k in enumerate(MARKERS)}
+    head = markers[:, [idx[k] for k in (1, 2, 3)], :]
+    chest = markers[:, [idx[k] for k in (4, 5, 6)], :].mean(axis=1)
+    hip = markers[:, idx[7], :]
+    knee = markers[:, [idx[k] for k in (8, 9)], :].mean(axis=1)
+    z = [float(np.mean(x[..., 2])) for x in (head, chest, hip, knee)]
+    if not z[0] > z[1] > z[2] > z[3]:
+        raise QualityError(
+            f"{src}: the markers are not in the vertical order of a standing body (mean "
+            f"heights: head {z[0]:.0f}, chest {z[1]:.0f}, hip {z[2]:.0f}, knees {z[3]:.0f} "
+            "mm): check the marker numbers and the vertical axis (raw_format)"
+        )
+    legs = float(np.degrees(np.arctan2(np.mean(hip[:, 0]), np.mean(hip[:, 2]))))
+    d = chest - hip
+    trunk = float(np.degrees(np.arctan2(np.mean(d[:, 0]), np.mean(d[:, 2]))))
+    if max(abs(legs), abs(trunk)) > MAX_LEAN_DEG:
+        raise QualityError(
+            f"{src}: legs at {legs:.0f} deg and trunk at {trunk:.0f} deg from vertical: not "
+            f"an upright stance (expected within {MAX_LEAN_DEG:g} deg): check the axes "
+            "(raw_format.axes)"
+        )
+    for name, length in (
+        ("hip-to-ankle", np.linalg.norm(hip, axis=1)),
+        ("hip-to-chest", np.linalg.norm(d, axis=1)),
+    ):
+        cv = float(np.std(length) / np.mean(length))
+        if cv > MAX_LENGTH_CV:
+            raise QualityError(
+                f"{src}: the {name} distance varies by {100 * cv:.1f}% over the trial (a "
+                f"rigid segment: at most {100 * MAX_LENGTH_CV:g}%): check the marker numbers"
+            )
+    motion = float(np.max(np.std(head, axis=0)))
+    if motion < MIN_HEAD_MOTION_MM:
+        raise QualityError(
+            f"{src}: the head markers 1-3 do not move (largest spread {motion:.3g} mm over "
+            "the trial): frozen or constant values, no head sway to measure"
+        )
 
 
 #: Sampling rates of a motion-capture record with its time in seconds (Hz).
