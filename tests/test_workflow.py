@@ -590,6 +590,19 @@ def _tables_of(wd: Path) -> dict[str, bytes]:
     return out
 
 
+def _clean_run_and_a_copy(tmp_path: Path, n_subjects: int) -> tuple[Path, Path]:
+    """A clean ``-c2`` run of a small synthetic config, and a fresh copy with that config
+    for a run to be disturbed."""
+    cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": n_subjects, "seed": 5}}})
+    out = []
+    for name in ("clean", "disturbed"):
+        wd = _copy_repo(tmp_path / name)
+        (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+        out.append(wd)
+    _smk(out[0], "-c2")
+    return out[0], out[1]
+
+
 @pytest.mark.slow
 def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tmp_path):
     """The OOM killer's case: SIGKILL to the parent of a fork-pool job
@@ -600,12 +613,7 @@ def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tm
 
     import psutil
 
-    cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": 3, "seed": 5}}})
-    clean = _copy_repo(tmp_path / "clean")
-    (clean / "config.yaml").write_text(yaml.safe_dump(cfg))
-    _smk(clean, "-c2")
-    wd = _copy_repo(tmp_path / "killed")
-    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    clean, wd = _clean_run_and_a_copy(tmp_path, n_subjects=3)
     env = {**os.environ, "PYTHONPATH": str(wd / "src")}
     run = subprocess.Popen(
         # --keep-going: Snakemake does not kill the failed job's process group on its way
@@ -683,12 +691,7 @@ def test_an_interrupted_run_leaves_whole_outputs_and_asks_for_rerun_incomplete(t
 
     import psutil
 
-    cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": 2, "seed": 5}}})
-    clean = _copy_repo(tmp_path / "clean")
-    (clean / "config.yaml").write_text(yaml.safe_dump(cfg))
-    _smk(clean, "-c2")
-    wd = _copy_repo(tmp_path / "int")
-    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    clean, wd = _clean_run_and_a_copy(tmp_path, n_subjects=2)
     run = subprocess.Popen(
         ["snakemake", "-s", str(wd / "Snakefile"), "-d", str(wd), "-c2"],
         stdout=subprocess.PIPE,
