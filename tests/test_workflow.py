@@ -719,3 +719,35 @@ def test_an_interrupted_run_leaves_whole_outputs_and_asks_for_rerun_incomplete(t
     _smk(wd, "-c2", "--rerun-incomplete")
     a, b = _tables_of(clean), _tables_of(wd)
     assert len(a) > 10 and a == b
+
+
+@pytest.mark.parametrize("fault", ["renamed column", "time in ms"])
+def test_a_raw_format_that_does_not_fit_the_files_stops_before_any_job(tmp_path, fault):
+    """#14 item 6: the first file of each cohort is checked against raw_format at
+    start-up; a wrong format stops the run naming the key, the cohort and the file,
+    instead of failing or excluding every trial one job at a time."""
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.cohort import CohortSpec, generate_cohort
+    from headsway.raw import read_raw_trial, write_raw_trial
+
+    wd = _copy_repo(tmp_path / "wf")
+    sheet = generate_cohort(CohortSpec(n_subjects=1, seed=3).as_clean(), wd / "lab")
+    cfg = _config(cohorts={"lab": {"trials": "lab/trials.tsv"}}, reference_cohort="lab")
+    if fault == "renamed column":
+        cfg["raw_format"] = {"rename": {"time_s": "Time"}}
+        says = "missing column(s) time_s (as 'Time')"
+    else:
+        first = sheet.parent / sheet.read_text().splitlines()[1].split("\t")[-1]
+        raw = read_raw_trial(first)
+        write_raw_trial(first, raw.t_s * 1000, raw.platform_deg, raw.markers_mm, raw.meta,
+                        command_deg=raw.command_deg)  # fmt: skip
+        says = "time_s is not in seconds (time in ms?)"
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    r = _smk(wd, "-c1", check=False)
+    out = r.stdout + r.stderr
+    assert (
+        r.returncode != 0
+        and "config key raw_format, checked on the first file of cohort lab" in out
+    )
+    assert says in out, out[-2000:]
+    assert not (wd / "results").exists()

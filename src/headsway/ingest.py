@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .raw import MARKERS, RawTrial
+from .raw import MARKERS, RawTrial, check_time_unit
 
 __all__ = [
     "DataError",
@@ -193,7 +193,10 @@ def ingest(
     t = raw.t_s
     fs = settings.fs_hz
     n_raw = t.size
-    _check_time_unit(src, t)
+    try:
+        check_time_unit(src, t)
+    except ValueError as exc:
+        raise DataError(str(exc)) from None
     channels: dict[str, np.ndarray] = {"platform_deg": raw.platform_deg.copy()}
     for mi, k in enumerate(MARKERS):
         for ai, a in enumerate("xyz"):
@@ -414,32 +417,6 @@ def _check_body(src: str, markers: np.ndarray) -> None:
         raise QualityError(
             f"{src}: the head markers 1-3 do not move (largest spread {motion:.3g} mm over "
             "the trial): frozen or constant values, no head sway to measure"
-        )
-
-
-#: Sampling rates of a motion-capture record with its time in seconds (Hz).
-TIME_RATE_RANGE_HZ = (10.0, 10_000.0)
-#: Longest plausible record (s): a trial, not a day.
-MAX_RECORD_S = 3600.0
-
-
-def _check_time_unit(src: str, t: np.ndarray) -> None:
-    """A time column in ms (or us, or minutes) is a unit error, not missing data:
-    without this a ms column reads as 10 s steps and every marker seems missing."""
-    from .numerics import median
-
-    if t.size < 2:
-        return
-    step = float(median(np.diff(t)))
-    rate = 1.0 / step if step > 0 else math.inf
-    span = float(t[-1] - t[0])
-    lo, hi = TIME_RATE_RANGE_HZ
-    if not (lo <= rate <= hi) or span > MAX_RECORD_S:
-        hint = " (time in ms?)" if 1e-3 * lo <= rate < lo else ""
-        raise DataError(
-            f"{src}: time_s is not in seconds{hint}: its median step {step:g} gives "
-            f"{rate:g} samples a second over {span:g} s; expected a rate of {lo:g}-{hi:g} Hz "
-            f"over at most {MAX_RECORD_S:g} s: convert the time column to seconds"
         )
 
 

@@ -39,6 +39,8 @@ __all__ = [
     "MARKERS",
     "RawFormat",
     "RawTrial",
+    "check_format",
+    "check_time_unit",
     "read_c3d",
     "read_raw_trial",
     "write_raw_trial",
@@ -153,6 +155,96 @@ class RawTrial:
     command_deg: np.ndarray | None
     meta: dict
     source: str
+
+
+#: Sampling rates of a motion-capture record with its time in seconds (Hz).
+TIME_RATE_RANGE_HZ = (10.0, 10_000.0)
+#: Longest plausible record (s): a trial, not a day.
+MAX_RECORD_S = 3600.0
+
+
+def check_time_unit(src: str, t: np.ndarray) -> None:
+    """A time column in ms (or us, or ks) is a unit error, not missing data: without
+    this a ms column reads as 10 s steps and every marker seems missing.
+
+    Raises
+    ------
+    ValueError
+        Naming ``src``, the median step and the rate it gives.
+    """
+    from .numerics import median
+
+    if t.size < 2:
+        return
+    step = float(median(np.diff(t)))
+    rate = 1.0 / step if step > 0 else math.inf
+    span = float(t[-1] - t[0])
+    lo, hi = TIME_RATE_RANGE_HZ
+    if not (lo <= rate <= hi) or span > MAX_RECORD_S:
+        hint = " (time in ms?)" if 1e-3 * lo <= rate < lo else ""
+        raise ValueError(
+            f"{src}: time_s is not in seconds{hint}: its median step {step:g} gives "
+            f"{rate:g} samples a second over {span:g} s; expected a rate of {lo:g}-{hi:g} Hz "
+            f"over at most {MAX_RECORD_S:g} s: convert the time column to seconds"
+        )
+
+
+def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: int = 200) -> None:
+    """Check a raw file's header and first ``rows`` data rows against ``fmt`` (the
+    columns it names, no duplicates, a time column in seconds) without reading the rest:
+    the workflow runs it on the first file of each cohort at start-up, so that a wrong
+    ``raw_format`` stops the run before any job instead of failing (or excluding) every
+    trial.  Damage further into a file is the trial's own business (ingestion).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and what does not match.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".c3d":
+        read_c3d(path, fmt)
+        return
+    lines: list[str] = []
+    try:
+        with open_text(path) as f:
+            for line in f:
+                lines.append(line.rstrip("\n"))
+                if not line.startswith("#"):
+                    break
+            for _ in range(rows):
+                line = f.readline()
+                if not line:
+                    break
+                lines.append(line.rstrip("\n"))
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot be read as (gzipped) UTF-8 text: {exc}") from exc
+    _, i = parse_header(lines)
+    if i >= len(lines):
+        raise ValueError(f"{path}: no header row")
+    header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]
+    want = {c: fmt.rename.get(c, c) for c in _canonical_columns()}
+    missing = [
+        f"{c}" + (f" (as {w!r})" if w != c else "") for c, w in want.items() if w not in header
+    ]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column(s) {', '.join(missing)}; the header has "
+            f"{header[:12]}{' ...' if len(header) > 12 else ''}"
+        )
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise ValueError(f"{path}: duplicate column(s) {dup}")
+    k = header.index(want["time_s"])
+    t = []
+    for ln in lines[i + 1 :]:
+        cells = ln.split("\t")
+        try:
+            t.append(float(cells[k]))
+        except (IndexError, ValueError):
+            break  # damage: ingestion names it
+    if len(t) >= 2:
+        check_time_unit(str(path), np.asarray(t))
 
 
 def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:

@@ -203,6 +203,32 @@ def _trials():
 
 
 TRIALS = _trials()
+
+
+def _check_first_raw_files():
+    """The first (not excluded) raw file of each cohort from a sample sheet against
+    ``raw_format``: its columns and its time unit, before any job (a wrong format would
+    otherwise fail or exclude every trial, one job at a time)."""
+    from headsway.raw import check_format
+
+    for name, c in COHORTS.items():
+        if c.synthetic is not None:
+            continue
+        first = next(
+            (r for (n, _), r in TRIALS.items() if n == name and not r["exclude"]), None
+        )
+        if first is None or not Path(first["path"]).exists():
+            continue  # Snakemake names a missing input itself
+        try:
+            check_format(first["path"], SETTINGS.raw_format)
+        except ValueError as exc:
+            raise WorkflowError(
+                f"config key raw_format, checked on the first file of cohort {name} "
+                f"({c.sheet}): {exc}"
+            )
+
+
+_check_first_raw_files()
 SYNTHETIC = [n for n, c in COHORTS.items() if c.synthetic is not None]
 
 
