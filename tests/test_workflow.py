@@ -590,6 +590,19 @@ def _tables_of(wd: Path) -> dict[str, bytes]:
     return out
 
 
+def _cmdlines(pid: int) -> list[list[str]]:
+    """Command lines of a process's descendants (those that end meanwhile are skipped)."""
+    import psutil
+
+    out = []
+    for c in psutil.Process(pid).children(recursive=True):
+        try:
+            out.append(c.cmdline())
+        except psutil.Error:  # ended, or a zombie, while we looked
+            continue
+    return out
+
+
 def _clean_run_and_a_copy(tmp_path: Path, n_subjects: int) -> tuple[Path, Path]:
     """A clean ``-c2`` run of a small synthetic config, and a fresh copy with that config
     for a run to be disturbed."""
@@ -689,8 +702,6 @@ def test_an_interrupted_run_leaves_whole_outputs_and_asks_for_rerun_incomplete(t
     import json
     import signal
 
-    import psutil
-
     clean, wd = _clean_run_and_a_copy(tmp_path, n_subjects=2)
     run = subprocess.Popen(
         ["snakemake", "-s", str(wd / "Snakefile"), "-d", str(wd), "-c2"],
@@ -700,7 +711,7 @@ def test_an_interrupted_run_leaves_whole_outputs_and_asks_for_rerun_incomplete(t
         env={**os.environ, "PYTHONPATH": str(wd / "src")},
     )
     t0 = time.monotonic()
-    while not any("fit" in c.cmdline() for c in psutil.Process(run.pid).children(recursive=True)):
+    while not any("fit" in cmd for cmd in _cmdlines(run.pid)):
         assert run.poll() is None and time.monotonic() - t0 < 120, "no fit job seen"
         time.sleep(0.02)
     time.sleep(0.3)
