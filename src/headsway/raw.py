@@ -189,6 +189,27 @@ def check_time_unit(src: str, t: np.ndarray) -> None:
         )
 
 
+def _header(path: Path, lines: list[str], i: int, fmt: RawFormat) -> tuple[list[str], dict]:
+    """The header row ``lines[i]`` and the file's name of each canonical column, checked:
+    every column ``fmt`` names is there, none twice (ValueError naming the file)."""
+    if i >= len(lines):
+        raise ValueError(f"{path}: no header row")
+    header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]
+    want = {c: fmt.rename.get(c, c) for c in _canonical_columns()}
+    missing = [
+        f"{c}" + (f" (as {w!r})" if w != c else "") for c, w in want.items() if w not in header
+    ]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column(s) {', '.join(missing)}; the header has "
+            f"{header[:12]}{' ...' if len(header) > 12 else ''}"
+        )
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise ValueError(f"{path}: duplicate column(s) {dup}")
+    return header, want
+
+
 def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: int = 200) -> None:
     """Check a raw file's header and first ``rows`` data rows against ``fmt`` (the
     columns it names, no duplicates, a time column in seconds) without reading the rest:
@@ -220,21 +241,7 @@ def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: in
     except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot be read as (gzipped) UTF-8 text: {exc}") from exc
     _, i = parse_header(lines)
-    if i >= len(lines):
-        raise ValueError(f"{path}: no header row")
-    header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]
-    want = {c: fmt.rename.get(c, c) for c in _canonical_columns()}
-    missing = [
-        f"{c}" + (f" (as {w!r})" if w != c else "") for c, w in want.items() if w not in header
-    ]
-    if missing:
-        raise ValueError(
-            f"{path}: missing column(s) {', '.join(missing)}; the header has "
-            f"{header[:12]}{' ...' if len(header) > 12 else ''}"
-        )
-    if len(set(header)) != len(header):
-        dup = sorted({h for h in header if header.count(h) > 1})
-        raise ValueError(f"{path}: duplicate column(s) {dup}")
+    header, want = _header(path, lines, i, fmt)
     k = header.index(want["time_s"])
     t = []
     for ln in lines[i + 1 :]:
@@ -277,21 +284,7 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
             f"{path}:{len(lines)}: the last line has no line end: the file is truncated"
         )
     meta, i = parse_header(lines)
-    if i >= len(lines):
-        raise ValueError(f"{path}: no header row")
-    header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]
-    want = {c: fmt.rename.get(c, c) for c in _canonical_columns()}
-    missing = [
-        f"{c}" + (f" (as {w!r})" if w != c else "") for c, w in want.items() if w not in header
-    ]
-    if missing:
-        raise ValueError(
-            f"{path}: missing column(s) {', '.join(missing)}; the header has "
-            f"{header[:12]}{' ...' if len(header) > 12 else ''}"
-        )
-    if len(set(header)) != len(header):
-        dup = sorted({h for h in header if header.count(h) > 1})
-        raise ValueError(f"{path}: duplicate column(s) {dup}")
+    header, want = _header(path, lines, i, fmt)
     cmd_name = fmt.rename.get("command_deg", "command_deg")
     rows = lines[i + 1 :]
     if len(rows) < 2:
