@@ -459,3 +459,17 @@ def test_implausible_body_geometry_is_a_quality_failure(tmp_path, clean_trial, d
     write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta)
     with pytest.raises(QualityError, match=rf"body\.tsv\.gz: .*{says}"):
         ingest(read_raw_trial(p))
+
+
+def test_a_byte_order_mark_is_accepted_in_raw_files_and_sheets(tmp_path, clean_trial):
+    """Spreadsheets write a UTF-8 byte-order mark; it used to hide the first column."""
+    p = _write(tmp_path, clean_trial, "r.tsv")
+    b = tmp_path / "bom.tsv"
+    b.write_bytes(b"\xef\xbb\xbf" + p.read_bytes())
+    a, c = read_raw_trial(p), read_raw_trial(b)
+    np.testing.assert_array_equal(a.markers_mm, c.markers_mm)
+    np.testing.assert_array_equal(a.t_s, c.t_s)
+    sheet = tmp_path / "trials.tsv"
+    sheet.write_bytes(b"\xef\xbb\xbfsubject\tvision\tamplitude_deg\tpath\nS01\tEO\t1\tbom.tsv\n")
+    (row,) = read_sample_sheet(sheet)
+    assert row.subject == "S01" and row.path.name == "bom.tsv"

@@ -762,3 +762,39 @@ def test_a_raw_format_that_does_not_fit_the_files_stops_before_any_job(tmp_path,
     )
     assert says in out, out[-2000:]
     assert not (wd / "results").exists()
+
+
+@pytest.mark.parametrize("fault", ["empty sheet", "a row with an extra field", "byte-order marks"])
+def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
+    """#14 item 10: an empty sheet gave a pandas traceback, a row with an extra field was
+    reported as "'1' is not one of ['EO','EC']"; a spreadsheet's byte-order mark hid the
+    first column."""
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.cohort import CohortSpec, generate_cohort
+
+    wd = _copy_repo(tmp_path / "wf")
+    sheet = generate_cohort(CohortSpec(n_subjects=1, seed=3).as_clean(), wd / "lab")
+    cfg = _config(cohorts={"lab": {"trials": "lab/trials.tsv"}}, reference_cohort="lab")
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    lines = sheet.read_text().splitlines()
+    if fault == "empty sheet":
+        sheet.write_text("")
+        says = "config key cohorts.lab.trials: " + str(sheet.resolve()) + ": empty sample sheet"
+    elif fault == "a row with an extra field":
+        lines[2] += "\textra"
+        sheet.write_text("\n".join(lines) + "\n")
+        says = f"trials.tsv:3: {len(lines[0].split(chr(9))) + 1} fields, the header has"
+    else:
+        sheet.write_bytes(b"\xef\xbb\xbf" + sheet.read_bytes())
+        first = sheet.parent / lines[1].split("\t")[-1]
+        import gzip  # the raw file is gzipped: the mark goes inside
+
+        first.write_bytes(gzip.compress(b"\xef\xbb\xbf" + gzip.decompress(first.read_bytes())))
+    r = _smk(wd, "-n", check=False)
+    out = r.stdout + r.stderr
+    if fault == "byte-order marks":
+        assert r.returncode == 0, out[-2000:]
+        assert _jobs(r).get("ingest") == len(lines) - 1  # every trial of the sheet
+    else:
+        assert r.returncode != 0 and says in out, out[-2000:]
+        assert "pandas" not in out and "is not one of" not in out

@@ -146,10 +146,11 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.
 
 
 def open_text(path: Path):
-    """A text file for reading, gzip-decompressed for ``.gz`` (UTF-8)."""
+    """A text file for reading, gzip-decompressed for ``.gz`` (UTF-8; a byte-order mark,
+    which spreadsheets write, is accepted and dropped)."""
     if path.suffix == ".gz":
-        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8")
-    return open(path, encoding="utf-8")
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8-sig")
+    return open(path, encoding="utf-8-sig")
 
 
 def parse_header(lines: list[str]) -> tuple[dict, int]:
@@ -688,7 +689,7 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: sample sheet does not exist")
-    lines = [ln.rstrip("\r") for ln in path.read_text(encoding="utf-8").split("\n")]
+    lines = [ln.rstrip("\r") for ln in path.read_text(encoding="utf-8-sig").split("\n")]
     lines = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
     if not lines:
         raise ValueError(f"{path}: empty sample sheet")

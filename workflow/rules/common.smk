@@ -175,8 +175,19 @@ def _trials():
                             path=f"results/cohorts/{name}/raw/{tid}.tsv.gz",
                         )
         else:
+            # the package's reader first: its messages name the file and line (an
+            # empty sheet, a row with an extra field); then the schema's value checks
+            try:
+                rows = read_sample_sheet(c.sheet)
+            except (ValueError, FileNotFoundError) as exc:
+                raise WorkflowError(f"config key cohorts.{name}.trials: {exc}")
             sheet = pd.read_csv(
-                c.sheet, sep="\t", dtype=str, keep_default_na=False, comment="#"
+                c.sheet,
+                sep="\t",
+                dtype=str,
+                keep_default_na=False,
+                comment="#",
+                encoding="utf-8-sig",
             )
             try:
                 validate(sheet, schema="../schemas/samples.schema.yaml")
@@ -184,10 +195,6 @@ def _trials():
                 raise WorkflowError(
                     f"config key cohorts.{name}.trials ({c.sheet}): {exc}"
                 )
-            try:
-                rows = read_sample_sheet(c.sheet)
-            except (ValueError, FileNotFoundError) as exc:
-                raise WorkflowError(f"config key cohorts.{name}.trials: {exc}")
             for r in rows:
                 out[(name, r.trial_id)] = dict(
                     cohort=name,
