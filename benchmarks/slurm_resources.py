@@ -52,6 +52,22 @@ def request(m: dict[str, float], rule: str) -> dict[str, int]:
     }
 
 
+def uncovered(m: dict[str, dict[str, float]], profile: Path) -> list[str]:
+    """The rules whose measured memory or time exceed what ``profile`` requests (its
+    ``default-resources`` overridden by ``set-resources``), one line each."""
+    prof = yaml.safe_load(Path(profile).read_text())
+    sr = prof.get("set-resources", {})
+    default = dict(w.split("=", 1) for w in prof.get("default-resources", []))
+    bad = []
+    for rule, v in sorted(m.items()):
+        got = {**{k: float(x) for k, x in default.items()}, **sr.get(rule, {})}
+        if v["max_rss_mb"] > float(got.get("mem_mb", 0)):
+            bad.append(f"{rule}: used {v['max_rss_mb']:.0f} MB, requests {got.get('mem_mb')}")
+        if v["max_s"] > 60.0 * float(got.get("runtime", 0)):
+            bad.append(f"{rule}: ran {v['max_s']:.1f} s, requests {got.get('runtime')} min")
+    return bad
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("bench_dir", type=Path)
@@ -67,16 +83,7 @@ def main() -> int:
             print(f"#   {rule}: {v['jobs']:.0f}, {v['max_rss_mb']:.0f}, {v['max_s']:.2f}")
         print(yaml.safe_dump({"set-resources": {r: request(v, r) for r, v in sorted(m.items())}}))
         return 0
-    prof = yaml.safe_load(a.check.read_text())
-    sr = prof.get("set-resources", {})
-    default = dict(w.split("=", 1) for w in prof.get("default-resources", []))
-    bad = []
-    for rule, v in sorted(m.items()):
-        got = {**{k: float(x) for k, x in default.items()}, **sr.get(rule, {})}
-        if v["max_rss_mb"] > float(got.get("mem_mb", 0)):
-            bad.append(f"{rule}: used {v['max_rss_mb']:.0f} MB, requests {got.get('mem_mb')}")
-        if v["max_s"] > 60.0 * float(got.get("runtime", 0)):
-            bad.append(f"{rule}: ran {v['max_s']:.1f} s, requests {got.get('runtime')} min")
+    bad = uncovered(m, a.check)
     for b in bad:
         print(b, file=sys.stderr)
     return 1 if bad else 0

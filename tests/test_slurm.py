@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "slurm"))
@@ -99,11 +98,7 @@ def test_the_small_config_runs_on_slurm_as_it_does_locally(tmp_path):
     different = sorted(k for k in a if a[k] != b[k])
     assert not different, f"tables differ between local and SLURM: {different}"
     # the profile's requests cover what the jobs used (benchmarks/slurm_resources.py)
-    from slurm_resources import measured
+    from slurm_resources import measured, uncovered
 
-    prof = yaml.safe_load((REPO / "profiles/slurm/config.yaml").read_text())
-    default = dict(w.split("=") for w in prof["default-resources"])
-    for rule, m in measured(remote / ".test/results/benchmarks").items():
-        req = {**{k: float(v) for k, v in default.items()}, **prof["set-resources"].get(rule, {})}
-        assert m["max_rss_mb"] <= req["mem_mb"], (rule, m)
-        assert m["max_s"] <= 60 * req["runtime"], (rule, m)
+    m = measured(remote / ".test/results/benchmarks")
+    assert m and not uncovered(m, REPO / "profiles/slurm/config.yaml")

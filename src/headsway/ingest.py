@@ -256,7 +256,7 @@ def ingest(
     leg_m = median(np.hypot(hip[:, 0], hip[:, 2])) / 1000.0
     trunk_m = median(np.linalg.norm(chest - hip, axis=1)) / 1000.0
     _check_units(src, raw.meta.get("units", "mm"), leg_m, trunk_m, settings)
-    _check_body(src, markers)
+    _check_body(src, markers, hip, chest)
 
     per_coord = marker_noise_mm(
         t, raw.markers_mm.reshape(n_raw, -1), projectors=projectors
@@ -370,7 +370,7 @@ MAX_LENGTH_CV = 0.05
 MIN_HEAD_MOTION_MM = 0.01
 
 
-def _check_body(src: str, markers: np.ndarray) -> None:
+def _check_body(src: str, markers: np.ndarray, hip: np.ndarray, chest: np.ndarray) -> None:
     """Plausibility of the reconstructed body: a swapped axis or marker assignment gives
     numbers that no standing person gives, and would be fitted without a word.
 
@@ -379,12 +379,11 @@ def _check_body(src: str, markers: np.ndarray) -> None:
     trunk within ``MAX_LEAN_DEG`` of vertical on average, hip-to-ankle and hip-to-chest
     distances constant over the trial (``MAX_LENGTH_CV``), head markers that move
     (``MIN_HEAD_MOTION_MM``).  Not detectable here: a flipped anterior axis and swapped
-    horizontal axes keep every one of these (README, Reliability).
+    horizontal axes keep every one of these (README, Reliability).  ``hip`` and
+    ``chest`` (its markers' centroid) are the positions :func:`ingest` has computed.
     """
     idx = {k: i for i, k in enumerate(MARKERS)}
     head = markers[:, [idx[k] for k in (1, 2, 3)], :]
-    chest = markers[:, [idx[k] for k in (4, 5, 6)], :].mean(axis=1)
-    hip = markers[:, idx[7], :]
     knee = markers[:, [idx[k] for k in (8, 9)], :].mean(axis=1)
     z = [float(np.mean(x[..., 2])) for x in (head, chest, hip, knee)]
     if not z[0] > z[1] > z[2] > z[3]:

@@ -216,11 +216,11 @@ def _check_first_raw_files():
     """The first (not excluded) raw file of each cohort from a sample sheet against
     ``raw_format``: its columns and its time unit, before any job (a wrong format would
     otherwise fail or exclude every trial, one job at a time)."""
-    from headsway.raw import check_format
-
     for name, c in COHORTS.items():
         if c.synthetic is not None:
             continue
+        from headsway.raw import check_format
+
         first = next(
             (r for (n, _), r in TRIALS.items() if n == name and not r["exclude"]), None
         )
