@@ -90,10 +90,11 @@ def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, di
     return wall, per_rule, n_jobs, main_cpu
 
 
-def startup_cost(cores: int, n: int = 40) -> float:
+def startup_cost(cores: int, n: int = 100) -> tuple[float, float, float]:
     """Seconds of one ``headsway stage fit`` shell job, as the workflow runs it, whose
     input is an exclusion record: the process, the command and every import of a fit job
-    (from a byte-compiled copy of the package), then no science."""
+    (from a byte-compiled copy of the package), then no science.  Median and quartiles
+    of ``n`` jobs (Snakemake's benchmark files round to 10 ms)."""
     import json
 
     wd = Path(tempfile.mkdtemp(prefix="hs-start-"))
@@ -141,7 +142,8 @@ def startup_cost(cores: int, n: int = 40) -> float:
         float((wd / "b" / f"{i}.tsv").read_text().splitlines()[1].split("\t")[0]) for i in range(n)
     ]
     shutil.rmtree(wd, ignore_errors=True)
-    return sorted(times)[len(times) // 2]
+    times.sort()
+    return times[n // 2], times[n // 4], times[(3 * n) // 4]
 
 
 def main() -> None:
@@ -151,8 +153,10 @@ def main() -> None:
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--keep", help="copy the first run's results/ to this directory")
     a = ap.parse_args()
+    # first, on the idle machine: after a clean run the disk is still writing its results
+    # back, and a job's start-up (reading its modules) measured then was up to 0.05 s longer
+    start, start_q1, start_q3 = startup_cost(a.cores)
     wall, per_rule, n_jobs, main_cpu = run(a.subjects, a.cores, a.keep)
-    start = startup_cost(a.cores)
     busy = sum(sum(v) for v in per_rule.values())
     print(
         f"clean snakemake -c{a.cores}, {a.subjects} subjects ({4 * a.subjects} trials): "
@@ -165,6 +169,7 @@ def main() -> None:
     print(f"job time in all {n_jobs} benchmarked jobs: {busy:.1f} s (of {a.cores} x {wall:.1f} s)")
     print(
         f"process start + imports of one job (headsway stage fit, no science): {start:.2f} s"
+        f" (quartiles {start_q1:.2f}-{start_q3:.2f} s)"
         f" -> {100 * start * n_jobs / busy:.0f}% of the job time"
     )
     print(

@@ -284,6 +284,35 @@ def test_stage_refuses_a_wrong_command_with_one_line_naming_it(argv, says, capsy
     assert "Traceback" not in "\n".join(err)
 
 
+def test_the_stage_command_as_a_process_ends_with_its_status_and_all_it_printed(tmp_path):
+    """A ``headsway stage`` process ends without Python's teardown (cli._end_process):
+    what it printed is all there (standard output is block-buffered into a pipe), its
+    status is the stage's, and its output is the in-process stage's."""
+    import os
+    import subprocess
+    import sys
+
+    from headsway.stages import frf
+
+    cmd = [sys.executable, "-m", "headsway", "stage"]
+    buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    r = subprocess.run([*cmd, "--help"], capture_output=True, text=True, env=buffered)
+    assert r.returncode == 0 and r.stdout.rstrip().endswith("[NAME=PATH ...]"), r
+    table = tmp_path / "a.tsv.gz"
+    _angles_table(table)
+    p = _plain()
+    frf(str(table), str(tmp_path / "direct.tsv"), stimulus=p["stimulus"], settings=p["frf"])
+    words = [f"angles_path={table}", f"out_frf={tmp_path / 'cmd.tsv'}"]
+    args = json.dumps({"stimulus": p["stimulus"], "settings": p["frf"]})
+    r = subprocess.run([*cmd, "frf", args, *words], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.startswith("headsway stage frf ") and len(r.stderr.splitlines()) == 1
+    assert (tmp_path / "cmd.tsv").read_bytes() == (tmp_path / "direct.tsv").read_bytes()
+    r = subprocess.run([*cmd, "frf", "{}", "angles_path=/nonexistent.tsv"], capture_output=True,
+                       text=True)  # fmt: skip
+    assert r.returncode == 2 and r.stderr.splitlines()[-1].startswith("headsway stage frf: error")
+
+
 # ------------------------------------------------------------------ hostile use of the tools
 def _run(argv):
     """(status, stderr lines) of the command, in-process; argparse's exits included."""
@@ -313,6 +342,11 @@ def files(tmp_path):
     _angles_table(table)
     text = table.read_text().splitlines()
     (tmp_path / "cut.tsv").write_text("\n".join(text[:-1]) + "\n" + text[-1][:5])
+    (tmp_path / "neg.tsv").write_text(
+        "\n".join(ln.replace("# amplitude_deg: 1.0", "# amplitude_deg: -1") for ln in text)
+    )
+    head = [ln for ln in text if ln.startswith("#")]
+    (tmp_path / "short.tsv").write_text("\n".join(text[: len(head) + 1 + 3000]) + "\n")
     return tmp_path
 
 
@@ -338,6 +372,10 @@ def files(tmp_path):
         (["fit", "--trial", "{d}/cut.tsv", "-o", "{d}/f.json"], "cut.tsv"),
         (["fit", "--trial", "{d}/a.tsv", "-o", "{d}/a.tsv"], "is the input"),
         (["fit", "--trial", "{d}/a.tsv", "--variant", "nosuch", "-o", "{d}/f.json"], "nosuch"),
+        (["fit", "--trial", "{d}/neg.tsv", "-o", "{d}/f.json"],
+         "neg.tsv: header key amplitude_deg"),
+        (["fit", "--trial", "{d}/short.tsv", "-o", "{d}/f.json"],
+         "short.tsv: only 1 whole stimulus cycle"),
     ],
 )  # fmt: skip
 def test_the_tools_refuse_nonsense_with_one_line(files, argv, says):
@@ -357,6 +395,20 @@ def test_the_tools_refuse_a_wrong_config_naming_the_key(files):
         ("fit: 5\n", "config key fit: expected a mapping"),
         ("fit: {n_starts: abc}\n", "config key fit.n_starts: expected a whole number"),
         ("stimulus: {n_stages: 5}\n", "config key stimulus"),
+        ("variants: {ii: 3}\n", "config key variants.ii: variant 'ii': expected a mapping"),
+        (
+            "variants: {vx: {theta_fs_deg_s: 0.1, free: 3}}\n",
+            "config key variants.vx: variant 'vx': free takes a list of parameter names",
+        ),
+        (
+            "variants: {vx: {theta_fs_deg_s: 0.1, bounds: {K_P: 3}}}\n",
+            "config key variants.vx: variant 'vx': bounds takes",
+        ),
+        ("variants: {vx: {theta_fs_deg_s: x}}\n", "variant 'vx': theta_fs_deg_s takes a number"),
+        (
+            "variants: {vx: {theta_fs_deg_s: 0.1, nests: nosuch}}\n",
+            "variant 'vx' nests unknown variant 'nosuch'",
+        ),
     ]:
         cfg = files / "c.yaml"
         cfg.write_text(text)
@@ -393,7 +445,10 @@ _NUM = st.one_of(
 
 
 @settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
 @given(
     pp=_NUM,
@@ -423,7 +478,10 @@ def test_fuzz_prts_gives_a_valid_file_or_one_line(tmp_path, pp, fs, cycles, stat
 
 
 @settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
 @given(
     cut=st.integers(0, 4000),
@@ -450,4 +508,152 @@ def test_fuzz_frf_gives_a_valid_table_or_one_line(files, cut, junk, fs, method):
         assert "nan" not in out.read_text().lower()
     else:
         assert rc == 2 and len(err) == 1 and err[0].startswith("headsway frf: error:"), err
+        assert not out.exists()
+
+
+def _damaged_table(text: str, key: str | None, value: str, cut: int, junk: bytes,
+                   cell: int | None) -> bytes:  # fmt: skip
+    lines = text.splitlines()
+    if key is not None:
+        lines = [f"# {key}: {value}" if ln.startswith(f"# {key}:") else ln for ln in lines]
+    if cell is not None:  # one data value replaced
+        body = [i for i, ln in enumerate(lines) if ln and not ln.startswith("#")][1:]
+        i = body[cell % len(body)]
+        row = lines[i].split("\t")
+        row[cell % len(row)] = value
+        lines[i] = "\t".join(row)
+    data = ("\n".join(lines) + "\n").encode()
+    return data[: max(len(data) - cut, 0)] + junk
+
+
+def _fit_outcome(files, argv, variant):
+    """Exit 0 and strict JSON (no NaN) of ``variant``, or exit 2, one line, no file."""
+    import json as _json
+
+    out = files / "fz.json"
+    out.unlink(missing_ok=True)
+    rc, err = _run([*argv, "-o", str(out)])
+    if rc == 0:
+
+        def no_constant(c):
+            raise AssertionError(f"{c} in the JSON")
+
+        rec = _json.loads(out.read_text(), parse_constant=no_constant)
+        assert rec["variant"] == variant
+    else:
+        assert rc == 2 and len(err) == 1 and err[0].startswith("headsway fit: error:"), err
+        assert not out.exists()
+    return rc
+
+
+@settings(
+    max_examples=30,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    key=st.sampled_from([None, "amplitude_deg", "fs_hz", "onset_s"]),
+    value=_NUM.map(str),
+    cut=st.sampled_from([0, 1, 7, 40, 5000, 200000, 10**7]),
+    junk=st.sampled_from([b"", b"\x00\xff\xfe", b"1\t2\n", "é\t\n".encode("latin-1")]),
+    cell=st.one_of(st.none(), st.integers(0, 10**6)),
+)
+def test_fuzz_fit_of_a_damaged_table_gives_valid_json_or_one_line(files, key, value, cut, junk,
+                                                                  cell):  # fmt: skip
+    """#14: an angles table damaged (a header value, a cell, cut short, bytes appended)."""
+    trial = files / "fz.tsv"
+    trial.write_bytes(_damaged_table((files / "a.tsv").read_text(), key, value, cut, junk, cell))
+    _fit_outcome(files, ["fit", "--trial", str(trial), "--starts", "1"], "ii")
+
+
+@settings(
+    max_examples=30,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    starts=st.one_of(st.none(), st.integers(-3, 3).map(str), _NUM.map(str)),
+    seed=st.one_of(st.none(), st.integers(-2, 2**40).map(str), _NUM.map(str)),
+    variant=st.sampled_from(["i", "ii", "ii_ht", "nosuch", ""]),
+    states=st.one_of(st.none(), st.sampled_from(["80", "242", "81", "0", "x"])),
+)
+def test_fuzz_fit_options_give_valid_json_or_one_line(files, starts, seed, variant, states):
+    """#14: wild values of every ``headsway fit`` option on a good table."""
+    argv = ["fit", "--trial", str(files / "a.tsv"), "--variant", variant]
+    if starts is None or (starts.lstrip("-").isdigit() and abs(int(starts)) > 3):
+        starts = "1"  # a fit of many starts is slow, not a different outcome
+    for opt, v in (("--starts", starts), ("--seed", seed), ("--states", states)):
+        if v is not None:
+            argv += [opt, v]
+    _fit_outcome(files, argv, variant)
+
+
+_JSON = st.recursive(
+    st.one_of(
+        st.none(), st.booleans(), st.integers(-(2**70), 2**70), st.floats(), st.text(max_size=8)
+    ),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
+
+
+@settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    name=st.sampled_from(["frf", "frf", "frf", "fit", "angles", "nosuch", ""]),
+    threads=st.one_of(st.none(), st.integers(-2, 3).map(str), st.just("x")),
+    where=st.sampled_from(["stimulus", "settings", "angles_path", "out_dir", "bogus", None]),
+    value=_JSON,
+    as_word=st.booleans(),
+)
+def test_fuzz_stage_gives_its_output_or_one_line(files, name, threads, where, value, as_word):
+    """#14: ``headsway stage`` with one argument of a good ``frf`` command replaced by any
+    JSON value (an unknown one added; the output into a folder that does not exist yet),
+    for any stage name and thread count.  Every outcome: exit 0 and a readable FRF table, or
+    exit 2 with one last line naming the stage, and no output file; never a traceback.
+    (Only the input path takes arbitrary text: an output path is where a file goes.)"""
+    import json as _json
+    import shutil
+
+    from headsway.io import read_frf_table
+
+    out = files / "fz_frf.tsv"
+    out.unlink(missing_ok=True)
+    shutil.rmtree(files / "nodir", ignore_errors=True)
+    args = {"stimulus": _plain()["stimulus"], "settings": _plain()["frf"]}
+    paths = {"angles_path": str(files / "a.tsv"), "out_frf": str(out)}
+    if where in args:
+        args[where] = value
+    elif where == "angles_path":
+        paths[where] = value if isinstance(value, str) else _json.dumps(value)
+    elif where == "out_dir":  # a folder that does not exist yet is made, as Snakemake would
+        out = files / "nodir" / "o.tsv"
+        paths["out_frf"] = str(out)
+    elif where == "bogus":
+        args["bogus"] = value
+    try:
+        text = _json.dumps(args)
+    except ValueError:
+        text = "{"
+    argv = ["stage", name] + (["--threads", threads] if threads is not None else [])
+    if as_word:
+        argv += [text, *(f"{k}={v}" for k, v in paths.items())]
+    else:
+        argv += [_json.dumps({**args, **paths}, default=str)]
+    rc, err = _run(argv)
+    assert not any("Traceback" in ln for ln in err), err
+    if rc == 0:
+        assert name == "frf"
+        _, tables = read_frf_table(out)
+        assert set(tables) >= {"legs", "trunk", "head"}
+    else:
+        assert rc == 2 and err[-1].startswith(f"headsway stage {name}"), err
         assert not out.exists()

@@ -1,9 +1,11 @@
 """Property test: damaged raw files never crash the reader unexplained and never yield a
 wrong angles table.
 
-Damage: truncation, garbage bytes, runs of missing values, shuffled rows.  Each damaged
-file either raises ValueError (or a subclass: DataError, QualityError) naming the file,
-or gives an angles table whose onset and FRFs match the undamaged file's.
+Damage: truncation, garbage bytes, runs of missing values, shuffled rows; the geometry
+(the marker axes permuted and flipped, two markers swapped, two columns' names swapped);
+the header (a key's value replaced, a key dropped or given twice).  Each damaged file
+either raises ValueError (or a subclass: DataError, QualityError) naming the file, or
+gives an angles table whose onset and FRFs match the undamaged file's.
 """
 
 import numpy as np
@@ -46,8 +48,12 @@ def _frf(res, col):
 
 @st.composite
 def damage(draw):
-    kind = draw(st.sampled_from(["truncate", "garbage", "nan_run", "shuffle"]))
+    kind = draw(st.sampled_from(KINDS))
     return kind, draw(st.integers(0, 2**31 - 1))
+
+
+KINDS = ["truncate", "garbage", "nan_run", "shuffle", "axes", "markers", "names", "header"]
+_TOKENS = [b"", b"x", b"-1", b"0", b"m", b"km", b"1e300", b"nan", b"S99", b"EO", b"\xff"]
 
 
 def _damage(data: bytes, kind: str, seed: int) -> bytes:
@@ -63,6 +69,38 @@ def _damage(data: bytes, kind: str, seed: int) -> bytes:
     lines = data.split(b"\n")
     hdr = next(i for i, ln in enumerate(lines) if ln.startswith(b"time_s"))
     body = lines[hdr + 1 : -1]
+    names = lines[hdr].split(b"\t")
+    if kind == "header":  # one header key's value replaced, the key dropped or doubled
+        i = int(rng.integers(0, hdr))
+        key = lines[i].split(b":")[0]
+        how = int(rng.integers(0, 3))
+        tok = _TOKENS[int(rng.integers(0, len(_TOKENS)))]
+        new = [] if how == 1 else [key + b": " + tok]
+        head = lines[:i] + new + (lines[i : i + 1] if how == 2 else []) + lines[i + 1 : hdr]
+        return b"\n".join([*head, *lines[hdr:]])
+    if kind == "names":  # two columns' names swapped in the header row
+        a, b = rng.choice(np.arange(len(names)), size=2, replace=False)
+        names[a], names[b] = names[b], names[a]
+        return b"\n".join([*lines[:hdr], b"\t".join(names), *body, b""])
+    if kind in ("axes", "markers"):
+        table = np.array([ln.split(b"\t") for ln in body], dtype=object)
+        m = {n.decode(): j for j, n in enumerate(names)}
+        if kind == "axes":  # the lab axes permuted and flipped, every marker alike
+            perm = rng.permutation(3)
+            sign = rng.choice([-1.0, 1.0], size=3)
+        else:  # two markers' columns exchanged
+            pair = rng.choice(np.arange(1, 10), size=2, replace=False)
+        out = table.copy()
+        for k in range(1, 10):
+            for ax, a in enumerate("xyz"):
+                if kind == "axes":
+                    src = table[:, m[f"m{k}_{'xyz'[perm[ax]]}"]]
+                    vals = [b"%.4f" % (sign[ax] * float(v)) if v else v for v in src]
+                    out[:, m[f"m{k}_{a}"]] = vals
+                elif k in pair:
+                    other = pair[1] if k == pair[0] else pair[0]
+                    out[:, m[f"m{k}_{a}"]] = table[:, m[f"m{other}_{a}"]]
+        return b"\n".join([*lines[: hdr + 1], *(b"\t".join(r) for r in out), b""])
     if kind == "nan_run":
         ncol = len(lines[hdr].split(b"\t"))
         cols = rng.choice(np.arange(1, ncol), size=int(rng.integers(1, 4)), replace=False)
@@ -83,7 +121,7 @@ def _damage(data: bytes, kind: str, seed: int) -> bytes:
 
 
 @settings(
-    max_examples=40,
+    max_examples=80,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
@@ -121,3 +159,44 @@ def test_gzip_damage_is_named(clean, tmp_path):
     p.write_bytes(bytes(b))
     with pytest.raises(ValueError, match=str(p)):
         _angles(p)
+
+
+@pytest.mark.slow
+def test_every_marker_swap_and_axis_map_is_rejected_or_read_right(clean):
+    """Exhaustive over the geometry damage the property test samples: each of the 36
+    exchanges of two markers and each of the 48 maps of the lab axes (permutations with
+    signs).  Before the per-marker vertical order, one head and one chest marker
+    exchanged was read, with the head's FRF 28-38% off."""
+    import itertools
+
+    rt = synthetic_raw_trial(CohortSpec(n_subjects=1, seed=77), 0, "EC", AMP)
+    ref = clean["res"]
+    outcomes = {}
+    cases = [("swap", (a, b)) for a, b in itertools.combinations(range(9), 2)]
+    cases += [("axes", (p, s)) for p in itertools.permutations(range(3))
+              for s in itertools.product([1.0, -1.0], repeat=3)]  # fmt: skip
+    for kind, arg in cases:
+        mk = rt.markers_mm.copy()
+        if kind == "swap":
+            mk[:, list(arg)] = mk[:, list(arg[::-1])]
+        else:
+            mk = mk[..., list(arg[0])] * np.array(arg[1])
+        p = clean["dir"] / "geometry.tsv"
+        write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta, rt.command_deg)
+        try:
+            res = _angles(p)
+        except ValueError as exc:
+            assert str(p) in str(exc), exc
+            outcomes[(kind, arg)] = "rejected"
+            continue
+        for col in SEGS:
+            a, b = _frf(res, col), _frf(ref, col)
+            assert np.linalg.norm(a - b) <= 0.02 * np.linalg.norm(b), (kind, arg, col)
+        outcomes[(kind, arg)] = "read right"
+    right = sorted(k for k, v in outcomes.items() if v == "read right")
+    # what can be read right: exchanges within the head, chest and knee markers, and the
+    # lateral axis flipped (the sagittal angles do not depend on its sign)
+    same = [(0, 1), (0, 2), (1, 2), (3, 4), (3, 5), (4, 5), (7, 8)]
+    ident = (0, 1, 2)
+    assert right == sorted([("axes", (ident, (1.0, 1.0, 1.0))), ("axes", (ident, (1.0, -1.0, 1.0)))]
+                           + [("swap", c) for c in same]), right  # fmt: skip

@@ -461,6 +461,83 @@ def test_implausible_body_geometry_is_a_quality_failure(tmp_path, clean_trial, d
         ingest(read_raw_trial(p))
 
 
+@pytest.mark.parametrize("subject,vision,amp", [(0, "EO", 0.5), (1, "EC", 1.0), (2, "EO", 1.0)])
+def test_a_flipped_or_swapped_horizontal_axis_is_a_quality_failure(tmp_path, subject, vision,
+                                                                   amp):  # fmt: skip
+    """Hostile input (#14 item 4): the anterior axis reversed, or x and y swapped, keeps
+    every height, length and lean, and was fitted (x/y: K_P 3.2 against 8.3).  The legs'
+    answer to the tilt at the lowest frequencies (forward, in phase: MODEL_NOTES section
+    1) tells; realistic-twin trials, the clean file passes."""
+    rt = synthetic_raw_trial(REALISTIC, subject, vision, amp)
+    for damage, says in [
+        (None, None),
+        ("x flipped", "the legs sway against the platform's tilt"),
+        ("x and y swapped", "the x and y axes look swapped"),
+        ("x and y swapped, y flipped", "the x and y axes look swapped"),
+    ]:
+        mk = rt.markers_mm.copy()
+        if damage == "x flipped":
+            mk[..., 0] *= -1
+        elif damage is not None:
+            mk = mk[..., [1, 0, 2]]
+            if damage.endswith("y flipped"):
+                mk[..., 1] *= -1
+        p = tmp_path / "axes.tsv.gz"
+        write_raw_trial(p, rt.t_raw_s, rt.platform_deg, mk, rt.meta)
+        uni, _ = ingest(read_raw_trial(p))  # every geometric check passes
+        if says is None:
+            trial_angles(uni, lab_stimulus(), amp)
+            continue
+        with pytest.raises(QualityError, match=rf"axes\.tsv\.gz: .*{says}.*raw_format\.axes"):
+            trial_angles(uni, lab_stimulus(), amp)
+        # and a platform recorded with the opposite sign is the same mistake as x flipped
+    p = tmp_path / "platform.tsv.gz"
+    write_raw_trial(p, rt.t_raw_s, -rt.platform_deg, rt.markers_mm, rt.meta)
+    try:
+        uni, _ = ingest(read_raw_trial(p))
+        trial_angles(uni, lab_stimulus(), amp)
+    except QualityError as exc:  # found as not the PRTS, or as reversed: excluded either way
+        assert "platform" in str(exc)
+    else:
+        raise AssertionError("a platform of the opposite sign was accepted")
+
+
+def test_the_direction_check_on_the_labs_real_trial(comtest):
+    """The lab's real COM trial (1 deg, the first cycle discarded as ours are): in the
+    lab's own sign convention it answers the tilt in antiphase (the check says reversed);
+    mapped onto ours (MODEL_NOTES section 1) it passes, at +33 deg.  Without a frontal
+    signal the swap test makes no decision."""
+    from headsway.angles import LOW_HARMONICS, check_sagittal_response
+    from headsway.frf import LabWindows, cycle_windows_lab, harmonic_spectra, pooled_frf
+
+    st, lab = lab_stimulus(1.0), LabWindows()
+    x, y = comtest["stimulus"], comtest["response"]
+    s0, r0 = cycle_windows_lab(x.size, y.size, lab, 1)
+    X = harmonic_spectra(x, s0, lab.length, st.odd_harmonics())
+    Y = harmonic_spectra(y, r0, lab.length, st.odd_harmonics())
+    H, r = pooled_frf(X, Y, LOW_HARMONICS)
+    assert np.degrees(np.angle(-H)) == pytest.approx(33.0, abs=1.0)
+    assert H.real + r < 0 < -H.real - r  # significant either way
+    with pytest.raises(QualityError, match="comtest: the legs sway against the platform's tilt"):
+        check_sagittal_response("comtest", (H, r), None)
+    check_sagittal_response("comtest", (-H, r), None)
+
+
+def test_pooled_frf_of_a_known_response():
+    """A response of exactly 0.7 x the stimulus delayed by a quarter cycle of the first
+    harmonic: the pooled FRF of one harmonic is 0.7 exp(-i pi/2), and no noise: r = 0."""
+    from headsway.frf import pooled_frf
+
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(2, 6)) + 1j * rng.normal(size=(2, 6))
+    H, r = pooled_frf(X, 0.7 * np.exp(-0.5j * np.pi) * X, 4)
+    assert H == pytest.approx(0.7 * np.exp(-0.5j * np.pi)) and r == pytest.approx(0.0, abs=1e-7)
+    Hn, rn = pooled_frf(X, rng.normal(size=(2, 6)) + 0j, 4)  # unrelated: a wide disc
+    assert rn > abs(Hn)
+    with pytest.raises(ValueError, match="n_harmonics"):
+        pooled_frf(X, X, 0)
+
+
 def test_a_byte_order_mark_is_accepted_in_raw_files_and_sheets(tmp_path, clean_trial):
     """Spreadsheets write a UTF-8 byte-order mark; it used to hide the first column."""
     p = _write(tmp_path, clean_trial, "r.tsv")

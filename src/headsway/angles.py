@@ -2,8 +2,10 @@
 
 Aligns the ideal stimulus to the measured platform track (sub-sample onset), computes
 the segment angles (:mod:`headsway.kinematics`), with the head's reference posture taken
-from the quiet stance before the onset, and returns the angles table's header keys and
-columns (``time_s, stimulus_deg, legs_deg, trunk_deg, head_deg, platform_deg``).
+from the quiet stance before the onset, checks that the body's sway answers the tilt in
+the sagittal plane and in its direction (:func:`check_sagittal_response`), and returns
+the angles table's header keys and columns (``time_s, stimulus_deg, legs_deg, trunk_deg,
+head_deg, platform_deg``).
 """
 
 from __future__ import annotations
@@ -13,12 +15,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from .alignment import Alignment, align_stimulus
+from .frf import FRFPlan
 from .ingest import QualityError, UniformTrial
 from .kinematics import head_pitch_deg, legs_deg, trunk_deg
 from .raw import MARKERS
 from .stimulus import PRTSStimulus
 
-__all__ = ["AnglesResult", "angles_file", "read_uniform_trial", "trial_angles"]
+__all__ = [
+    "LOW_HARMONICS",
+    "AnglesResult",
+    "angles_file",
+    "check_sagittal_response",
+    "read_uniform_trial",
+    "trial_angles",
+]
+
+#: How many of the lowest stimulated harmonics decide whether the legs follow the
+#: platform's tilt: 0.05-0.35 Hz for the lab's 20 s PRTS (:func:`check_sagittal_response`)
+LOW_HARMONICS = 4
 
 _IDX = {k: i for i, k in enumerate(MARKERS)}
 
@@ -93,10 +107,21 @@ def trial_angles(
         raise QualityError(f"{src}: {exc} (markers 1-3)") from None
     hip = m[:, _IDX[7], :]
     chest = m[:, [_IDX[k] for k in (4, 5, 6)], :]
+    stim_deg = st.as_function(al.onset_s)(t)
+    legs = legs_deg(hip)
+    try:
+        plan = FRFPlan.onset(stim_deg, uni.fs_hz, al.onset_s - t[0], st)
+    except ValueError:
+        plan = None  # too few cycles for an FRF: the frf stage says so for this trial
+    if plan is not None:
+        frontal = np.degrees(np.arctan2(hip[:, 1], hip[:, 2]))
+        check_sagittal_response(
+            src, plan.pooled(legs, LOW_HARMONICS), plan.pooled(frontal, LOW_HARMONICS)
+        )
     cols = {
         "time_s": t,
-        "stimulus_deg": st.as_function(al.onset_s)(t),
-        "legs_deg": legs_deg(hip),
+        "stimulus_deg": stim_deg,
+        "legs_deg": legs,
         "trunk_deg": trunk_deg(hip, chest),
         "head_deg": head_deg,
         "platform_deg": uni.platform_deg,
@@ -110,6 +135,63 @@ def trial_angles(
     if cmd is not None:
         meta["platform_lag_s"] = al.onset_s - cmd.onset_s
     return AnglesResult(meta, cols, al, cmd)
+
+
+def check_sagittal_response(
+    src: str, sagittal: tuple[complex, float], frontal: tuple[complex, float] | None
+) -> None:
+    """Check that the legs sway with the platform's tilt: forward, in the sagittal plane.
+
+    At the stimulus' lowest frequencies a person on a tilting platform follows it (the
+    proprioceptive reference dominates there): the legs-in-space FRF ``a_LS / a_FS`` has
+    a phase near zero in the conventions of MODEL_NOTES section 1 (both positive forward,
+    toes down).  Each argument is ``(H, r)``, that FRF pooled over the
+    :data:`LOW_HARMONICS` lowest stimulated harmonics and the radius of its 95%
+    confidence disc (:func:`headsway.frf.pooled_frf`).  Measured: on the realistic twin
+    (160 trials, the default cohort's spec with 40 subjects) the phase is -18..+20 deg
+    with ``|H| > 1.06 r`` in every trial, and every one of them with x flipped or x and y
+    swapped is found (``tests/test_data.py``); the lab's
+    real trial (``tests/data/comtest``, 1 deg, the first cycle discarded as ours are) has
+    +33 deg once its own opposite sign convention is mapped onto ours, and in the lab's
+    raw sign it is found reversed (``Re H + r = -0.11``).
+
+    Two mistakes in a raw export keep every height, length and lean plausible (the
+    checks of :func:`headsway.ingest.ingest`) and are seen only here:
+
+    * **the sagittal and frontal axes swapped** (x and y): the frontal-plane lean of the
+      legs, ``atan2(y_hip, z_hip)``, answers the tilt significantly (``|H_f| > r_f``) and
+      more than the sagittal lean does (``|H_f| > |H_s|``);
+    * **the anterior axis reversed** (the sign of x, or of the platform): the sagittal
+      FRF's confidence disc lies wholly in the left half-plane, ``Re H_s + r_s < 0``.
+
+    Both ask for significance, so that a subject who barely answers the tilt (low gain,
+    noisy phase) is never excluded by chance: no decision is made then.
+
+    Raises
+    ------
+    QualityError
+        Naming the file, what looks wrong, the numbers and the setting to check.
+    """
+    H, r = sagittal
+    if frontal is not None:
+        Hf, rf = frontal
+        if abs(Hf) > rf and abs(Hf) > abs(H):
+            raise QualityError(
+                f"{src}: the legs answer the tilt sideways more than forward (pooled gain "
+                f"{abs(Hf):.2f} frontal vs {abs(H):.2f} sagittal at {_low_hz()}): the x "
+                "and y axes look swapped (check raw_format.axes: x forward, y to the left)"
+            )
+    if H.real + r < 0:
+        raise QualityError(
+            f"{src}: the legs sway against the platform's tilt at {_low_hz()} (phase "
+            f"{np.degrees(np.angle(H)):+.0f} deg, gain {abs(H):.2f} +- {r:.2f}): the "
+            "anterior axis or the platform's sign is reversed (check raw_format.axes: x "
+            "forward; a toes-down tilt is positive)"
+        )
+
+
+def _low_hz() -> str:
+    return f"the {LOW_HARMONICS} lowest stimulated frequencies"
 
 
 def read_uniform_trial(path: str) -> UniformTrial:

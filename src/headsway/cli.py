@@ -23,7 +23,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args[:1] == ["stage"]:
         from .runner import main as stage
 
-        return stage(args[1:])
+        status = stage(args[1:])
+        if argv is None:
+            _end_process(status)
+        return status
     from .tools import main as tools
 
     return tools(args)
+
+
+def _end_process(status: int) -> None:
+    """End a ``headsway stage`` process now, without Python's teardown.
+
+    A stage job is one process that has written its outputs (each closed and renamed into
+    place) when its stage returns; what is left is the interpreter freeing every module and
+    object, about 10 ms of nothing in each of the workflow's hundreds of jobs
+    (``benchmarks/bench_workflow.py``).  Standard output and error are flushed first.
+    Only the command ends this way: :func:`main` called with ``argv`` returns.
+    """
+    import os
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed or gone: nothing left to say there
+            pass
+    os._exit(status)

@@ -33,6 +33,7 @@ __all__ = [
     "cycle_windows_onset",
     "frf",
     "harmonic_spectra",
+    "pooled_frf",
 ]
 
 
@@ -243,6 +244,38 @@ def _confidence(
     return r, phase
 
 
+def pooled_frf(X: np.ndarray, Y: np.ndarray, n_harmonics: int) -> tuple[complex, float]:
+    """FRF pooled over the lowest ``n_harmonics`` stimulated harmonics, with its 95% bound.
+
+    ``H = sum conj(X) Y / sum |X|^2`` over the cycles and those harmonics (weighted by the
+    stimulus' power, so the lowest dominate), and the radius ``r`` of its 95% confidence
+    disc from the same F distribution as the bands' (:class:`FRFResult`), with
+    ``2 x cycles x n_harmonics`` degrees of freedom.  One decision about the lowest
+    frequencies, firmer than any single band's.
+
+    Parameters
+    ----------
+    X, Y
+        Per-cycle harmonic spectra (cycles x harmonics) of stimulus and response.
+    n_harmonics
+        How many of the lowest harmonics to pool (>= 1).
+    """
+    if n_harmonics < 1 or n_harmonics > X.shape[1]:
+        raise ValueError(f"n_harmonics must be 1..{X.shape[1]}, got {n_harmonics}")
+    x, y = X[:, :n_harmonics], Y[:, :n_harmonics]
+    sxy = np.sum(np.conj(x) * y)
+    sxx = np.sum(np.abs(x) ** 2)
+    syy = np.sum(np.abs(y) ** 2)
+    if not sxx > 0:
+        raise ValueError("the stimulus has no power at its lowest harmonics")
+    H = sxy / sxx
+    coh = abs(sxy) ** 2 / (sxx * syy) if syy > 0 else 0.0
+    r, _ = _confidence(
+        np.array([coh]), np.array([sxx]), np.array([syy]), np.array([H]), np.array([2.0 * x.size])
+    )
+    return complex(H), float(r[0])
+
+
 def frf_from_spectra(X: np.ndarray, Y: np.ndarray, stimulus: PRTSStimulus) -> FRFResult:
     """Band-averaged FRF from per-cycle harmonic spectra ``X``, ``Y`` (cycles x harmonics)."""
     gxy = np.sum(np.conj(X) * Y, axis=0)
@@ -385,6 +418,16 @@ class FRFPlan:
         """Band-averaged complex FRF of response ``y`` (no checks, for inner loops)."""
         Y = harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
         return self._weights @ Y.ravel()
+
+    def pooled(self, y: np.ndarray, n_harmonics: int) -> tuple[complex, float]:
+        """:func:`pooled_frf` of response ``y`` over the lowest ``n_harmonics``."""
+        y = _check_signal("response", y)
+        if y.size < self.n_needed:
+            raise ValueError(
+                f"response has {y.size} samples; the stimulus windows need {self.n_needed}"
+            )
+        Y = harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
+        return pooled_frf(self.X, Y, n_harmonics)
 
     def frf(self, y: np.ndarray) -> FRFResult:
         """Full FRF result of response ``y`` against the plan's stimulus."""

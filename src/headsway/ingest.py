@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
@@ -375,23 +376,30 @@ def _check_body(src: str, markers: np.ndarray, hip: np.ndarray, chest: np.ndarra
     numbers that no standing person gives, and would be fitted without a word.
 
     Checks (each a :class:`QualityError` naming the file and the numbers): markers in the
-    vertical order of a standing body (head above chest above hip above knees), legs and
+    vertical order of a standing body (every head marker above every chest marker, those
+    above the hip, the hip above both knee markers), legs and
     trunk within ``MAX_LEAN_DEG`` of vertical on average, hip-to-ankle and hip-to-chest
     distances constant over the trial (``MAX_LENGTH_CV``), head markers that move
     (``MIN_HEAD_MOTION_MM``).  Not detectable here: a flipped anterior axis and swapped
-    horizontal axes keep every one of these (README, Reliability).  ``hip`` and
+    horizontal axes keep every one of these (:func:`headsway.angles.check_sagittal_response`
+    sees them).  ``hip`` and
     ``chest`` (its markers' centroid) are the positions :func:`ingest` has computed.
     """
     idx = {k: i for i, k in enumerate(MARKERS)}
     head = markers[:, [idx[k] for k in (1, 2, 3)], :]
-    knee = markers[:, [idx[k] for k in (8, 9)], :].mean(axis=1)
-    z = [float(np.mean(x[..., 2])) for x in (head, chest, hip, knee)]
-    if not z[0] > z[1] > z[2] > z[3]:
-        raise QualityError(
-            f"{src}: the markers are not in the vertical order of a standing body (mean "
-            f"heights: head {z[0]:.0f}, chest {z[1]:.0f}, hip {z[2]:.0f}, knees {z[3]:.0f} "
-            "mm): check the marker numbers and the vertical axis (raw_format)"
-        )
+    # each marker on its own, so that one head and one chest marker exchanged (the group
+    # means keep their order) is seen too
+    z = {k: float(np.mean(markers[:, idx[k], 2])) for k in MARKERS}
+    groups = [("head", (1, 2, 3)), ("chest", (4, 5, 6)), ("hip", (7,)), ("knee", (8, 9))]
+    for (upper, a), (lower, b) in pairwise(groups):
+        if not min(z[k] for k in a) > max(z[k] for k in b):
+            heights = ", ".join(f"{k} {z[k]:.0f}" for k in MARKERS)
+            raise QualityError(
+                f"{src}: the markers are not in the vertical order of a standing body (a "
+                f"{lower} marker not below every {upper} marker; mean heights in mm of "
+                f"markers {heights}): check the marker numbers and the vertical axis "
+                "(raw_format)"
+            )
     legs = float(np.degrees(np.arctan2(np.mean(hip[:, 0]), np.mean(hip[:, 2]))))
     d = chest - hip
     trunk = float(np.degrees(np.arctan2(np.mean(d[:, 0]), np.mean(d[:, 2]))))

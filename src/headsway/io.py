@@ -289,6 +289,13 @@ def read_angles_table(path: str | os.PathLike) -> AnglesTable:
                 raise ValueError(f"{path}: header key {k} = {meta[k]!r} is not a number") from None
     if not (math.isfinite(meta["fs_hz"]) and meta["fs_hz"] > 0):
         raise ValueError(f"{path}: fs_hz must be positive, got {meta['fs_hz']}")
+    if not (math.isfinite(meta["amplitude_deg"]) and meta["amplitude_deg"] > 0):
+        raise ValueError(
+            f"{path}: header key amplitude_deg (the stimulus' peak-to-peak, deg) must be a "
+            f"positive number, got {meta['amplitude_deg']}"
+        )
+    if "onset_s" in meta and not math.isfinite(meta["onset_s"]):
+        raise ValueError(f"{path}: header key onset_s must be a finite time, got {meta['onset_s']}")
     if i >= len(lines):
         raise ValueError(f"{path}: no header row after the comment lines")
     header = lines[i].split("\t")

@@ -18,7 +18,7 @@ Values at the edges (config, tables) use the names of :data:`PARAM_NAMES`: gains
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 __all__ = [
@@ -360,7 +360,14 @@ class Variant:
 
     @classmethod
     def from_mapping(cls, name: str, spec: Mapping) -> Variant:
-        """Build from a config mapping (keys as the attributes; lists become tuples)."""
+        """Build from a config mapping (keys as the attributes; lists become tuples).
+
+        Raises
+        ------
+        ValueError
+            Naming the variant and key, and what that key takes, for an unknown key or
+            a value of the wrong kind (a number where a list is expected, ...).
+        """
         allowed = {
             "theta_fs_deg_s",
             "controlled",
@@ -371,6 +378,10 @@ class Variant:
             "nests",
             "description",
         }
+        if not isinstance(spec, Mapping):
+            raise ValueError(
+                f"variant {name!r}: expected a mapping of its keys {sorted(allowed)}, got {spec!r}"
+            )
         unknown = sorted(set(spec) - allowed)
         if unknown:
             raise ValueError(
@@ -378,13 +389,39 @@ class Variant:
             )
         if "theta_fs_deg_s" not in spec:
             raise ValueError(f"variant {name!r}: key theta_fs_deg_s is required")
+
+        def wrong(key: str, takes: str) -> ValueError:
+            return ValueError(f"variant {name!r}: {key} takes {takes}, got {spec[key]!r}")
+
+        def number(x) -> bool:
+            return isinstance(x, int | float) and not isinstance(x, bool)
+
         kw = dict(spec)
+        if not number(kw["theta_fs_deg_s"]):
+            raise wrong("theta_fs_deg_s", "a number of deg/s")
+        for key in ("controlled", "description"):
+            if key in kw and not isinstance(kw[key], str):
+                raise wrong(key, "a text")
+        if kw.get("nests") is not None and not isinstance(kw["nests"], str):
+            raise wrong("nests", "the name of another variant")
         if "free" in kw:
+            if isinstance(kw["free"], str | bytes) or not isinstance(kw["free"], Sequence):
+                raise wrong("free", "a list of parameter names")
             kw["free"] = tuple(kw["free"])
+        for key, takes in (("fixed", "parameter: value"), ("start", "parameter: value")):
+            if key in kw:
+                v = kw[key]
+                if not isinstance(v, Mapping) or not all(number(x) for x in v.values()):
+                    raise wrong(key, f"a mapping {takes} (numbers)")
+                kw[key] = dict(v)
         if "bounds" in kw:
-            kw["bounds"] = {k: tuple(v) for k, v in kw["bounds"].items()}
-        if "fixed" in kw:
-            kw["fixed"] = dict(kw["fixed"])
+            v = kw["bounds"]
+            if not isinstance(v, Mapping) or not all(
+                isinstance(b, Sequence) and len(b) == 2 and all(number(x) for x in b)
+                for b in v.values()
+            ):
+                raise wrong("bounds", "a mapping parameter: [low, high] (numbers)")
+            kw["bounds"] = {k: tuple(b) for k, b in v.items()}
         return cls(name=name, **kw)
 
 

@@ -169,16 +169,19 @@ def _cmd_fit(a: argparse.Namespace) -> None:
         chain.append(variants[chain[-1]].nests)
     record = None
     for name in reversed(chain):
-        record = fit_record(
-            tab,
-            name,
-            variants,
-            stimulus=st,
-            frf=cfg.frf,
-            settings=fit,
-            anthro=cfg.anthropometrics,
-            nested=record,
-        )
+        try:
+            record = fit_record(
+                tab,
+                name,
+                variants,
+                stimulus=st,
+                frf=cfg.frf,
+                settings=fit,
+                anthro=cfg.anthropometrics,
+                nested=record,
+            )
+        except ValueError as exc:  # the settings were checked: what is left is the table's
+            raise ValueError(f"{a.trial}: {exc}") from None
     write_fit_json(a.output, record)
 
 

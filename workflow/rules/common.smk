@@ -34,6 +34,25 @@ from headsway.io import read_sample_sheet, subject_id, trial_id  # noqa: E402
 from headsway.tables import COHORT_TABLES  # noqa: E402
 
 
+def _coalesce_scheduler_wakeups():
+    """Snakemake 9 starts a wake-up timer per scheduling round, and the rounds multiply
+    with the finished jobs (rules/coalesce_wakeups.py): keep one pending at a time."""
+    spec = importlib.util.spec_from_file_location(
+        "headsway_coalesce_wakeups",
+        Path(str(workflow.current_basedir)) / "coalesce_wakeups.py",
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    try:
+        from snakemake.scheduling.job_scheduler import JobScheduler
+    except ImportError:  # another Snakemake: its own scheduling, unchanged
+        return
+    mod.install(JobScheduler)
+
+
+_coalesce_scheduler_wakeups()
+
+
 def _check_configfile_cohorts():
     """Snakemake merges each ``--configfile`` into config.yaml, dictionaries key by key:
     a file's ``cohorts: {}`` removes nothing, and config.yaml's cohorts join the file's.
