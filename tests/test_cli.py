@@ -438,18 +438,26 @@ def test_a_spiking_or_constant_head_is_refused_not_fitted(tmp_path):
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+
+def _fuzz(n: int):
+    """Hypothesis settings of the command's fuzz tests: ``n`` cases, derandomized so that
+    CI runs the cases seen passing (to explore others: ``derandomize=False`` and
+    ``pytest --hypothesis-seed=N``; 31 such seeds passed, README Reliability)."""
+    return settings(
+        max_examples=n,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.function_scoped_fixture],
+    )
+
+
 _NUM = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from(["0", "-1", "1e300", "1e-300", "x", "", "100", "12.5"]),
 )
 
 
-@settings(
-    max_examples=60,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@_fuzz(60)
 @given(
     pp=_NUM,
     fs=st.one_of(st.none(), _NUM),
@@ -477,12 +485,7 @@ def test_fuzz_prts_gives_a_valid_file_or_one_line(tmp_path, pp, fs, cycles, stat
         assert not out.exists()
 
 
-@settings(
-    max_examples=40,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@_fuzz(40)
 @given(
     cut=st.integers(0, 4000),
     junk=st.binary(max_size=40),
@@ -546,12 +549,7 @@ def _fit_outcome(files, argv, variant):
     return rc
 
 
-@settings(
-    max_examples=30,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@_fuzz(30)
 @given(
     key=st.sampled_from([None, "amplitude_deg", "fs_hz", "onset_s"]),
     value=_NUM.map(str),
@@ -567,12 +565,7 @@ def test_fuzz_fit_of_a_damaged_table_gives_valid_json_or_one_line(files, key, va
     _fit_outcome(files, ["fit", "--trial", str(trial), "--starts", "1"], "ii")
 
 
-@settings(
-    max_examples=30,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@_fuzz(30)
 @given(
     starts=st.one_of(st.none(), st.integers(-3, 3).map(str), _NUM.map(str)),
     seed=st.one_of(st.none(), st.integers(-2, 2**40).map(str), _NUM.map(str)),
@@ -601,12 +594,7 @@ _JSON = st.recursive(
 )
 
 
-@settings(
-    max_examples=60,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@_fuzz(60)
 @given(
     name=st.sampled_from(["frf", "frf", "frf", "fit", "angles", "nosuch", ""]),
     threads=st.one_of(st.none(), st.integers(-2, 3).map(str), st.just("x")),
