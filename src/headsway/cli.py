@@ -37,8 +37,8 @@ def _end_process(status: int) -> None:
 
     A stage job is one process that has written its outputs (each closed and renamed into
     place) when its stage returns; what is left is the interpreter freeing every module and
-    object, about 10 ms of nothing in each of the workflow's hundreds of jobs
-    (``benchmarks/bench_workflow.py``).  Standard output and error are flushed first.
+    object, about 25 ms of nothing in each of the workflow's hundreds of jobs (a fit job
+    without science: 0.12 -> 0.096 s).  Standard output and error are flushed first.
     Only the command ends this way: :func:`main` called with ``argv`` returns.
     """
     import os

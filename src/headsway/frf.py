@@ -419,22 +419,19 @@ class FRFPlan:
         Y = harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
         return self._weights @ Y.ravel()
 
-    def pooled(self, y: np.ndarray, n_harmonics: int) -> tuple[complex, float]:
-        """:func:`pooled_frf` of response ``y`` over the lowest ``n_harmonics``."""
+    def _spectra(self, y: np.ndarray) -> np.ndarray:
+        """Checked per-cycle harmonic spectra of response ``y`` in the plan's windows."""
         y = _check_signal("response", y)
         if y.size < self.n_needed:
             raise ValueError(
                 f"response has {y.size} samples; the stimulus windows need {self.n_needed}"
             )
-        Y = harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
-        return pooled_frf(self.X, Y, n_harmonics)
+        return harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
+
+    def pooled(self, y: np.ndarray, n_harmonics: int) -> tuple[complex, float]:
+        """:func:`pooled_frf` of response ``y`` over the lowest ``n_harmonics``."""
+        return pooled_frf(self.X, self._spectra(y), n_harmonics)
 
     def frf(self, y: np.ndarray) -> FRFResult:
         """Full FRF result of response ``y`` against the plan's stimulus."""
-        y = _check_signal("response", y)
-        if y.size < self.n_needed:
-            raise ValueError(
-                f"response has {y.size} samples; the stimulus windows need {self.n_needed}"
-            )
-        Y = harmonic_spectra(y, self.starts, self.n_per, self.stimulus.odd_harmonics())
-        return frf_from_spectra(self.X, Y, self.stimulus)
+        return frf_from_spectra(self.X, self._spectra(y), self.stimulus)
