@@ -659,7 +659,11 @@ def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tm
     before = sorted(cohort.rglob("*")) if cohort.exists() else []
     time.sleep(3.0)  # a surviving worker would have written its next trial by now
     after = sorted(cohort.rglob("*")) if cohort.exists() else []
-    assert after == before, f"files appeared after the kill: {set(after) - set(before)}"
+    # Snakemake removes the failed job's outputs meanwhile (a race: before or after the
+    # first look); nothing may be added
+    assert not set(after) - set(before), (
+        f"files appeared after the kill: {set(after) - set(before)}"
+    )
     run.communicate(timeout=300)
     assert run.returncode != 0
     _smk(wd, "-c2")
