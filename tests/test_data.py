@@ -271,6 +271,10 @@ def test_wrong_units_are_named(tmp_path, clean_trial):
     write_raw_trial(p, rt.t_raw_s, rt.platform_deg, rt.markers_mm / 1000, rt.meta)
     with pytest.raises(DataError, match="look like m, but mm are declared"):
         ingest(read_raw_trial(p))
+    # y and z swapped: no unit makes a leg of it, so the axes are named too
+    write_raw_trial(p, rt.t_raw_s, rt.platform_deg, rt.markers_mm[..., [0, 2, 1]], rt.meta)
+    with pytest.raises(DataError, match=r"implausible for a leg .*raw_format\.axes"):
+        ingest(read_raw_trial(p))
 
 
 def test_long_gap_is_a_quality_failure_naming_marker_and_time(tmp_path, clean_trial):

@@ -439,9 +439,13 @@ def _check_units(src: str, units: str, leg_m: float, trunk_m: float, s: IngestSe
         return
     other = "m" if units == "mm" else "mm"
     factor = 1000.0 if units == "mm" else 1e-3
-    hint = ""
     if lo <= leg_m * factor <= hi:
         hint = f"; the coordinates look like {other}, but {units} are declared"
+    else:  # neither unit fits: the hip is not where a leg puts it (axes or markers)
+        hint = (
+            "; check the units, the axes (raw_format.axes: z must point up from the "
+            "ankle axis) and the marker numbers"
+        )
     raise DataError(
         f"{src}: ankle-to-hip distance is {leg_m * 1000:.4g} mm ({leg_m:.4g} m), "
         f"implausible for a leg (expected {lo}-{hi} m){hint}"
