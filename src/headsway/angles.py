@@ -17,7 +17,7 @@ import numpy as np
 from .alignment import Alignment, align_stimulus
 from .frf import FRFPlan
 from .ingest import QualityError, UniformTrial
-from .kinematics import head_pitch_deg, legs_deg, trunk_deg
+from .kinematics import head_pitch_deg, legs_deg, legs_frontal_deg, trunk_deg
 from .raw import MARKERS
 from .stimulus import PRTSStimulus
 
@@ -114,9 +114,10 @@ def trial_angles(
     except ValueError:
         plan = None  # too few cycles for an FRF: the frf stage says so for this trial
     if plan is not None:
-        frontal = np.degrees(np.arctan2(hip[:, 1], hip[:, 2]))
         check_sagittal_response(
-            src, plan.pooled(legs, LOW_HARMONICS), plan.pooled(frontal, LOW_HARMONICS)
+            src,
+            plan.pooled(legs, LOW_HARMONICS),
+            plan.pooled(legs_frontal_deg(hip), LOW_HARMONICS),
         )
     cols = {
         "time_s": t,
@@ -158,9 +159,9 @@ def check_sagittal_response(
     Two mistakes in a raw export keep every height, length and lean plausible (the
     checks of :func:`headsway.ingest.ingest`) and are seen only here:
 
-    * **the sagittal and frontal axes swapped** (x and y): the frontal-plane lean of the
-      legs, ``atan2(y_hip, z_hip)``, answers the tilt significantly (``|H_f| > r_f``) and
-      more than the sagittal lean does (``|H_f| > |H_s|``);
+    * **the sagittal and frontal axes swapped** (x and y): the legs' sideways lean
+      (:func:`headsway.kinematics.legs_frontal_deg`) answers the tilt significantly
+      (``|H_f| > r_f``) and more than the sagittal lean does (``|H_f| > |H_s|``);
     * **the anterior axis reversed** (the sign of x, or of the platform): the sagittal
       FRF's confidence disc lies wholly in the left half-plane, ``Re H_s + r_s < 0``.
 

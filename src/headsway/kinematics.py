@@ -15,12 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["head_pitch_deg", "kabsch", "legs_deg", "trunk_deg"]
+__all__ = ["head_pitch_deg", "kabsch", "legs_deg", "legs_frontal_deg", "trunk_deg"]
 
 
 def legs_deg(hip_mm: np.ndarray) -> np.ndarray:
     """Legs angle (deg) of hip-marker positions, shape (n, 3)."""
     return np.degrees(np.arctan2(hip_mm[:, 0], hip_mm[:, 2]))
+
+
+def legs_frontal_deg(hip_mm: np.ndarray) -> np.ndarray:
+    """Sideways lean of the legs (deg, to the left +), the frontal-plane counterpart of
+    :func:`legs_deg`: ``atan2(y_hip, z_hip)``.  Not a model angle; the angles stage
+    checks with it that the sway answers the tilt forward, not sideways."""
+    return np.degrees(np.arctan2(hip_mm[:, 1], hip_mm[:, 2]))
 
 
 def trunk_deg(hip_mm: np.ndarray, chest_mm: np.ndarray) -> np.ndarray:
