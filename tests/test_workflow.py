@@ -247,6 +247,71 @@ def test_reruns_follow_config_and_code_changes(small_run):
     assert "Nothing to be done" in _smk(wd, "-n").stdout
 
 
+def _trials_in(dry: subprocess.CompletedProcess) -> set[str]:
+    """The trials whose jobs a dry run lists."""
+    import re
+
+    return set(re.findall(r"trial=([A-Za-z0-9_.-]+)", dry.stdout))
+
+
+def test_replaced_data_rerun_by_content_whatever_their_dates(small_run):
+    """#24 item 3: a raw file or a sample sheet replaced by new content with an older
+    modification time (unzip, tar x, cp -p, rsync -a) reruns exactly its trial's chain; a
+    touched, unchanged file reruns nothing."""
+    from headsway.raw import read_raw_trial, write_raw_trial
+
+    wd, _, _ = small_run
+    raw, sheet = wd / "lab/raw/S01_EC_1_1.tsv.gz", wd / "lab/trials.tsv"
+    saved = {p: (p.read_bytes(), p.stat()) for p in (raw, sheet)}
+    year_ago = time.time() - 365 * 86400
+    try:
+        for p in (raw, sheet):
+            os.utime(p)
+        assert "Nothing to be done" in _smk(wd, "-n").stdout
+        r = read_raw_trial(raw)
+        mk = r.markers_mm.copy()
+        mk[500, 0, 0] += 0.01
+        new = wd / "lab/new.tsv.gz"
+        write_raw_trial(new, r.t_s, r.platform_deg, mk, r.meta, command_deg=r.command_deg)
+        os.replace(new, raw)
+        os.utime(raw, (year_ago, year_ago))
+        dry = _smk(wd, "-n")
+        jobs = _jobs(dry)
+        assert (jobs.get("ingest"), jobs.get("angles"), jobs.get("frf")) == (1, 1, 1), jobs
+        assert jobs.get("fit") == 4 and "simulate_cohort" not in jobs
+        assert _trials_in(dry) == {"S01_EC_1_1"}
+        # the sheet: another trial excluded, the sheet dated back
+        raw.write_bytes(saved[raw][0])
+        assert "Nothing to be done" in _smk(wd, "-n").stdout
+        rows = sheet.read_text().splitlines()
+        i = next(k for k, ln in enumerate(rows) if "EO\t0.5" in ln)
+        rows[i] = rows[i].rstrip("\t") + "\tthe platform was loose"
+        sheet.write_text("\n".join(rows) + "\n")
+        os.utime(sheet, (year_ago, year_ago))
+        dry = _smk(wd, "-n")
+        assert _jobs(dry).get("ingest") == 1 and _trials_in(dry) == {"S01_EO_0.5_1"}
+    finally:
+        for p, (data, st) in saved.items():
+            p.write_bytes(data)
+            os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert "Nothing to be done" in _smk(wd, "-n").stdout
+
+
+def test_a_deleted_intermediate_is_rebuilt_by_the_documented_command(small_run):
+    """#24 item 17: Snakemake does not rebuild a deleted intermediate output for a plain
+    run (its rule: the final outputs are up to date); the README's command does, and the
+    tables stay byte-identical."""
+    wd, _, _ = small_run
+    before = _tables_of(wd)
+    f = wd / "results/trials/lab/angles/S01_EC_1_1.tsv.gz"
+    data = f.read_bytes()
+    f.unlink()
+    assert "Nothing to be done" in _smk(wd, "-n").stdout
+    _smk(wd, "-c2", str(f.relative_to(wd)), "all")
+    assert f.read_bytes() == data and _tables_of(wd) == before
+    assert "Nothing to be done" in _smk(wd, "-n").stdout
+
+
 def test_one_and_two_cores_give_identical_tables(tmp_path):
     runs = []
     for cores in ("1", "2"):

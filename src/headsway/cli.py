@@ -19,6 +19,11 @@ __all__ = ["main"]
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; return its exit status (0 done, 2 refused with one line)."""
+    from .parallel import one_blas_thread
+
+    # one BLAS thread before numpy loads: the tools' numbers are the workflow's, whatever
+    # the machine's cores (a fit with OpenBLAS's threads differs in the last digits)
+    one_blas_thread()
     args = list(sys.argv[1:] if argv is None else argv)
     if args[:1] == ["stage"]:
         from .runner import main as stage

@@ -60,6 +60,11 @@ __all__ = [
 ]
 
 
+#: Largest synthetic cohort and most repeats of a condition (each trial is a few jobs).
+MAX_SUBJECTS = 10_000
+MAX_TRIALS = 100
+
+
 @dataclass(frozen=True)
 class CohortSpec:
     """Settings of a synthetic cohort (the config's ``synthetic:`` block).
@@ -131,6 +136,13 @@ class CohortSpec:
     def __post_init__(self) -> None:
         if self.n_subjects < 1:
             raise ValueError(f"synthetic n_subjects must be >= 1, got {self.n_subjects}")
+        for k, hi in (("n_subjects", MAX_SUBJECTS), ("trials", MAX_TRIALS)):
+            if getattr(self, k) > hi:
+                raise ValueError(f"synthetic {k} must be at most {hi}, got {getattr(self, k)}")
+        if not 0 < self.raw_fs_hz <= 10_000:
+            raise ValueError(
+                f"synthetic raw_fs_hz must be in (0, 10000] Hz, got {self.raw_fs_hz:g}"
+            )
         bad = sorted(set(self.differences) - set(FITTED_PARAMS))
         if bad:
             raise ValueError(f"synthetic differences: unknown parameter(s) {bad}")

@@ -41,6 +41,7 @@ __all__ = [
     "ConfigError",
     "Settings",
     "build",
+    "check_names",
     "cohorts",
     "load_yaml",
     "section",
@@ -174,18 +175,23 @@ def section(name: str, obj) -> dict:
 
 def variants(spec: Mapping | None) -> dict:
     """Variants by name from ``config["variants"]``, nesting checked."""
-    from .io import check_name
+    from .io import check_name, check_unique_names
     from .model import Variant, variant_order
 
     if not spec:
         raise ConfigError("config key variants: at least one variant is needed")
+    check_names({"variants": spec})
     out = {}
     for name, v in spec.items():
         try:
-            check_name(str(name), "variant name")
+            check_name(str(name), "variant name", file_stem=True)
             out[name] = Variant.from_mapping(str(name), v or {})
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"config key variants.{name}: {exc}") from exc
+    try:
+        check_unique_names(out, "variant")
+    except ValueError as exc:
+        raise ConfigError(f"config key variants: {exc}") from exc
     try:
         variant_order(out)
     except ValueError as exc:
@@ -236,6 +242,7 @@ def settings(config: Mapping) -> Settings:
     for k in config:
         if k not in (*SECTIONS, "variants", "cohorts", "reference_cohort"):
             raise ConfigError(f"config key {k}: unknown section")
+    check_names(config)
     if "variants" in config:
         vs = variants(config["variants"])
     else:
@@ -247,24 +254,147 @@ def settings(config: Mapping) -> Settings:
 
 
 def load_yaml(path: str | Path) -> dict:
-    """A config file as a mapping; a file that is not a YAML mapping is a ConfigError
-    naming the file (and the line, for a syntax error)."""
+    """A config file (YAML, or JSON, which Snakemake also reads) as a mapping, strictly:
+    a key given twice in any mapping, or a name that YAML reads as something other than
+    text (``yes``, ``2024``, ``010``, a date), is a ConfigError naming the file, the line
+    and the key (PyYAML would keep the last duplicate, and turn ``010`` into ``8``,
+    without a word); so is a file that is not a YAML mapping."""
     import yaml
 
     try:
-        with open(path, encoding="utf-8") as f:
-            cfg = yaml.safe_load(f)
+        with open(path, encoding="utf-8-sig") as f:
+            text = f.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is not None:
+            _check_duplicate_keys(node, loader, path)
+            _check_yaml_names(node, path)
+        cfg = loader.construct_document(node) if node is not None else None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f", line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"{path}{where}: not valid YAML ({exc.__class__.__name__})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    finally:
+        loader.dispose()
     if cfg is None:
         return {}
     if not isinstance(cfg, dict):
         raise ConfigError(f"{path}: a config must be a mapping of sections")
     return cfg
+
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_STR_TAG = "tag:yaml.org,2002:str"
+
+
+def _check_duplicate_keys(root, loader, source) -> None:
+    import yaml
+
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for k, v in node.value:
+                stack.append(v)
+                if not isinstance(k, yaml.ScalarNode) or k.tag == _MERGE_TAG:
+                    continue
+                key = loader.construct_object(k)
+                try:
+                    if key in seen:
+                        raise ConfigError(
+                            f"{source}, line {k.start_mark.line + 1}: key {k.value!r} is given "
+                            f"twice (first on line {seen[key]}); YAML would keep only the "
+                            "last: give it once"
+                        )
+                    seen[key] = k.start_mark.line + 1
+                except TypeError:  # an unhashable key: YAML's own error follows
+                    continue
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+
+
+def _yaml_child(node, key: str):
+    import yaml
+
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            if isinstance(k, yaml.ScalarNode) and k.value == key:
+                return v
+    return None
+
+
+def _check_yaml_names(root, source) -> None:
+    """Names (cohorts, variants and the places that name them) must be YAML text."""
+    import yaml
+
+    named: list[tuple[str, object]] = []  # (what, scalar node)
+    for section, what in (("cohorts", "cohort name"), ("variants", "variant name")):
+        sec = _yaml_child(root, section)
+        if isinstance(sec, yaml.MappingNode):
+            named += [(what, k) for k, _ in sec.value]
+    ref = _yaml_child(root, "reference_cohort")
+    if ref is not None:
+        named.append(("reference_cohort", ref))
+    rv = _yaml_child(_yaml_child(root, "recovery"), "variants")
+    if isinstance(rv, yaml.SequenceNode):
+        named += [("recovery.variants entry", x) for x in rv.value]
+    vs = _yaml_child(root, "variants")
+    if isinstance(vs, yaml.MappingNode):
+        for k, v in vs.value:
+            nests = _yaml_child(v, "nests")
+            if nests is not None and nests.tag != "tag:yaml.org,2002:null":
+                named.append((f"variants.{k.value}.nests", nests))
+    for what, n in named:
+        if isinstance(n, yaml.ScalarNode) and n.tag != _STR_TAG:
+            value = yaml.SafeLoader("").construct_object(n)
+            raise ConfigError(
+                f"{source}, line {n.start_mark.line + 1}: {what} {n.value} is read by YAML "
+                f"as {_shown(value)}; quote it: '{n.value}'"
+            )
+
+
+def _shown(value) -> str:
+    import datetime
+
+    if isinstance(value, bool):
+        return f"{'true' if value else 'false'} (a boolean)"
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, datetime.date):
+        return f"{value.isoformat()} (a date)"
+    if isinstance(value, int | float):
+        return f"{value!r} (a number)"
+    return f"{value!r} (not text)"
+
+
+def check_names(config: Mapping) -> None:
+    """The names of a parsed config are text: a cohort or variant name, the reference
+    cohort, a recovery variant or a variant's ``nests`` that YAML read as a boolean,
+    number or date is a ConfigError with the advice to quote it (the workflow checks what
+    Snakemake parsed; :func:`load_yaml` says the same with the line)."""
+    named: list[tuple[str, Any]] = []
+    for section, what in (("cohorts", "cohort name"), ("variants", "variant name")):
+        if isinstance(config.get(section), Mapping):
+            named += [(what, k) for k in config[section]]
+    if "reference_cohort" in config:
+        named.append(("reference_cohort", config["reference_cohort"]))
+    rec = config.get("recovery")
+    if isinstance(rec, Mapping) and isinstance(rec.get("variants"), list):
+        named += [("recovery.variants entry", x) for x in rec["variants"]]
+    if isinstance(config.get("variants"), Mapping):
+        for k, v in config["variants"].items():
+            if isinstance(v, Mapping) and v.get("nests") is not None:
+                named.append((f"variants.{k}.nests", v["nests"]))
+    for what, n in named:
+        if not isinstance(n, str):
+            raise ConfigError(
+                f"config: {what} {n!r} is not text but {_shown(n)} (YAML reads yes, no, on, "
+                "off, numbers and dates so); quote it in the config file"
+            )
 
 
 @dataclass(frozen=True)
@@ -284,12 +414,17 @@ def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortCon
     if not spec:
         raise ConfigError("config key cohorts: at least one cohort is needed")
     out = {}
-    from .io import check_name
+    from .io import check_name, check_unique_names
 
+    check_names({"cohorts": spec})
+    try:
+        check_unique_names(spec, "cohort")
+    except ValueError as exc:
+        raise ConfigError(f"config key cohorts: {exc}") from exc
     for name, c in spec.items():
         key = f"cohorts.{name}"
         try:
-            check_name(str(name), "cohort name")
+            check_name(str(name), "cohort name", file_stem=True)
         except ValueError as exc:
             raise ConfigError(f"config key {key}: {exc}") from exc
         c = dict(c or {})

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .io import atomic_write
 from .model import CONDITIONS, UNITS
 
 __all__ = [
@@ -82,13 +83,8 @@ def save(fig, stem: str | os.PathLike, dpi: int = 110) -> list[Path]:
         if out:  # the layout of the first format holds for the second: do not redo it
             fig.set_layout_engine("none")
         path = stem.with_name(stem.name + "." + ext)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        try:
-            fig.savefig(tmp, format=ext, dpi=dpi, metadata=meta)
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format=ext, dpi=dpi, metadata=meta)
         out.append(path)
     return out
 
@@ -128,7 +124,8 @@ def prts_figure(stimulus, amplitude_deg: float, frf_result, title: str = ""):
         The trial's peak-to-peak amplitude.
     frf_result
         The trial's head-in-space :class:`~headsway.frf.FRFResult` (its per-harmonic
-        ``harmonic_H`` and band values).
+        ``harmonic_H`` and band values), or None when no trial is usable: panels (b)
+        and (c) then show the bands and say so.
     """
     st = stimulus.with_amplitude(amplitude_deg)
     cyc = st.cycle()
@@ -158,8 +155,7 @@ def prts_figure(stimulus, amplitude_deg: float, frf_result, title: str = ""):
         f"({st.period_s:g} s cycle), {amplitude_deg:g} deg peak-to-peak"
     )
     ax.legend(loc="upper right", frameon=False)
-    fh = frf_result.harmonic_freq_hz
-    fb = frf_result.freq_hz
+    fh = st.harmonic_freqs_hz() if frf_result is None else frf_result.harmonic_freq_hz
     groups = st.band_groups
     for a, label in ((axs[1], "gain [deg/deg]"), (axs[2], "phase [deg]")):
         for b, (lo, hi) in enumerate(groups):
@@ -167,6 +163,17 @@ def prts_figure(stimulus, amplitude_deg: float, frf_result, title: str = ""):
                 a.axvspan(fh[lo - 1] / 1.04, fh[hi - 1] * 1.04, color="#000000", alpha=0.07, lw=0)
         a.set_ylabel(label)
         _log_freq(a, fh)
+    if frf_result is None:
+        for a in axs[1:]:
+            a.text(0.5, 0.5, "no usable trial: no FRF to show", transform=a.transAxes,
+                   ha="center", va="center")  # fmt: skip
+        axs[1].set_title("(b) head-in-space FRF of one trial: gain (bands shaded alternately)")
+        axs[2].set_title("(c) phase")
+        axs[2].set_xlabel("frequency [Hz]")
+        if title:
+            fig.suptitle(title)
+        return fig
+    fb = frf_result.freq_hz
     hh = frf_result.harmonic_H
     axs[1].plot(fh, np.abs(hh), "o", ms=3, color=OKABE_ITO[5], label="each stimulated harmonic")
     axs[1].plot(fb, np.abs(frf_result.H), "-o", ms=4, color=OKABE_ITO[0], label="band average")

@@ -40,6 +40,7 @@ from .simulation import (
 from .stability import instability, is_stable
 
 __all__ = [
+    "MAX_STARTS",
     "UNSTABLE_COST",
     "FitResult",
     "FitSettings",
@@ -105,6 +106,34 @@ class FitSettings:
     td_substeps: int = 1
     practical_rel_std: float = 0.5
     structural_rel_sv: float = 1e-6
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in _FIT_RANGES:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ValueError(f"{name} must be a whole number, got {v!r}")
+            if v < lo:
+                raise ValueError(f"{name} must be at least {lo}, got {v}")
+            if v > hi:
+                raise ValueError(
+                    f"{name} must be at most {hi}, got {v} (a fit would run for hours)"
+                )
+
+
+#: Most starts a fit may be asked for (``n_starts``, ``--starts``): a variant-ii start
+#: costs about 0.1 s, so the limit is a few minutes a trial.
+MAX_STARTS = 1000
+#: Ranges of the whole-number search settings (at least, at most).
+_FIT_RANGES = (
+    ("n_starts", 1, MAX_STARTS),
+    ("nested_starts", 1, MAX_STARTS),
+    ("n_polish", 0, MAX_STARTS),
+    ("max_evals_start", 10, 100_000),
+    ("max_evals_restart", 10, 100_000),
+    ("max_restarts", 0, 100),
+    ("max_iter_polish", 1, 10_000),
+    ("td_substeps", 1, 100),
+)
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,11 @@ COMPARISONS: tuple[str, ...] = ("vision", "amplitude", "conditions", "cohorts")
 _SEGMENTS: tuple[str, ...] = ("legs", "trunk", "head", "head_trunk")
 
 
+#: Most resamples per band or test: the bootstrap holds (resamples x subjects x points)
+#: numbers at once (about 1 GB at this limit for 19 subjects and four segments).
+MAX_RESAMPLES = 100_000
+
+
 @dataclass(frozen=True)
 class FRFStatisticsSettings:
     """The ``frf_statistics`` section of the configuration (the level is
@@ -106,6 +111,11 @@ class FRFStatisticsSettings:
                 raise ValueError(f"{name} must be an integer, got {v!r}")
         if self.resamples < 99:
             raise ValueError(f"resamples must be >= 99, got {self.resamples}")
+        if self.resamples > MAX_RESAMPLES:
+            raise ValueError(
+                f"resamples must be at most {MAX_RESAMPLES}, got {self.resamples} (the "
+                "resampled statistics are held in memory: more would exhaust it)"
+            )
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
         if self.min_subjects < 3:

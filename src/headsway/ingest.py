@@ -17,7 +17,14 @@ from itertools import pairwise
 
 import numpy as np
 
-from .raw import MARKERS, RawTrial, check_time_unit
+from .raw import (
+    MARKERS,
+    MIN_RECORD_S,
+    TIME_RATE_RANGE_HZ,
+    RawTrial,
+    check_time_unit,
+    short_record_hint,
+)
 
 __all__ = [
     "DataError",
@@ -68,6 +75,11 @@ class IngestSettings:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.fs_hz) and self.fs_hz > 0):
             raise ValueError(f"ingest fs_hz must be positive, got {self.fs_hz}")
+        if self.fs_hz > TIME_RATE_RANGE_HZ[1]:
+            raise ValueError(
+                f"ingest fs_hz must be at most {TIME_RATE_RANGE_HZ[1]:g} Hz (a motion-capture "
+                f"rate), got {self.fs_hz:g}"
+            )
         if not self.max_gap_s >= 0:
             raise ValueError(f"ingest max_gap_s must be >= 0, got {self.max_gap_s}")
 
@@ -123,7 +135,7 @@ def _channel_gaps(t: np.ndarray, x: np.ndarray) -> list[tuple[int, int, float]]:
     The duration is the time between the valid samples around the gap (to the record's
     end for a gap at an end)."""
     out = []
-    for a, b in _runs(np.isnan(x)):
+    for a, b in _runs(~np.isfinite(x)):
         lo = t[a - 1] if a > 0 else t[a]
         hi = t[b] if b < t.size else t[b - 1]
         out.append((int(a), int(b), float(hi - lo)))
@@ -198,6 +210,11 @@ def ingest(
         check_time_unit(src, t)
     except ValueError as exc:
         raise DataError(str(exc)) from None
+    if t[-1] - t[0] < MIN_RECORD_S:
+        raise QualityError(
+            f"{src}: the record lasts {t[-1] - t[0]:.4g} s, too short for a trial (at least "
+            f"{MIN_RECORD_S:g} s){short_record_hint(t)}"
+        )
     channels: dict[str, np.ndarray] = {"platform_deg": raw.platform_deg.copy()}
     for mi, k in enumerate(MARKERS):
         for ai, a in enumerate("xyz"):

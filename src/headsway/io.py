@@ -24,12 +24,14 @@ renames it, so a failure never leaves a partial output behind.  :func:`trial_id`
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import gzip
 import io
 import json
 import math
 import os
 import tempfile
+import zlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,11 +85,33 @@ _FLOAT_KEYS = ("fs_hz", "amplitude_deg", "onset_s")
 
 #: What a subject, cohort or variant name may be: it becomes part of file paths.
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+#: Longest name: a trial id and the suffixes of its files stay far below the 255 bytes
+#: of a file name.
+MAX_NAME_LENGTH = 64
+#: Endings of the project's own file names: a cohort or variant name ending in one would
+#: be another file's name (variant ``ii.ci`` writes ``ii.ci.tsv``, variant ``ii``'s
+#: intervals), compared without regard to case.
+RESERVED_SUFFIXES = (
+    ".ci",
+    ".contrasts",
+    ".subjects",
+    ".tsv",
+    ".json",
+    ".gz",
+    ".png",
+    ".svg",
+    ".html",
+    ".log",
+    ".tmp",
+)
 
 
-def check_name(name: str, what: str) -> str:
+def check_name(name: str, what: str, *, file_stem: bool = False) -> str:
     """``name`` if it is a safe file-name component (:data:`NAME_PATTERN`: no path
-    separator, no leading dot, no wildcard braces), else a ValueError naming ``what``."""
+    separator, no leading dot, no wildcard braces; at most :data:`MAX_NAME_LENGTH`
+    characters), else a ValueError naming ``what``.  A ``file_stem`` (cohort and variant
+    names, which stand alone before a file's suffix) must not end in one of
+    :data:`RESERVED_SUFFIXES`."""
     import re
 
     if not isinstance(name, str) or not re.fullmatch(NAME_PATTERN, name):
@@ -95,7 +119,33 @@ def check_name(name: str, what: str) -> str:
             f"{what} {name!r} is not a valid name: use letters, digits, '_', '.', '-', "
             "starting with a letter or digit (it becomes part of file paths)"
         )
+    if len(name) > MAX_NAME_LENGTH:
+        raise ValueError(
+            f"{what} {name[:12]!r}... has {len(name)} characters; a name has at most "
+            f"{MAX_NAME_LENGTH} characters (it becomes part of file names)"
+        )
+    if file_stem:
+        end = next((s for s in RESERVED_SUFFIXES if name.lower().endswith(s)), None)
+        if end is not None:
+            raise ValueError(
+                f"{what} {name!r} ends in {end!r}, the ending of the project's own files "
+                f"(its files would be another name's); choose a name without it"
+            )
     return name
+
+
+def check_unique_names(names: Iterable[str], what: str) -> None:
+    """Names that differ only in case would share their files on a case-insensitive file
+    system (macOS, Windows, SMB shares): a ValueError naming both."""
+    seen: dict[str, str] = {}
+    for n in names:
+        k = str(n).casefold()
+        if k in seen and seen[k] != n:
+            raise ValueError(
+                f"{what} names {seen[k]!r} and {n!r} differ only in case; on a "
+                "case-insensitive file system their files would overwrite each other"
+            )
+        seen.setdefault(k, n)
 
 
 def subject_id(index: int) -> str:
@@ -109,40 +159,99 @@ def trial_id(subject: str, vision: str, amplitude_deg: float, trial: int) -> str
 
 
 @contextlib.contextmanager
-def atomic_write(path: str | os.PathLike, mode: str = "w", **kw) -> Iterator[io.IOBase]:
+def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]:
     """Open a temporary sibling of ``path`` for writing; rename it onto ``path`` on success.
 
-    A ``.gz`` path is written gzip-compressed (deterministically: no time stamp).
+    A ``.gz`` path is written gzip-compressed (deterministically: no time stamp).  The
+    file is on the disk before the rename and the rename is on the disk after it (fsync
+    of the file and of its folder), so "whole or absent" holds after a power loss too.
+    The writer holds a lock on its temporary file; a temporary file of ``path`` whose
+    writer has died (killed, the machine lost) is removed by the next write of ``path``.
+    An OS error while writing (a full disk) names ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    # mkstemp creates the file 0600; give it the mode a plain open() would (umask applied)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
+    _remove_dead_temporaries(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=_TMP_SUFFIX, dir=path.parent)
     try:
-        if path.suffix == ".gz":
-            raw = open(tmp, "wb")
-            gz = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=1)
-            f = io.TextIOWrapper(gz, encoding="utf-8", newline="") if "b" not in mode else gz
-            try:
-                yield f
-            finally:
-                f.close()
-                if f is not gz:
-                    gz.close()
-                raw.close()
-        else:
-            enc = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
-            with open(tmp, mode, **enc, **kw) as f:
-                yield f
-        os.replace(tmp, path)
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # alive while locked
+        # mkstemp creates the file 0600; give it the mode a plain open() would (umask applied)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)
+        raw = os.fdopen(fd, "wb", closefd=False)
+        try:
+            if path.suffix == ".gz":
+                gz = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=1)
+                f = io.TextIOWrapper(gz, encoding="utf-8", newline="") if "b" not in mode else gz
+                try:
+                    yield f
+                finally:
+                    f.close()
+                    if f is not gz:
+                        gz.close()
+            elif "b" in mode:
+                yield raw
+            else:
+                f = io.TextIOWrapper(raw, encoding="utf-8", newline="")
+                try:
+                    yield f
+                finally:
+                    f.detach()
+        finally:
+            raw.flush()
+            raw.close()
+        _written(path, fd, tmp)
+    except OSError as exc:
+        _discard(fd, tmp)
+        if exc.filename is None:  # a write error: say which file
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc
+        raise
     except BaseException:
+        _discard(fd, tmp)
+        raise
+
+
+_TMP_SUFFIX = ".tmp"
+
+
+def _written(path: Path, fd: int, tmp: str) -> None:
+    """Make a finished temporary file ``path``: on the disk, renamed, the rename on the disk."""
+    os.fsync(fd)
+    os.replace(tmp, path)
+    os.close(fd)  # the lock goes with it
+    d = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(d)
+    finally:
+        os.close(d)
+
+
+def _discard(fd: int, tmp: str) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(tmp)
+    with contextlib.suppress(OSError):
+        os.close(fd)
+
+
+def _remove_dead_temporaries(path: Path) -> None:
+    """Remove temporary files of ``path`` left by writers that died: a live writer holds
+    the lock on its file (:func:`atomic_write`), a dead one's lock is gone with it."""
+    import glob
+
+    for tmp in glob.glob(glob.escape(str(path.parent / f".{path.name}.")) + "*" + _TMP_SUFFIX):
+        try:
+            fd = os.open(tmp, os.O_RDONLY)
+        except OSError:
+            continue  # gone meanwhile
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue  # its writer is alive
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        raise
+        os.close(fd)
 
 
 def open_text(path: Path):
@@ -370,24 +479,31 @@ def _write_header(f, meta: Mapping) -> None:
 
 #: First line of an exclusion record: a stage output standing for an excluded trial.
 EXCLUDED_PREFIX = "# excluded: "
+_STAGE_PREFIX = "# stage: "
 
 
 def write_exclusion(path: str | os.PathLike, stage: str, reason: str) -> None:
     """Write an exclusion record in place of a stage's output (text, gzip for ``.gz``)."""
     with atomic_write(path) as f:
-        f.write(f"{EXCLUDED_PREFIX}{' '.join(reason.split())}\n# stage: {stage}\n")
+        f.write(f"{EXCLUDED_PREFIX}{' '.join(reason.split())}\n{_STAGE_PREFIX}{stage}\n")
 
 
 def read_exclusion(path: str | os.PathLike) -> tuple[str, str] | None:
-    """``(stage, reason)`` if ``path`` is an exclusion record, else None."""
+    """``(stage, reason)`` if ``path`` is an exclusion record, else None.
+
+    A record is exactly the two lines :func:`write_exclusion` writes and nothing after
+    them: a stage output is a table below its header lines, so no header line (a raw
+    file's ``# excluded: no``, copied by ingestion) can make a trial's data a record.
+    """
     path = Path(path)
     with open_text(path) as f:
         first = f.readline()
         if not first.startswith(EXCLUDED_PREFIX):
             return None
         second = f.readline()
-    stage = second.split(":", 1)[1].strip() if second.startswith("# stage:") else "?"
-    return stage, first[len(EXCLUDED_PREFIX) :].strip()
+        if not second.startswith(_STAGE_PREFIX) or f.read(1):
+            return None
+    return second[len(_STAGE_PREFIX) :].strip(), first[len(EXCLUDED_PREFIX) :].strip()
 
 
 def format_cell(v) -> str:
@@ -666,9 +782,29 @@ def write_sample_sheet(path: str | os.PathLike, rows: Iterable[Mapping]) -> None
     write_rows(path, SHEET_COLUMNS, rows)
 
 
+#: ``exclude`` values that mean "not excluded" and "excluded, no reason given" (compared
+#: without regard to case); any other text excludes the trial with that text as reason.
+NOT_EXCLUDED = ("", "no", "false", "0", "n", "off")
+EXCLUDED_WITHOUT_REASON = ("yes", "true", "1", "y", "on")
+
+
+def exclusion_of(value: str) -> str:
+    """A sheet's ``exclude`` cell as the trial's exclusion: ``""`` (not excluded),
+    ``"yes"`` (excluded, no reason given) or the reason."""
+    v = " ".join(str(value).split())
+    if v.lower() in NOT_EXCLUDED:
+        return ""
+    if v.lower() in EXCLUDED_WITHOUT_REASON:
+        return "yes"
+    return v
+
+
 @dataclass(frozen=True)
 class SheetRow:
-    """One row of a sample sheet."""
+    """One row of a sample sheet.
+
+    ``exclude`` is ``""`` (not excluded), ``"yes"`` (excluded without a reason) or the
+    reason (:func:`exclusion_of`); ``where`` is ``sheet:line``, for messages."""
 
     subject: str
     vision: str
@@ -676,6 +812,7 @@ class SheetRow:
     path: Path
     trial: int
     exclude: str
+    where: str = ""
 
     @property
     def trial_id(self) -> str:
@@ -686,21 +823,27 @@ class SheetRow:
 def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list[SheetRow]:
     """Read and validate a sample sheet.
 
+    A row's ``path`` is relative to the sheet and must stay inside the sheet's folder as
+    written (a folder there may be a symbolic link to the data elsewhere); it is returned
+    as given, not resolved.
+
     Raises
     ------
     ValueError
         Naming the sheet and row: missing columns, a vision other than EO/EC, a
         non-positive or non-numeric amplitude, a non-integer trial, duplicate
-        (subject, vision, amplitude, trial), a path that does not exist.
+        (subject, vision, amplitude, trial), subjects that differ only in case, a name
+        that cannot be a file name, a path outside the sheet's folder or that does not
+        exist.
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: sample sheet does not exist")
     lines = [ln.rstrip("\r") for ln in path.read_text(encoding="utf-8-sig").split("\n")]
-    lines = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
-    if not lines:
+    numbered = [(i, ln) for i, ln in enumerate(lines, 1) if ln.strip() and not ln.startswith("#")]
+    if not numbered:
         raise ValueError(f"{path}: empty sample sheet")
-    header = [h.strip() for h in lines[0].split("\t")]
+    header = [h.strip() for h in numbered[0][1].split("\t")]
     need = [c for c in SHEET_COLUMNS if c not in SHEET_OPTIONAL]
     missing = [c for c in need if c not in header]
     if missing:
@@ -708,10 +851,12 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
     unknown = sorted(set(header) - {*need, *SHEET_OPTIONAL})
     if unknown:
         raise ValueError(f"{path}: unknown sample-sheet column(s) {unknown}")
+    base = Path(os.path.abspath(path.parent))
     rows: list[SheetRow] = []
     seen: dict[tuple, int] = {}
     ids: dict[str, int] = {}
-    for ln_no, ln in enumerate(lines[1:], 2):
+    spelled: dict[str, tuple[str, int]] = {}
+    for ln_no, ln in numbered[1:]:
         parts = [p.strip() for p in ln.split("\t")]
         parts += [""] * (len(header) - len(parts))
         if len(parts) > len(header):
@@ -721,6 +866,13 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
         if not r["subject"]:
             raise ValueError(f"{where}: subject is empty")
         check_name(r["subject"], f"{where}: subject")
+        first = spelled.setdefault(r["subject"].casefold(), (r["subject"], ln_no))
+        if first[0] != r["subject"]:
+            raise ValueError(
+                f"{where}: subject {r['subject']!r} differs only in case from {first[0]!r} "
+                f"of row {first[1]}; on a case-insensitive file system their files would "
+                "overwrite each other (spell a subject one way)"
+            )
         if r["vision"] not in ("EO", "EC"):
             raise ValueError(f"{where}: vision must be EO or EC, got {r['vision']!r}")
         try:
@@ -752,17 +904,145 @@ def read_sample_sheet(path: str | os.PathLike, check_paths: bool = True) -> list
                 "write the same files"
             )
         ids[tid] = ln_no
-        p = (path.parent / r["path"]).resolve() if r["path"] else None
-        if p is None:
+        if not r["path"]:
             raise ValueError(f"{where}: path is empty")
-        if not p.is_relative_to(path.parent.resolve()):
+        # the path as written: a symbolic link below the sheet's folder is the user's own
+        # layout; only a path that leaves the folder by its own words is refused
+        p = Path(os.path.normpath(base / r["path"]))
+        if not p.is_relative_to(base):
             raise ValueError(
                 f"{where}: trial file {r['path']!r} lies outside the sample sheet's folder "
-                f"{path.parent.resolve()}; put the trials beside or below their sheet"
+                f"{base}; put the trials beside or below their sheet"
             )
         if check_paths and not p.exists():
             raise ValueError(f"{where}: trial file {r['path']!r} does not exist (looked at {p})")
-        rows.append(SheetRow(r["subject"], r["vision"], amp, p, trial, r.get("exclude", "")))
+        excl = exclusion_of(r.get("exclude", ""))
+        rows.append(SheetRow(r["subject"], r["vision"], amp, p, trial, excl, where))
     if not rows:
         raise ValueError(f"{path}: sample sheet has no rows")
     return rows
+
+
+# ------------------------------------------------------------------ recordings
+#: Rows after a raw file's ``#`` header (the column row included) that identify its
+#: recording: two recordings are never alike to the micrometre for 5 s.
+FINGERPRINT_ROWS = 500
+
+
+@dataclass(frozen=True)
+class Fingerprint:
+    """Content hashes of a raw trial file: ``content`` of its bytes (what reruns its
+    trial), ``data`` of its first :data:`FINGERPRINT_ROWS` rows after the ``#`` header
+    lines, decompressed, a byte-order mark and CR line ends dropped (two files with the
+    same ``data`` hold the same recording: a copy, with or without its header)."""
+
+    content: str
+    data: str
+
+
+def fingerprint(path: str | os.PathLike) -> Fingerprint:
+    """The :class:`Fingerprint` of a raw trial file (format v1, gzipped or not; a C3D
+    file, or a file that cannot be decompressed, by its bytes alone: its reader names
+    the damage).  Reads the file once and decompresses only its first rows."""
+    import hashlib
+
+    path = Path(path)
+    raw = path.read_bytes()
+    content = hashlib.sha256(raw).hexdigest()[:32]
+    if path.suffix.lower() == ".c3d":
+        return Fingerprint(content, content)
+    head = _first_rows(raw) if path.suffix == ".gz" else raw
+    if head is None:
+        return Fingerprint(content, content)
+    pos = _header_end(head)
+    pos = len(head) if pos is None else pos
+    rows = head[pos:].split(b"\n", FINGERPRINT_ROWS)[:FINGERPRINT_ROWS]
+    body = b"\n".join(r[:-1] if r.endswith(b"\r") else r for r in rows)
+    if not body.strip():  # no data to compare: the file is its own
+        return Fingerprint(content, content)
+    return Fingerprint(content, hashlib.sha256(body).hexdigest()[:32])
+
+
+def _first_rows(gz: bytes, chunk: int = 1 << 16) -> bytes | None:
+    """The decompressed start of a gzip stream (every member), up to the header and
+    :data:`FINGERPRINT_ROWS` rows after it; None if it is not gzip."""
+    out = bytearray()
+    data = gz
+    while data:
+        d = zlib.decompressobj(wbits=31)
+        try:
+            for k in range(0, len(data), chunk):
+                out += d.decompress(data[k : k + chunk])
+                if d.eof or _enough_rows(out):
+                    break
+        except zlib.error:
+            return None
+        if _enough_rows(out) or not d.eof:
+            break
+        data = d.unused_data
+    return bytes(out)
+
+
+def _header_end(buf: bytes | bytearray) -> int | None:
+    """Offset of the first line after the leading ``#`` lines (a byte-order mark
+    skipped), or None while the header goes on past ``buf``."""
+    pos = 3 if buf.startswith(b"\xef\xbb\xbf") else 0
+    while buf.startswith(b"#", pos):
+        nl = buf.find(b"\n", pos)
+        if nl < 0:
+            return None
+        pos = nl + 1
+    return pos if pos < len(buf) else None
+
+
+def _enough_rows(buf: bytearray) -> bool:
+    pos = _header_end(buf)
+    return pos is not None and buf.count(b"\n", pos) >= FINGERPRINT_ROWS
+
+
+def check_unique_recordings(rows: Iterable[tuple[str, str, Fingerprint]]) -> None:
+    """One recording, one trial: ``rows`` are ``(where, path, fingerprint)`` of the
+    trials to analyse (``where`` names the sheet row); two with the same file, or the
+    same data after the header, are a ValueError naming both rows."""
+    by_data: dict[str, tuple[str, str]] = {}
+    for where, p, fp in rows:
+        if fp.data in by_data:
+            w0, p0 = by_data[fp.data]
+            if os.path.realpath(p) == os.path.realpath(p0):
+                how = f"the same file as {w0}"
+            else:
+                how = f"the same recording (the same data after the header) as {w0}"
+            raise ValueError(
+                f"{where}: trial file {p} is {how} ({p0}); one recording is one trial "
+                "(a copy filed as another subject or condition would be counted twice)"
+            )
+        by_data[fp.data] = (where, p)
+
+
+def check_output_path(
+    out: str | os.PathLike, inputs: Iterable[str | os.PathLike], what: str
+) -> None:
+    """An output path must be a new or a regular file that is none of ``inputs``: a
+    write goes to a temporary name renamed onto it, which would replace a symbolic link,
+    a pipe or a device by a plain file (or overwrite an input).  ValueError naming
+    ``what`` (the option or argument) and the path."""
+    out = Path(out)
+    if out.is_symlink():
+        raise ValueError(f"{what} {out}: is a symbolic link; give the file itself")
+    if out.exists() and not out.is_file():
+        raise ValueError(f"{what} {out}: not a regular file (a directory, pipe or device)")
+    for i in inputs:
+        i = Path(i)
+        if not i.exists():
+            continue
+        if (out.exists() and os.path.samefile(i, out)) or i.resolve() == out.resolve():
+            raise ValueError(f"{what} {out}: is the input {i}; give another output")
+
+
+def check_input_file(path: str | os.PathLike, what: str = "") -> None:
+    """An input read whole must be a regular file: ``/dev/zero`` or a pipe would be
+    read for ever (ValueError naming it)."""
+    p = Path(path)
+    if p.exists() and not p.is_file():
+        raise ValueError(f"{what}{' ' if what else ''}{p}: not a regular file (a directory, "
+                         "pipe or device)")  # fmt: skip

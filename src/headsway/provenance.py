@@ -20,7 +20,10 @@ its code count as its code.  The analysis cannot see imports built from strings
 :mod:`headsway.stages`, which :func:`stage_entries` states, and the workflow's test
 records what each job really imported and checks it against this closure.
 
-Standard library only: the workflow's start-up imports this module.
+:func:`data_fingerprints` does the same for data: each raw file's content, hashed once
+per version of the file and cached, so that data rerun by content, not by date.
+
+Standard library only at module level: the workflow's start-up imports this module.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ __all__ = [
     "PACKAGE",
     "code_closure",
     "code_hash",
+    "data_fingerprints",
+    "data_hash",
     "package_hash",
     "script_entries",
     "stage_entries",
@@ -309,3 +314,82 @@ def stage_entries(stage: str) -> set[tuple[str, str]]:
         (f"{PACKAGE}.runner", "main"),
         (f"{PACKAGE}.stages", stage),
     }
+
+
+# ------------------------------------------------------------------ data files
+#: Columns of the data-hash cache: a file version, then its fingerprint.
+_CACHE_COLUMNS = ("path", "size", "mtime_ns", "ctime_ns", "inode", "device", "content", "data")
+
+
+def _version(st) -> tuple[str, ...]:
+    return tuple(str(x) for x in (st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino,
+                                  st.st_dev))  # fmt: skip
+
+
+def data_fingerprints(
+    paths: Iterable[str | Path],
+    cache: str | Path | None,
+    compute=None,
+    threads: int = 2,
+) -> dict:
+    """The content fingerprints (:class:`headsway.io.Fingerprint`) of data files, each
+    computed once per version of the file and kept in the ``cache`` file.
+
+    A version is the file's size, modification and status-change times, inode and
+    device: a file replaced by other content, even of the same size with its old
+    modification time restored (``cp -p``, ``tar x``, ``rsync -a``, an unzip), has a new
+    status-change time, which only the kernel sets; a touched file is read again and
+    keeps its fingerprint.  So a warm start costs a ``stat`` per file.  ``compute``
+    (default :func:`headsway.io.fingerprint`) reads a file; files missing from the cache
+    are read by ``threads`` threads (decompression and hashing release the GIL).  Keys
+    of the result are the paths as given.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .io import Fingerprint, atomic_write
+    from .io import fingerprint as default_compute
+
+    compute = compute or default_compute
+    paths = [str(p) for p in paths]
+    cached: dict[str, tuple[tuple[str, ...], Fingerprint]] = {}
+    cache = Path(cache) if cache is not None else None
+    if cache is not None and cache.exists():
+        for line in cache.read_text(encoding="utf-8").splitlines()[1:]:
+            cells = line.split("\t")
+            if len(cells) == len(_CACHE_COLUMNS):
+                cached[cells[0]] = (tuple(cells[1:6]), Fingerprint(cells[6], cells[7]))
+    out: dict[str, Fingerprint] = {}
+    versions: dict[str, tuple[str, ...]] = {}
+    todo = []
+    for p in paths:
+        key = os.path.abspath(p)
+        versions[key] = v = _version(os.stat(p))
+        hit = cached.get(key)
+        if hit is not None and hit[0] == v:
+            out[p] = hit[1]
+        else:
+            todo.append(p)
+    if todo:
+        with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+            for p, fp in zip(todo, pool.map(compute, todo), strict=True):
+                out[p] = fp
+                cached[os.path.abspath(p)] = (versions[os.path.abspath(p)], fp)
+        if cache is not None:
+            with atomic_write(cache) as f:
+                f.write("\t".join(_CACHE_COLUMNS) + "\n")
+                for k in sorted(cached):
+                    if "\t" in k or "\n" in k:
+                        continue  # not a cell of a table: read again next time
+                    v, fp = cached[k]
+                    f.write("\t".join((k, *v, fp.content, fp.data)) + "\n")
+    return out
+
+
+def data_hash(named: Iterable[tuple[str, str]]) -> str:
+    """One hash of many files' content hashes (``(name, content hash)`` pairs, in
+    order): what a report names as the data it was made from."""
+    h = hashlib.blake2b(digest_size=16)
+    for name, content in named:
+        h.update(f"{name}\t{content}\n".encode())
+    return h.hexdigest()

@@ -163,30 +163,71 @@ TIME_RATE_RANGE_HZ = (10.0, 10_000.0)
 MAX_RECORD_S = 3600.0
 
 
-def check_time_unit(src: str, t: np.ndarray) -> None:
-    """A time column in ms (or us, or ks) is a unit error, not missing data: without
-    this a ms column reads as 10 s steps and every marker seems missing.
+#: Shortest plausible record of a whole trial (s): a stimulus cycle lasts 20-60 s.
+MIN_RECORD_S = 10.0
+#: What a time column in another unit looks like: its factor to seconds.
+_TIME_UNITS = (("ms", 1e-3), ("us", 1e-6), ("minutes", 60.0))
+
+
+def _rate_and_span(t: np.ndarray) -> tuple[float, float, float]:
+    from .numerics import median
+
+    step = float(median(np.diff(t)))
+    return step, (1.0 / step if step > 0 else math.inf), float(t[-1] - t[0])
+
+
+def _other_unit(rate: float, span: float, whole: bool = True) -> str | None:
+    """The time unit (ms, us, minutes) in which a column of this rate and span would be a
+    trial's: a rate of a motion-capture system over a trial's duration (over at most that,
+    for the first rows of a record: ``whole`` False)."""
+    lo, hi = TIME_RATE_RANGE_HZ
+    shortest = MIN_RECORD_S if whole else 0.0
+    for unit, factor in _TIME_UNITS:
+        if lo <= rate / factor <= hi and shortest <= span * factor <= MAX_RECORD_S:
+            return unit
+    return None
+
+
+def check_time_unit(src: str, t: np.ndarray, whole: bool = True) -> None:
+    """A time column in ms (or us, or minutes at a high rate) is a unit error, not missing
+    data: without this a ms column reads as 10 s steps and every marker seems missing.
+
+    ``whole``: ``t`` is the whole record, not its first rows (whose span says less).
 
     Raises
     ------
     ValueError
-        Naming ``src``, the median step and the rate it gives.
+        Naming ``src``, the median step, the rate and span it gives, and the unit that
+        would make them a recording's.
     """
-    from .numerics import median
-
     if t.size < 2:
         return
-    step = float(median(np.diff(t)))
-    rate = 1.0 / step if step > 0 else math.inf
-    span = float(t[-1] - t[0])
+    step, rate, span = _rate_and_span(t)
     lo, hi = TIME_RATE_RANGE_HZ
     if not (lo <= rate <= hi) or span > MAX_RECORD_S:
-        hint = " (time in ms?)" if 1e-3 * lo <= rate < lo else ""
+        unit = _other_unit(rate, span, whole)
+        hint = f" (time in {unit}?)" if unit else ""
         raise ValueError(
             f"{src}: time_s is not in seconds{hint}: its median step {step:g} gives "
             f"{rate:g} samples a second over {span:g} s; expected a rate of {lo:g}-{hi:g} Hz "
             f"over at most {MAX_RECORD_S:g} s: convert the time column to seconds"
         )
+
+
+def short_record_hint(t: np.ndarray) -> str:
+    """For a record shorter than a trial: the unit its times look like, as a clause of
+    a message (``""`` if none does): a minutes column at 100 Hz reads as a 1 s record."""
+    if t.size < 2:
+        return ""
+    _, rate, span = _rate_and_span(t)
+    unit = _other_unit(rate, span)
+    if unit is None:
+        return ""
+    factor = dict(_TIME_UNITS)[unit]
+    return (
+        f"; its times look like {unit} ({span * factor:.4g} s at {rate / factor:.4g} Hz): "
+        "convert the time column to seconds"
+    )
 
 
 def _header(path: Path, lines: list[str], i: int, fmt: RawFormat) -> tuple[list[str], dict]:
@@ -251,7 +292,7 @@ def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: in
         except (IndexError, ValueError):
             break  # damage: ingestion names it
     if len(t) >= 2:
-        check_time_unit(str(path), np.asarray(t))
+        check_time_unit(str(path), np.asarray(t), whole=False)
 
 
 def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
@@ -302,7 +343,7 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
     if np.any(dt <= 0):
         j = int(np.flatnonzero(dt <= 0)[0])
         raise ValueError(
-            f"{path}:{i + 3 + j}: time_s does not increase ({t[j]!r} then {t[j + 1]!r})"
+            f"{path}:{i + 3 + j}: time_s does not increase ({t[j]:.6f} then {t[j + 1]:.6f} s)"
         )
     markers = np.empty((t.size, len(MARKERS), 3))
     for mi, k in enumerate(MARKERS):
@@ -312,7 +353,11 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
     if units not in ("mm", "m"):
         raise ValueError(f"{path}: units {units!r} must be mm or m")
     scale = 1000.0 if units == "m" else 1.0
-    markers = fmt.to_lab(markers) * scale
+    with np.errstate(over="ignore"):
+        scaled = markers * scale
+    column = lambda mi, ai: want[f"m{MARKERS_LIST[mi]}_{AXES[ai]}"]  # noqa: E731
+    _check_overflow(path, markers, scaled, units, column, first_line=i + 2)
+    markers = fmt.to_lab(scaled)
     meta["units"] = units
     return RawTrial(
         t_s=t,
@@ -322,6 +367,22 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
         meta=meta,
         source=str(path),
     )
+
+
+MARKERS_LIST = tuple(MARKERS)
+
+
+def _check_overflow(path, markers, scaled, units, column, first_line: int | None = None) -> None:
+    """A coordinate that becomes infinite in mm (1e307 m) is a damaged value, never a gap
+    to fill: a ValueError naming the file, line and column."""
+    bad = np.isinf(scaled) & np.isfinite(markers)
+    if bad.any():
+        j, mi, ai = (int(x) for x in np.argwhere(bad)[0])
+        line = f":{first_line + j}" if first_line is not None else f" (frame {j + 1})"
+        raise ValueError(
+            f"{path}{line}: column {column(mi, ai)}: {markers[j, mi, ai]:g} {units} overflows "
+            "when converted to mm (beyond any float): a damaged value"
+        )
 
 
 def _parse_fast(rows: list[str], n_col: int) -> np.ndarray | None:
@@ -390,7 +451,15 @@ def read_c3d(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
     scale = 1000.0 if unit == "m" else 1.0
     if fmt.units is not None:
         scale = 1000.0 if fmt.units == "m" else 1.0
-    markers = fmt.to_lab(markers) * scale
+    with np.errstate(over="ignore"):
+        scaled = markers * scale
+
+    def label(mi: int, ai: int) -> str:
+        k = MARKERS_LIST[mi]
+        return f"{fmt.c3d_labels.get(k, f'm{k}')} {AXES[ai]}"
+
+    _check_overflow(path, markers, scaled, fmt.units or unit, label)
+    markers = fmt.to_lab(scaled)
     if fmt.c3d_platform is None:
         raise ValueError(f"{path}: set c3d_platform (the analog channel of the platform tilt)")
     alab = list(c["parameters"]["ANALOG"]["LABELS"]["value"])

@@ -68,11 +68,17 @@ def parse(argv: Sequence[str]) -> tuple[str, int | None, dict]:
     where = "the JSON argument"
     if text.startswith("@"):
         where = text[1:]
-        try:
-            with open(where, encoding="utf-8") as f:
-                text = f.read()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ValueError(f"{where}: cannot read the arguments file ({exc})") from None
+        text = _read_arguments_file(where)
+    if len(text) > MAX_ARGUMENT_BYTES:
+        raise ValueError(
+            f"{where} is larger than {MAX_ARGUMENT_BYTES} bytes: not a stage's arguments"
+        )
+    depth = _json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise ValueError(
+            f"{where} is nested deeper than {MAX_JSON_DEPTH} levels ({depth}): not a stage's "
+            "arguments"
+        )
     try:
         kwargs = json.loads(text)
     except ValueError as exc:
@@ -86,7 +92,67 @@ def parse(argv: Sequence[str]) -> tuple[str, int | None, dict]:
         if key in kwargs:
             raise ValueError(f"argument {key} is given twice (in the JSON and as {w!r})")
         kwargs[key] = value
+    _check_outputs(kwargs, [w.partition("=")[0] for w in words])
     return name, threads, kwargs
+
+
+#: Largest arguments text (a stage's settings are a few kB) and deepest nesting (the
+#: settings nest four levels): beyond them the text is not a stage's arguments, and
+#: Python's JSON reader would exhaust memory or its recursion limit.
+MAX_ARGUMENT_BYTES = 1 << 20
+MAX_JSON_DEPTH = 32
+
+
+def _read_arguments_file(where: str) -> str:
+    import os
+
+    try:
+        st = os.stat(where)
+        if not (st.st_mode & 0o170000) == 0o100000:
+            raise ValueError(f"{where}: the arguments file is not a regular file")
+        if st.st_size > MAX_ARGUMENT_BYTES:
+            raise ValueError(
+                f"{where} is larger than {MAX_ARGUMENT_BYTES} bytes: not a stage's arguments"
+            )
+        with open(where, encoding="utf-8") as f:
+            return f.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{where}: cannot read the arguments file ({exc})") from None
+
+
+def _json_depth(text: str) -> int:
+    """Deepest nesting of brackets outside strings (no recursion, linear in the text)."""
+    import re
+
+    brackets = re.sub(r"[^\[\]{}]", "", re.sub(r'"(?:[^"\\]|\\.)*"', "", text))
+    depth = deepest = 0
+    for ch in brackets:
+        depth += 1 if ch in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+def _check_outputs(kwargs: dict, words: Sequence[str]) -> None:
+    """Outputs (``out_*`` words; ``out_*_dir`` a folder) are checked as the tools' ``-o``
+    (:func:`headsway.io.check_output_path`): none is an input named among the arguments,
+    a symbolic link, a pipe or a device."""
+    from pathlib import Path
+
+    from .io import check_output_path
+
+    outs = [k for k in words if k.startswith("out_")]
+    inputs = [
+        v
+        for k, v in kwargs.items()
+        if k not in outs and isinstance(v, str) and v and Path(v).exists()
+    ]
+    for k in outs:
+        out = Path(kwargs[k])
+        if k.endswith("_dir"):
+            if out.is_symlink() or (out.exists() and not out.is_dir()):
+                raise ValueError(f"{k} {out}: must be a folder (not a link or a file)")
+            continue
+        check_output_path(out, inputs, k)
 
 
 def main(argv: Sequence[str]) -> int:
@@ -96,6 +162,12 @@ def main(argv: Sequence[str]) -> int:
         return 0
     print(shlex.join(["headsway", "stage", *argv]), file=sys.stderr, flush=True)
     name = argv[0] if argv else "?"
+    # every stage job is a process of its own: one BLAS thread, so that numbers do not
+    # depend on the core count (multi-threaded stages use worker processes); before
+    # anything imports numpy (the argument checks do)
+    from .parallel import one_blas_thread
+
+    one_blas_thread()
     try:
         name, threads, kwargs = parse(argv)
         fn = _stage(name)
@@ -114,11 +186,6 @@ def main(argv: Sequence[str]) -> int:
 
 
 def _stage(name: str):
-    # every stage job is a process of its own: one BLAS thread, so that numbers do not
-    # depend on the core count (multi-threaded stages use worker processes)
-    from .parallel import one_blas_thread
-
-    one_blas_thread()
     import importlib
 
     # the only import by name in the package: the stage's code is what the rule's hash

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from .io import FIT_COLUMNS, read_exclusion, write_exclusion
+from .io import FIT_COLUMNS, exclusion_of, read_exclusion, write_exclusion
 
 __all__ = [
     "RECOVERY_COLUMNS",
@@ -64,7 +64,7 @@ def simulate_cohort(
     stimulus: Mapping,
     out_sheet: str,
     out_truth: str,
-    raw_dir: str,
+    out_raw_dir: str,
     threads: int = 1,
 ) -> None:
     """Rule ``simulate_cohort``: generate a synthetic cohort
@@ -75,7 +75,7 @@ def simulate_cohort(
     from .stimulus import PRTSStimulus
 
     out = Path(out_sheet).parent
-    if (Path(out_truth), Path(raw_dir)) != (out / "truth.tsv", out / "raw"):
+    if (Path(out_truth), Path(out_raw_dir)) != (out / "truth.tsv", out / "raw"):
         raise ValueError(f"cohort outputs must be {out}/trials.tsv, truth.tsv and raw/")
     generate_cohort(
         CohortSpec.from_mapping(synthetic),
@@ -101,8 +101,9 @@ def ingest(
     from .ingest import IngestSettings, QualityError, ingest_file
     from .raw import RawFormat
 
+    exclude = exclusion_of(exclude)  # a boolean or a reason, as in the sheet
     if exclude:
-        reason = f"excluded in the sample sheet: {exclude}"
+        reason = "excluded in the sample sheet" + ("" if exclude == "yes" else f": {exclude}")
         write_exclusion(out_uniform, "sheet", reason)
         write_exclusion(out_quality, "sheet", reason)
         return
@@ -495,8 +496,11 @@ def figure_prts(
         if read_exclusion(p) is None:
             tab = read_angles_table(p)
             break
-    else:
-        raise ValueError("Fig. 5 needs one trial that is not excluded; all are")
+    else:  # the stimulus alone: the report says why
+        fig = prts_figure(st, st.pp_deg, None, "Stimulus (no trial of the reference cohort "
+                          "is usable: every one is excluded)")  # fmt: skip
+        save(fig, out_stem)
+        return
     s = st.with_amplitude(tab.amplitude_deg)
     plan = FRFPlan.onset(
         tab["stimulus_deg"],
@@ -701,6 +705,7 @@ def report(
     trial_figures: Sequence[str],
     frf_tests: str | None = None,
     frf_between_figure: str | None = None,
+    data: Mapping[str, Mapping] | None = None,
 ) -> None:
     """Rule ``report``: the self-contained HTML report (:func:`headsway.report.write_report`).
 
@@ -724,4 +729,5 @@ def report(
         trial_figures={Path(d).parent.name: d for d in trial_figures},
         frf_tests=frf_tests,
         frf_between_figure=frf_between_figure,
+        data=data,
     )

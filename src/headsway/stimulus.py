@@ -106,6 +106,12 @@ def prts_states(n_stages: int, feedback: tuple[int, ...], initial: tuple[int, ..
 
 #: Largest shift register: 3^8 - 1 = 6560 states (the lab's has 4 stages, Peterka's 5).
 MAX_STAGES = 8
+#: Most stimulus cycles of one profile (the lab's trials have 3).
+MAX_CYCLES = 100
+#: Highest rate of a commanded profile (Hz).
+MAX_COMMAND_FS_HZ = 10_000.0
+#: Longest profile (s): a trial, not a day (its samples are held in memory).
+MAX_PROFILE_S = 3600.0
 
 
 @functools.lru_cache(maxsize=16)
@@ -206,6 +212,20 @@ class PRTSStimulus:
             raise ValueError(
                 f"n_stages must be 1..{MAX_STAGES} ({3**MAX_STAGES - 1} states), "
                 f"got {self.n_stages}"
+            )
+        if self.n_cycles > MAX_CYCLES:
+            raise ValueError(f"n_cycles must be at most {MAX_CYCLES}, got {self.n_cycles}")
+        if self.command_fs_hz > MAX_COMMAND_FS_HZ:
+            raise ValueError(
+                f"command_fs_hz must be at most {MAX_COMMAND_FS_HZ:g} Hz, got "
+                f"{self.command_fs_hz:g}"
+            )
+        dur = self.n_states * self.state_duration_s * self.n_cycles
+        if dur > MAX_PROFILE_S:
+            raise ValueError(
+                f"the profile lasts {dur:g} s ({self.n_cycles} cycles of {self.n_states} "
+                f"states of {self.state_duration_s:g} s): at most {MAX_PROFILE_S:g} s (a "
+                "trial, not a day; state_duration_s and n_cycles set it)"
             )
         # the register itself: a wrong feedback or register length is a settings error
         # now, at start-up, not inside a job (cached: later copies cost nothing)

@@ -12,6 +12,7 @@ problem and exit with status 2.  (``headsway stage`` runs a workflow stage:
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 
@@ -21,7 +22,7 @@ __all__ = ["main"]
 
 
 def _stimulus(states: int, pp_deg: float, cycles: int | None):
-    from .stimulus import lab_stimulus, peterka242_stimulus
+    from .stimulus import MAX_CYCLES, lab_stimulus, peterka242_stimulus
 
     if not 0 < pp_deg <= MAX_PP_DEG:
         raise ValueError(f"--pp-deg must be in (0, {MAX_PP_DEG:g}] deg, got {pp_deg:g}")
@@ -66,8 +67,6 @@ def _cmd_prts(a: argparse.Namespace) -> None:
 FS_RANGE_HZ = (10.0, 100_000.0)
 #: Peak-to-peak tilt a platform can make (deg).
 MAX_PP_DEG = 90.0
-#: Most stimulus cycles of one profile (the lab's trials have 3).
-MAX_CYCLES = 100
 #: Largest segment angle an upright stance can show (deg).
 MAX_ANGLE_DEG = 90.0
 
@@ -113,6 +112,13 @@ def _cmd_frf(a: argparse.Namespace) -> None:
         raise ValueError(f"stimulus ({fs_x:g} Hz) and response ({fs_y:g} Hz) have different rates")
     st = _stimulus(a.states, 1.0, a.cycles)
     onset = a.onset_s
+    if onset is not None:
+        dur = x.size / fs_x
+        if not (math.isfinite(onset) and 0 <= onset < dur):
+            raise ValueError(
+                f"--onset-s must be a finite time within the stimulus record (0 to {dur:g} s), "
+                f"got {onset:g}"
+            )
     if a.method == "onset" and onset is None:
         nz = np.flatnonzero(x != 0)
         if nz.size == 0:
@@ -146,6 +152,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
 
     from .analysis import fit_record
     from .config import load_yaml, settings
+    from .fitting import MAX_STARTS
     from .io import read_angles_table, write_fit_json
 
     cfg = settings(load_yaml(a.config) if a.config else {})
@@ -158,8 +165,8 @@ def _cmd_fit(a: argparse.Namespace) -> None:
             raise ValueError(f"--seed must be >= 0, got {a.seed}")
         fit = replace(fit, seed=a.seed)
     if a.starts is not None:
-        if a.starts < 1:
-            raise ValueError(f"--starts must be >= 1, got {a.starts}")
+        if not 1 <= a.starts <= MAX_STARTS:
+            raise ValueError(f"--starts must be 1-{MAX_STARTS}, got {a.starts}")
         fit = replace(fit, n_starts=a.starts)
     st = cfg.stimulus if a.states is None else _stimulus(a.states, 1.0, None)
     tab = read_angles_table(a.trial)
@@ -264,25 +271,20 @@ def _inputs(a: argparse.Namespace) -> list[str]:
             if x]  # fmt: skip
 
 
-def _check_output(a: argparse.Namespace) -> None:
-    """``-o`` must be a new or a regular file that is none of the inputs: writing goes to
-    a temporary name renamed onto it, which would replace a symlink, a pipe or a device
-    by a plain file (or overwrite an input)."""
-    import os
+def _check_files(a: argparse.Namespace) -> None:
+    """The inputs are regular files (``/dev/zero`` would be read for ever) and ``-o`` is
+    none of them, nor a link, a pipe or a device (:func:`headsway.io.check_output_path`),
+    in a folder that exists."""
     from pathlib import Path
 
+    from .io import check_input_file, check_output_path
+
+    for i in _inputs(a):
+        check_input_file(i)
+    check_output_path(a.output, _inputs(a), "-o")
     out = Path(a.output)
-    if out.is_symlink():
-        raise ValueError(f"-o {a.output}: is a symbolic link; give the file itself")
-    if out.exists() and not out.is_file():
-        raise ValueError(f"-o {a.output}: not a regular file (a directory, pipe or device)")
     if not out.parent.is_dir():
         raise ValueError(f"-o {a.output}: folder {out.parent} does not exist")
-    for i in _inputs(a):
-        if out.exists() and Path(i).exists() and os.path.samefile(i, out):
-            raise ValueError(f"-o {a.output}: is the input {i}; give another output")
-        if not out.exists() and Path(i).resolve() == out.resolve():
-            raise ValueError(f"-o {a.output}: is the input {i}; give another output")
 
 
 #: Errors of reading damaged input that Python raises as other types (named in one line).
@@ -299,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        _check_output(args)
+        _check_files(args)
         args.func(args)
     except (ValueError, KeyError, OSError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc

@@ -30,7 +30,12 @@ sys.path.insert(0, str(SRC.parent))
 from headsway import config as hcfg  # noqa: E402
 from headsway import provenance  # noqa: E402
 from headsway.cohort import CohortSpec  # noqa: E402
-from headsway.io import read_sample_sheet, subject_id, trial_id  # noqa: E402
+from headsway.io import (  # noqa: E402
+    check_unique_recordings,
+    read_sample_sheet,
+    subject_id,
+    trial_id,
+)
 from headsway.tables import COHORT_TABLES  # noqa: E402
 
 
@@ -83,6 +88,20 @@ def _check_configfile_cohorts():
         )
 
 
+def _check_config_files():
+    """Each config file read strictly (headsway.config.load_yaml): a key given twice, or
+    a name YAML reads as a boolean, number or date, stops the run naming file, line and
+    key (Snakemake's reader keeps the last duplicate and turns 010 into 8 silently);
+    then the names of the merged config are text."""
+    try:
+        for f in workflow.configfiles:
+            hcfg.load_yaml(f)
+        hcfg.check_names(config)
+    except hcfg.ConfigError as exc:
+        raise WorkflowError(str(exc))
+
+
+_check_config_files()
 _check_configfile_cohorts()
 if not config.get("cohorts"):
     raise WorkflowError(
@@ -192,6 +211,7 @@ def _trials():
                             exclude="",
                             synthetic=True,
                             path=f"results/cohorts/{name}/raw/{tid}.tsv.gz",
+                            where=f"cohorts.{name}.synthetic",
                         )
         else:
             # the package's reader first: its messages name the file and line (an
@@ -224,11 +244,61 @@ def _trials():
                     exclude=r.exclude,
                     synthetic=False,
                     path=str(r.path),
+                    where=r.where,
                 )
     return out
 
 
 TRIALS = _trials()
+
+
+def _data_fingerprints():
+    """Path -> content fingerprint of every recorded trial to analyse (not excluded in
+    its sheet), hashed once per version of the file and cached in .snakemake/
+    (headsway.provenance.data_fingerprints): the ingest jobs rerun by content, not by
+    date.  One recording is one trial: two rows with the same data stop the run."""
+    rows = [r for r in TRIALS.values() if not r["synthetic"] and not r["exclude"]]
+    if not rows:
+        return {}
+    try:
+        fps = provenance.data_fingerprints(
+            [r["path"] for r in rows],
+            Path(".snakemake") / "headsway" / "data-hashes.tsv",
+        )
+        check_unique_recordings((r["where"], r["path"], fps[r["path"]]) for r in rows)
+    except (ValueError, OSError) as exc:
+        raise WorkflowError(str(exc))
+    return fps
+
+
+DATA = _data_fingerprints()
+
+
+def _data_provenance():
+    """cohort -> what the report names as its data: a recorded cohort's sample sheet and
+    the content hashes of the sheet and of its trial files (excluded ones aside)."""
+    from headsway.io import fingerprint
+
+    out = {}
+    for name, c in COHORTS.items():
+        if c.synthetic is not None:
+            out[name] = {"synthetic": True}
+            continue
+        files = [
+            (t, DATA[r["path"]].content)
+            for (n, t), r in TRIALS.items()
+            if n == name and r["path"] in DATA
+        ]
+        out[name] = {
+            "sheet": str(c.sheet),
+            "sheet_content": fingerprint(c.sheet).content,
+            "files": len(files),
+            "content": provenance.data_hash(files),
+        }
+    return out
+
+
+DATA_PROVENANCE = _data_provenance()
 
 
 def _check_first_raw_files():
@@ -281,11 +351,19 @@ def trial_meta(wildcards):
 
 def raw_input(wildcards):
     """The raw file of a trial; for a synthetic cohort, the generator's sample sheet
-    (the raw file is inside its output directory)."""
+    (the raw file is inside its output directory).  A recorded file reruns its trial by
+    its content (raw_content), never by its date: it is ancient()."""
     r = trial_row(wildcards)
     if r["synthetic"]:
         return f"results/cohorts/{r['cohort']}/trials.tsv"
-    return r["path"]
+    return ancient(r["path"])
+
+
+def raw_content(wildcards):
+    """The content hash of a recorded trial's raw file (a rerun trigger of ingest), or
+    "" for a synthetic or excluded trial."""
+    fp = DATA.get(trial_row(wildcards)["path"])
+    return fp.content if fp is not None else ""
 
 
 def variant_chain(variant):

@@ -22,5 +22,6 @@ rule ingest:
             exclude=trial_row(w)["exclude"],
         ),
         code=stage_code("ingest"),
+        data=raw_content,
     shell:
         "headsway stage ingest {params.args:q} out_uniform={output.trial:q} out_quality={output.quality:q} 2> {log}"

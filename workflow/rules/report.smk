@@ -45,6 +45,7 @@ rule report:
             for c in COHORTS
         },
         config=RUN_CONFIG,
+        data=DATA_PROVENANCE,
         code=code_of("report"),
     script:
         "../scripts/report.py"

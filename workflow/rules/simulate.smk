@@ -23,4 +23,4 @@ rule simulate_cohort:
         ),
         code=stage_code("simulate_cohort"),
     shell:
-        "headsway stage simulate_cohort --threads {threads} {params.args:q} out_sheet={output.sheet:q} out_truth={output.truth:q} raw_dir={output.raw:q} 2> {log}"
+        "headsway stage simulate_cohort --threads {threads} {params.args:q} out_sheet={output.sheet:q} out_truth={output.truth:q} out_raw_dir={output.raw:q} 2> {log}"

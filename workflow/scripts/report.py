@@ -11,6 +11,7 @@ i = sm.input
 report(
     sm.output[0],
     config=sm.params.config,
+    data=sm.params.data,
     fits=sm.params.fits,
     excluded=i.excluded,
     statistics=sm.params.statistics,

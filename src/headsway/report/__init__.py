@@ -609,6 +609,15 @@ def what_the_data_say(
     variant comparison, the nesting check, what the recovery audit says, and the Table 2
     check."""
     out: list[Sentence] = []
+    if n_fits is not None and n_fits and not any(n_fits.values()):
+        return [
+            Sentence(
+                "no_trials",
+                "This cohort has no usable trial: every trial is excluded (each is listed "
+                "with its reason), so no fit, test or interval of it can be computed.",
+                {"fits": dict(n_fits)},
+            )
+        ]
     synthetic = bool(truth_anova)
     ref = reference_variant
     sel = [r for r in anova if r["variant"] == ref]
@@ -1001,6 +1010,25 @@ def _frf_section(
     }
 
 
+def data_rows(data: Mapping[str, Mapping]) -> list[tuple[str, str]]:
+    """Provenance rows naming each cohort's data: the generator, or the sample sheet and
+    the content hashes of the sheet and of its trial files."""
+    out = []
+    for c, d in data.items():
+        if d.get("synthetic"):
+            out.append((f"data of {c}", "synthetic: made by the digital twin (its settings "
+                        "are in the configuration below)"))  # fmt: skip
+        else:
+            out.append(
+                (
+                    f"data of {c}",
+                    f"sample sheet {d['sheet']} (blake2b {d['sheet_content']}); "
+                    f"{d['files']} trial files (blake2b of their contents {d['content']})",
+                )
+            )
+    return out
+
+
 def write_report(
     out_html: str,
     *,
@@ -1014,6 +1042,7 @@ def write_report(
     trial_figures: Mapping[str, str],
     frf_tests: str | None = None,
     frf_between_figure: str | None = None,
+    data: Mapping[str, Mapping] | None = None,
 ) -> None:
     """Write ``results/report.html``.
 
@@ -1033,6 +1062,10 @@ def write_report(
         The Fig. 5 PNG; cohort -> figure name -> PNG; cohort -> per-trial figure directory.
     frf_tests, frf_between_figure
         ``results/statistics/frf_tests.tsv`` and the between-cohort difference figure.
+    data
+        cohort -> its data's provenance: ``{"synthetic": True}``, or a recorded cohort's
+        ``sheet``, ``sheet_content`` (its content hash), ``files`` and ``content`` (one
+        hash of its trial files' content hashes).
     """
     import yaml
 
@@ -1065,6 +1098,7 @@ def write_report(
         "config_sha": hashlib.sha256(config_text.encode()).hexdigest(),
         "code_sha": package_hash(),
         "config_text": config_text,
+        "data_rows": data_rows(data or {}),
         "variant_names": ", ".join(next(iter(fits.values()), {})),
         "methods": methods(config),
         "fig5": fig5,
