@@ -241,6 +241,22 @@ def test_gaps_are_every_non_finite_value():
     assert [g[:2] for g in _channel_gaps(t, x)] == [(3, 4), (6, 7)]
 
 
+def test_a_head_markers_column_exchanged_with_a_knee_markers_is_a_quality_failure(tmp_path, trial):
+    """Found by the damage property test this session: marker 2's x and marker 9's x
+    names exchanged passed every check (heights, lengths, leans) with the head FRF 90%
+    off; the head markers no longer keep their distances."""
+    from headsway.ingest import QualityError, ingest
+
+    p = _write(tmp_path / "x.tsv", trial)
+    lines = p.read_text().split("\n")
+    h = next(i for i, ln in enumerate(lines) if ln.startswith("time_s"))
+    lines[h] = lines[h].replace("m2_x", "TMP").replace("m9_x", "m2_x").replace("TMP", "m9_x")
+    p.write_text("\n".join(lines))
+    with pytest.raises(QualityError, match=r"head markers 1 and 2 do not move as one rigid"):
+        ingest(read_raw_trial(p))
+    ingest(read_raw_trial(_write(tmp_path / "ok.tsv", trial)))  # the undamaged file passes
+
+
 # ----------------------------------------------------------------- 7, 11: headsway stage
 def _stage(argv, capsys):
     from headsway.runner import main

@@ -61,7 +61,7 @@ __all__ = [
 
 
 #: Largest synthetic cohort and most repeats of a condition (each trial is a few jobs).
-MAX_SUBJECTS = 10_000
+MAX_SUBJECTS = 100_000
 MAX_TRIALS = 100
 
 

@@ -274,12 +274,11 @@ def ingest(
     leg_m = median(np.hypot(hip[:, 0], hip[:, 2])) / 1000.0
     trunk_m = median(np.linalg.norm(chest - hip, axis=1)) / 1000.0
     _check_units(src, raw.meta.get("units", "mm"), leg_m, trunk_m, settings)
-    _check_body(src, markers, hip, chest)
-
     per_coord = marker_noise_mm(
         t, raw.markers_mm.reshape(n_raw, -1), projectors=projectors
     ).reshape(len(MARKERS), 3)
     noise = {f"m{k}": float(np.sqrt(np.mean(per_coord[mi] ** 2))) for mi, k in enumerate(MARKERS)}
+    _check_body(src, markers, hip, chest, noise)
     q = Quality(
         source=src,
         raw_samples=int(n_raw),
@@ -386,9 +385,21 @@ MAX_LEAN_DEG = 45.0
 MAX_LENGTH_CV = 0.05
 #: Head markers whose positions spread less than this over a trial are frozen (mm).
 MIN_HEAD_MOTION_MM = 0.01
+#: A rigid group's markers (head 1-3, chest 4-6) keep their distances: the spread (std)
+#: of a distance over a trial may be at most this many times what the two markers'
+#: noise gives, and at least a floor (mm): a head band is rigid, skin markers on the
+#: chest move a few mm with breathing.
+MAX_RIGID_SPREAD_NOISE = 5.0
+MIN_RIGID_SPREAD_MM = {"head": 1.0, "chest": 3.0}
 
 
-def _check_body(src: str, markers: np.ndarray, hip: np.ndarray, chest: np.ndarray) -> None:
+def _check_body(
+    src: str,
+    markers: np.ndarray,
+    hip: np.ndarray,
+    chest: np.ndarray,
+    noise_mm: dict[str, float] | None = None,
+) -> None:
     """Plausibility of the reconstructed body: a swapped axis or marker assignment gives
     numbers that no standing person gives, and would be fitted without a word.
 
@@ -397,7 +408,10 @@ def _check_body(src: str, markers: np.ndarray, hip: np.ndarray, chest: np.ndarra
     above the hip, the hip above both knee markers), legs and
     trunk within ``MAX_LEAN_DEG`` of vertical on average, hip-to-ankle and hip-to-chest
     distances constant over the trial (``MAX_LENGTH_CV``), head markers that move
-    (``MIN_HEAD_MOTION_MM``).  Not detectable here: a flipped anterior axis and swapped
+    (``MIN_HEAD_MOTION_MM``), head and chest markers that keep their distances
+    (``MAX_RIGID_SPREAD_NOISE`` times their noise, at least ``MIN_RIGID_SPREAD_MM``: a
+    head marker's coordinate column exchanged with a knee marker's is caught so).  Not detectable
+    here: a flipped anterior axis and swapped
     horizontal axes keep every one of these (:func:`headsway.angles.check_sagittal_response`
     sees them).  ``hip`` and
     ``chest`` (its markers' centroid) are the positions :func:`ingest` has computed.
@@ -436,6 +450,19 @@ def _check_body(src: str, markers: np.ndarray, hip: np.ndarray, chest: np.ndarra
                 f"{src}: the {name} distance varies by {100 * cv:.1f}% over the trial (a "
                 f"rigid segment: at most {100 * MAX_LENGTH_CV:g}%): check the marker numbers"
             )
+    noise_mm = noise_mm or {}
+    for group, members in (("head", (1, 2, 3)), ("chest", (4, 5, 6))):
+        for a, b in ((members[0], members[1]), (members[0], members[2]), (members[1], members[2])):
+            dist = np.linalg.norm(markers[:, idx[a]] - markers[:, idx[b]], axis=1)
+            spread = float(np.std(dist))
+            pair_noise = math.hypot(noise_mm.get(f"m{a}", 0.0), noise_mm.get(f"m{b}", 0.0))
+            lim = max(MIN_RIGID_SPREAD_MM[group], MAX_RIGID_SPREAD_NOISE * pair_noise)
+            if spread > lim:
+                raise QualityError(
+                    f"{src}: the {group} markers {a} and {b} do not move as one rigid body "
+                    f"(their distance varies by {spread:.3g} mm, std, over the trial; at most "
+                    f"{lim:.3g} mm): check the marker numbers and column names"
+                )
     motion = float(np.max(np.std(head, axis=0)))
     if motion < MIN_HEAD_MOTION_MM:
         raise QualityError(
