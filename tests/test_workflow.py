@@ -304,10 +304,12 @@ def test_a_deleted_intermediate_is_rebuilt_by_the_documented_command(small_run):
     wd, _, _ = small_run
     before = _tables_of(wd)
     f = wd / "results/trials/lab/angles/S01_EC_1_1.tsv.gz"
+    command = f"snakemake -c2 {f.relative_to(wd)} all"
+    assert f"`{command}`" in (REPO / "README.md").read_text()  # the command the README gives
     data = f.read_bytes()
     f.unlink()
     assert "Nothing to be done" in _smk(wd, "-n").stdout
-    _smk(wd, "-c2", str(f.relative_to(wd)), "all")
+    _smk(wd, "-c2", *command.split()[2:])
     assert f.read_bytes() == data and _tables_of(wd) == before
     assert "Nothing to be done" in _smk(wd, "-n").stdout
 

@@ -366,10 +366,13 @@ def synthetic_raw_trial(
     noise: bool = True,
     stimulus: PRTSStimulus | None = None,
     variant: Variant | None = None,
+    noise_seed: int | None = None,
 ) -> SyntheticRawTrial:
     """One raw trial of a cohort (``noise=False``: no marker or platform noise, no
     dropouts, no time jitter, no neck-torque noise: the geometry and the subject's body
-    alone)."""
+    alone).  ``noise_seed`` draws the noise sources (neck torque, markers, platform,
+    dropouts, time jitter) from a stream of their own, the trial (its parameters, body
+    sway, onset) unchanged: realisations of one trial's noise."""
     st = (stimulus or lab_stimulus()).with_amplitude(amp)
     var = variant or builtin_variant(spec.head_variant)
     ss = np.random.SeedSequence(
@@ -379,6 +382,8 @@ def synthetic_raw_trial(
         np.random.default_rng(s)
         for s in [np.random.SeedSequence([spec.seed, 4, subject]), *ss.spawn(3)]
     )
+    if noise_seed is not None:
+        r_noise = np.random.default_rng([spec.seed, 8, noise_seed])
     geo = Geometry.draw(r_geo)
     anthro = subject_anthropometrics(spec, subject, geo)
     p = None
@@ -418,6 +423,8 @@ def synthetic_raw_trial(
     if noise and spec.neck_noise_nm > 0:
         r_neck = np.random.default_rng(
             [spec.seed, 7, subject, spec.visions.index(vision), round(amp * 1000), trial]
+            if noise_seed is None
+            else [spec.seed, 9, noise_seed]
         )
         torque = coloured_noise(r_neck, n, fs, spec.neck_noise_nm, spec.neck_noise_corner_hz)
     head = head_sway(
