@@ -6,8 +6,10 @@ Each seed is a synthetic cohort of the default config with ``effects: none`` (ev
 condition drawn from one pooled distribution per parameter: no vision or amplitude
 effect on the neck), fitted with variant ii through the workflow's chain in memory
 (:func:`headsway.recovery.refit_subject` at the cohort's own noise), then the workflow's
-statistics (:func:`headsway.tables.cohort_tables`: fits that did not converge or stopped
-at a bound left out, Holm across the parameters per test).  A test "rejects" in a seed
+statistics (:func:`headsway.tables.cohort_tables`: fits that did not converge left out,
+Holm across the parameters per test).  With ``--lrt`` each seed also fits variant iii and
+counts the rejections of its likelihood-ratio test against ii (the twin has theta_G = 0:
+the test's size).  A test "rejects" in a seed
 when any parameter is significant after Holm at ``statistics.alpha``; the rate over seeds
 must stay within alpha plus two binomial standard errors.  Per seed, for each way of
 handling the unusable fits: ``*`` a test rejected, ``-`` it did not, ``.`` no test was
@@ -35,14 +37,14 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _one(args):
-    spec, s, cfg = args
+    spec, s, cfg, names = args
     return refit_subject(
         spec,
         s,
         1.0,
         stimulus=cfg.stimulus,
         variants=cfg.variants,
-        names=["ii"],
+        names=names,
         settings=cfg.fit,
         anthro=cfg.anthropometrics,
         ingest_settings=cfg.ingest,
@@ -55,28 +57,45 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--subjects", type=int, default=19)
     ap.add_argument("--first-seed", type=int, default=100)
+    ap.add_argument(
+        "--lrt",
+        action="store_true",
+        help="also fit iii: the size of its likelihood-ratio test against ii (the twin has "
+        "no gravity dead zone, theta_G = 0)",
+    )
     a = ap.parse_args()
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
     alpha = cfg.statistics.alpha
     base = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
     modes = {
-        "default (unconverged and at-bound fits left out)": cfg.statistics,
+        "default (unconverged fits left out)": cfg.statistics,
         "every fit kept (include_unconverged)": replace(cfg.statistics, include_unconverged=True),
     }
+    names = ["ii", "iii"] if a.lrt else ["ii"]
+    lrt_reject = lrt_n = 0
     reject = {m: {t: 0 for t in TESTS} for m in modes}
     tested = {m: {t: 0 for t in TESTS} for m in modes}
     t0 = time.perf_counter()
     for seed in range(a.first_seed, a.first_seed + a.seeds):
         spec = replace(base, seed=seed, n_subjects=a.subjects, effects="none")
-        jobs = [(spec, s, cfg) for s in range(spec.n_subjects)]
-        rows = [
+        jobs = [(spec, s, cfg, names) for s in range(spec.n_subjects)]
+        every = [
             r
             for p in map_processes(_one, jobs, 2, preload=time_domain_kernel)
             for r in p
             if "error" in r
         ]
+        rows = [r for r in every if r["variant"] == "ii"]
         line = []
+        if a.lrt:
+            both = {v: [r for r in every if r["variant"] == v] for v in names}
+            audit = cohort_tables(both, {v: cfg.variants[v] for v in names})["audit"]
+            p = next(r["lrt_p"] for r in audit if r["variant"] == "iii")
+            if math.isfinite(p):
+                lrt_n += 1
+                lrt_reject += p < alpha
+            line.append(f"iii vs ii LRT p = {p:.3g}")
         for m, st in modes.items():
             tabs = cohort_tables({"ii": rows}, {"ii": cfg.variants["ii"]}, statistics_settings=st)
             hit = {}
@@ -93,6 +112,13 @@ def main() -> None:
             f"seed {seed}: " + "; ".join(line) + f"  ({time.perf_counter() - t0:.0f} s)",
             flush=True,
         )
+    if lrt_n:
+        se = math.sqrt(alpha * (1 - alpha) / lrt_n)
+        rate = lrt_reject / lrt_n
+        ok = "ok" if rate <= alpha + 2 * se else "ABOVE alpha + 2 SE"
+        print("\niii vs ii likelihood-ratio test (chi-bar-square), theta_G = 0 in truth: "
+              f"{lrt_reject} of {lrt_n} = {rate:.3f} (limit {alpha + 2 * se:.3f}) "
+              f"{ok}")  # fmt: skip
     for m in modes:
         print(f"\n{m}: false-positive rate per test (any parameter, Holm, alpha = {alpha:g})")
         for t in TESTS:

@@ -98,12 +98,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--subjects", type=int, default=None)
     ap.add_argument("--calibrate", action="store_true")
+    ap.add_argument("--noise", type=float, default=1.0, help="marker noise and neck torque x")
+    ap.add_argument("--corner-hz", type=float, default=None, help="the neck torque's corner")
     a = ap.parse_args()
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
     spec = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
     if a.subjects:
         spec = replace(spec, n_subjects=a.subjects)
+    if a.noise != 1.0:
+        spec = spec.scaled_noise(a.noise)
+    if a.corner_hz is not None:
+        spec = replace(spec, neck_noise_corner_hz=a.corner_hz)
     t0 = time.perf_counter()
     rows = fits(spec, cfg, list(cfg.variants))
     print(f"default cohort ({spec.n_subjects} subjects, {time.perf_counter() - t0:.0f} s):")

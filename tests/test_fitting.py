@@ -128,10 +128,12 @@ def test_nesting_variant_never_fits_worse():
     )
     fits = fit_variants(trial, BUILTIN_VARIANTS, ["ii", "iii"], FitSettings(n_starts=2))
     assert fits["iii"].error < 0.5 * fits["ii"].error
+    assert fits["iii"].chi2 < 0.5 * fits["ii"].chi2
     assert fits["iii"].params["theta_G_deg"] > 0.05
     noisy = _trial(NeckParams(*[MEAN[k][0] for k in PARAMS]), 0, seed=8, noise=1.0)
     fits = fit_variants(noisy, BUILTIN_VARIANTS, ["ii", "iii"], FitSettings(n_starts=2))
-    assert fits["iii"].error <= fits["ii"].error
+    # never worse in what both minimise, the weighted chi-square
+    assert fits["iii"].chi2 <= fits["ii"].chi2
 
 
 def test_unstable_start_gives_a_large_finite_cost_and_the_fit_goes_on():
@@ -181,3 +183,80 @@ def test_variant_errors_name_the_problem():
                 ),
             }
         )
+
+
+def _cross_amplitude_errors(spec, n_subjects):
+    """Per variant (i, ii): each trial's fit predicting the same subject's other-amplitude
+    trial in the same vision condition (the paper's test of the tilt dead zone)."""
+    from headsway.analysis import cross_prediction, prepare_trial
+    from headsway.angles import trial_angles
+    from headsway.cohort import synthetic_raw_trial
+    from headsway.ingest import ingest
+    from headsway.raw import RawTrial
+
+    out = {"i": [], "ii": []}
+    for s in range(n_subjects):
+        for vis in ("EC", "EO"):
+            trials, tabs = {}, {}
+            for amp in (0.5, 1.0):
+                rt = synthetic_raw_trial(spec, s, vis, amp)
+                raw = RawTrial(rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.command_deg,
+                               dict(rt.meta), "twin")  # fmt: skip
+                uni, _ = ingest(raw)
+                a = trial_angles(uni, lab_stimulus(), amp)
+                c = a.columns
+                onset = a.alignment.onset_s - float(c["time_s"][0])
+                trials[amp] = prepare_trial(uni.fs_hz, amp, onset, c["stimulus_deg"],
+                                            c["legs_deg"], c["trunk_deg"], c["head_deg"],
+                                            lab_stimulus())  # fmt: skip
+                tabs[amp] = _AnglesLike(a, amp)
+            for amp, other in ((0.5, 1.0), (1.0, 0.5)):
+                fits = fit_variants(trials[amp], BUILTIN_VARIANTS, ["i", "ii"], FitSettings())
+                for v in ("i", "ii"):
+                    out[v].append(
+                        cross_prediction(
+                            tabs[other],
+                            BUILTIN_VARIANTS[v],
+                            fits[v].params,
+                            stimulus=lab_stimulus(),
+                        )
+                    )
+    return {v: np.array(e) for v, e in out.items()}
+
+
+class _AnglesLike:
+    """An angles table in memory (what :func:`headsway.analysis.prepare_table` reads)."""
+
+    def __init__(self, res, amp):
+        self.columns, self.meta = res.columns, {**res.meta, "amplitude_deg": amp}
+        self.fs_hz, self.amplitude_deg, self.source = 100.0, amp, "twin"
+        self._onset = res.meta["onset_s"] - float(res.columns["time_s"][0])
+
+    def __getitem__(self, k):
+        return self.columns[k]
+
+    def onset_s(self):
+        return self._onset
+
+
+@pytest.mark.slow
+def test_the_dead_zone_predicts_across_amplitudes_when_it_is_real():
+    """#20: fit a trial at one amplitude, predict the same subject's trial at the other
+    (same vision).  On a twin whose heads have the tilt dead zone (variant ii), ii
+    predicts better than the linear i; on a twin made by i, it does not."""
+    from dataclasses import replace
+
+    from scipy.stats import wilcoxon
+
+    from headsway.cohort import CohortSpec
+
+    # one neck per subject across amplitudes (the paper's premise: the amplitude changes
+    # the response through the dead zone, not the neck): no condition effects, nearly all
+    # of the parameters' spread a subject's own
+    spec = CohortSpec(n_subjects=6, seed=31, effects="none", subject_share=0.99).as_clean()
+    dz = _cross_amplitude_errors(spec, 6)
+    assert np.mean(dz["ii"]) < np.mean(dz["i"])
+    assert wilcoxon(dz["ii"] - dz["i"], alternative="less").pvalue < 0.05
+    lin = _cross_amplitude_errors(replace(spec, head_variant="i"), 6)
+    assert not np.mean(lin["ii"]) < 0.9 * np.mean(lin["i"])
+    assert wilcoxon(lin["ii"] - lin["i"], alternative="less").pvalue > 0.05

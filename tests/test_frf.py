@@ -138,3 +138,82 @@ def test_lab_method_needs_its_windows(comtest):
         frf(comtest["stimulus"], comtest["response"][:6100], 100.0, ST, method="lab")
     with pytest.raises(ValueError, match="at least"):
         frf(comtest["stimulus"][:3000], comtest["response"], 100.0, ST, method="lab")
+
+
+# ------------------------------------------------------------------ each band's noise
+def _noise_realisations(spec, subject, vision, amp, k_max):
+    """The band FRF and its noise estimate of one twin trial under ``k_max`` draws of its
+    noise sources alone (neck torque, markers, platform: ``noise_seed``)."""
+    from headsway.angles import trial_angles
+    from headsway.cohort import synthetic_raw_trial
+    from headsway.frf import FRFPlan
+    from headsway.ingest import ingest
+    from headsway.raw import RawTrial
+
+    H, V = [], []
+    for k in range(k_max):
+        rt = synthetic_raw_trial(spec, subject, vision, amp, noise_seed=k)
+        raw = RawTrial(rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.command_deg,
+                       dict(rt.meta), "twin")  # fmt: skip
+        uni, _ = ingest(raw)
+        res = trial_angles(uni, lab_stimulus(), amp)
+        c = res.columns
+        plan = FRFPlan.onset(c["stimulus_deg"], 100.0, res.meta["onset_s"] - c["time_s"][0],
+                             lab_stimulus(amp))  # fmt: skip
+        r = plan.frf(c["head_deg"], (c["legs_deg"], c["trunk_deg"]))
+        H.append(r.H)
+        V.append(r.noise_var)
+    H = np.array(H)
+    return np.sum(np.abs(H - H.mean(axis=0)) ** 2, axis=0) / (k_max - 1), np.array(V)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("factor", [1.0, 3.0])
+@pytest.mark.parametrize("corner_hz", [1.0, 0.3])
+def test_each_bands_noise_estimate_against_the_twins_known_noise(factor, corner_hz):
+    """The head FRF's per-band noise variance from the record alone (even harmonics and
+    cycle deviations, the body's sway regressed out) against its true variance over 24
+    draws of the twin's noise for the same trial (same body sway and parameters): at two
+    noise levels (x1, x3: marker noise and neck torque) and two shapes of the neck
+    torque (corner 1 Hz, 0.3 Hz), averaged over the draws it is within a factor 3.5 in
+    every band and within 1.4 in the bands' geometric mean (measured: 0.53-3.31 and
+    1.08-1.36; the largest near 0.55 Hz, where the head's own transient decays slowly,
+    and in the top band)."""
+    from dataclasses import replace
+
+    from headsway.cohort import CohortSpec
+
+    spec = replace(CohortSpec(n_subjects=19, seed=2024).scaled_noise(factor),
+                   neck_noise_corner_hz=corner_hz)  # fmt: skip
+    for subject, vision, amp in ((0, "EC", 1.0), (3, "EO", 0.5)):
+        true, est = _noise_realisations(spec, subject, vision, amp, 24)
+        ratio = est.mean(axis=0) / true
+        assert np.all((ratio > 1 / 3.5) & (ratio < 3.5)), ratio
+        assert 1 / 1.4 < np.exp(np.mean(np.log(ratio))) < 1.4, ratio
+        assert np.all(np.isfinite(est)) and np.all(est > 0)
+
+
+def test_band_noise_var_of_known_gaussian_noise_with_a_regressor_removed():
+    """Closed form: complex Gaussian noise of variance s2 at every harmonic and cycle,
+    plus a regressor's effect (not noise) and a stimulus-locked part at the odd harmonics
+    (the same in every cycle): the estimate is s2 / the band's stimulus power."""
+    from headsway.frf import band_noise_var
+
+    rng = np.random.default_rng(4)
+    n_cyc, m = 3, 2 * ST.n_odd_harmonics + 3
+    s2 = 0.37
+    est = []
+    for _ in range(400):
+        noise = np.sqrt(s2 / 2) * (
+            rng.standard_normal((n_cyc, m)) + 1j * rng.standard_normal((n_cyc, m))
+        )
+        legs = rng.standard_normal((n_cyc, m)) + 1j * rng.standard_normal((n_cyc, m))
+        locked = np.zeros((n_cyc, m), complex)
+        locked[:, 0::2] = 5.0 + 2j  # odd harmonics: the same in every cycle
+        Y = locked + (0.8 - 0.3j) * legs + noise
+        power = np.full(len(ST.band_groups), 2.0)
+        est.append(band_noise_var(Y, [legs], power, ST))
+    np.testing.assert_allclose(np.mean(est, axis=0), s2 / 2.0, rtol=0.05)
+    # without the regressor its effect counts as noise
+    plain = band_noise_var(Y, [], power, ST)
+    assert np.all(plain > 1.5 * s2 / 2.0)

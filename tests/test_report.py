@@ -284,10 +284,18 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
     vs = variants(raw["variants"])
     ii = [r for r in rows if r["variant"] == "ii"]
     tabs = cohort_tables({"ii": ii}, {"ii": vs["ii"]}, truth=truth, own_noise_mm=0.1)
-    bad = [r for r in ii if not r["converged"] or r["at_bound"]]
-    assert len(tabs["left_out"]) == len(bad) > 0
+    # every converged fit enters Table 2, whatever bounds it touches (#20): at least 90%
+    # of the trials, and the ANOVA has at least 15 complete subjects
+    bad = [r for r in ii if not r["converged"]]
+    assert len(tabs["left_out"]) == len(bad)
+    assert all(r["reason"].startswith("not converged") for r in tabs["left_out"])
     n_used = sum(int(r["n"]) for r in tabs["table2"] if r["parameter"] == "K_PP")
-    assert n_used == len(ii) - len(bad)
+    assert n_used == len(ii) - len(bad) >= 0.9 * len(ii)
+    assert sum(bool(r["at_bound"]) for r in ii if r["converged"]) > 0.5 * len(ii)  # kept
+    two_way = [r for r in tabs["anova"] if r["test"] == "vision"]
+    assert min(int(r["n_subjects"]) for r in two_way) >= 15
+    shares = [r["at_bound_share"] for r in tabs["table2"] if r["parameter"] == "K_G"]
+    assert all(0 <= x <= 1 for x in shares) and max(shares) > 0
     assert {r["variant"] for r in tabs["truth_anova"]} == {"truth"}
     assert {r["test"] for r in tabs["truth_anova"]} >= {"vision", "amplitude"}
     # the intervals (calibrated on other seeds of the twin) on this cohort: the recovery

@@ -104,9 +104,11 @@ def test_aic_and_variant_audit():
 
     from headsway.statistics import aic, variant_audit
 
-    # 22 residuals of RMS 0.1: RSS = 22 * 0.01, error = sqrt(RSS)
-    e = math.sqrt(22 * 0.01)
-    assert aic(e, 6) == pytest.approx(22 * math.log(0.01) + 12, rel=1e-12)
+    # a Gaussian likelihood with known band variances: -2 ln L = chi^2 + const
+    assert aic(17.5, 6) == pytest.approx(17.5 + 12, rel=1e-12)
+    from headsway.statistics import aicc
+
+    assert aicc(17.5, 6) == pytest.approx(17.5 + 12 + 2 * 6 * 7 / 15, rel=1e-12)
     rng = np.random.default_rng(4)
     keys = [(f"S{i}", "EC", 1.0, 1) for i in range(12)]
     ii = {k: 2.0 + rng.normal(0, 0.3) for k in keys}
@@ -116,6 +118,33 @@ def test_aic_and_variant_audit():
     assert rows["i"].wilcoxon_p == pytest.approx(wilcoxon(d).pvalue)
     assert rows["i"].median_difference == pytest.approx(float(np.median(d)))
     assert rows["ii"].message == "reference" and rows["i"].mean_error > rows["ii"].mean_error
+    # the same test on subjects' means: with one trial a subject, the trials' test
+    assert rows["i"].subject_n == 12
+    assert rows["i"].subject_wilcoxon_p == pytest.approx(wilcoxon(d).pvalue)
+    # two trials a subject: the test counts the 6 subjects, not the 12 trials
+    two = {(f"S{i // 2}", "EC", [0.5, 1.0][i % 2], 1): v for i, v in enumerate(lin.values())}
+    ref2 = {(f"S{i // 2}", "EC", [0.5, 1.0][i % 2], 1): v for i, v in enumerate(ii.values())}
+    r2 = {r.variant: r for r in variant_audit({"ii": ref2, "i": two}, {"ii": 6, "i": 6}, "ii")}
+    assert r2["i"].wilcoxon_n == 12 and r2["i"].subject_n == 6
+
+
+def test_the_boundary_likelihood_ratio_test_keeps_its_size():
+    """Chi-bar-square (Self and Liang): each trial's statistic is 0 or chi^2_1 with
+    probability 1/2 under the null; the cohort's p is uniform, so it rejects at its level;
+    with a real effect in every trial it rejects."""
+    from scipy.stats import chi2
+
+    from headsway.statistics import chi_bar_square_p
+
+    rng = np.random.default_rng(3)
+    ps = []
+    for _ in range(2000):
+        lr = np.where(rng.random(19) < 0.5, 0.0, chi2.rvs(1, size=19, random_state=rng))
+        ps.append(chi_bar_square_p(lr))
+    rate = np.mean(np.array(ps) < 0.05)
+    assert abs(rate - 0.05) <= 2 * math.sqrt(0.05 * 0.95 / 2000) + 0.005, rate
+    assert chi_bar_square_p(np.full(19, 6.0)) < 1e-6
+    assert math.isnan(chi_bar_square_p([]))
 
 
 def test_numerical_ties_are_not_a_finding():

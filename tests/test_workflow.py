@@ -129,10 +129,13 @@ def test_outputs_of_a_small_run(small_run):
             "delay_s",
             "theta_G_deg",
             "error",
+            "chi2",
+            "dof",
             "n_evals",
             "converged",
             "at_bound",
             "oos_error",
+            "cross_amplitude_error",
         ]
         assert len(lines) == 1 + 8
         assert len((wd / f"results/fits/lab/{v}.tsv").read_text().splitlines()) == 1 + 2
@@ -195,12 +198,12 @@ def test_outputs_of_a_small_run(small_run):
         "subject", "vision", "amplitude_deg", "trial", "parameter", "estimate", "ci_low",
         "ci_high", "method",
     ]  # fmt: skip
-    assert len(ci) == 1 + 8 * 6
+    assert len(ci) == 1 + 8 * 8  # six parameters and the two identifiable combinations
     # nesting: iii never fits worse than ii
     ii = (wd / "results/fits/healthy/ii.tsv").read_text().splitlines()[1:]
     iii = (wd / "results/fits/healthy/iii.tsv").read_text().splitlines()[1:]
-    for a, b in zip(ii, iii, strict=True):
-        assert float(b.split("\t")[11]) <= float(a.split("\t")[11])
+    for a, b in zip(ii, iii, strict=True):  # in what both minimise: chi2
+        assert float(b.split("\t")[12]) <= float(a.split("\t")[12]) * (1 + 1e-9)
 
 
 def test_snakemake_report_has_the_figures_with_captions(small_run):
@@ -278,8 +281,10 @@ def test_replaced_data_rerun_by_content_whatever_their_dates(small_run):
         dry = _smk(wd, "-n")
         jobs = _jobs(dry)
         assert (jobs.get("ingest"), jobs.get("angles"), jobs.get("frf")) == (1, 1, 1), jobs
-        assert jobs.get("fit") == 4 and "simulate_cohort" not in jobs
-        assert _trials_in(dry) == {"S01_EC_1_1"}
+        # its four fits, and the four of the same subject's other-amplitude trial, which
+        # predict it (the cross-amplitude test)
+        assert jobs.get("fit") == 8 and "simulate_cohort" not in jobs
+        assert _trials_in(dry) == {"S01_EC_1_1", "S01_EC_0.5_1"}
         # the sheet: another trial excluded, the sheet dated back
         raw.write_bytes(saved[raw][0])
         assert "Nothing to be done" in _smk(wd, "-n").stdout
@@ -289,7 +294,8 @@ def test_replaced_data_rerun_by_content_whatever_their_dates(small_run):
         sheet.write_text("\n".join(rows) + "\n")
         os.utime(sheet, (year_ago, year_ago))
         dry = _smk(wd, "-n")
-        assert _jobs(dry).get("ingest") == 1 and _trials_in(dry) == {"S01_EO_0.5_1"}
+        assert _jobs(dry).get("ingest") == 1
+        assert _trials_in(dry) == {"S01_EO_0.5_1", "S01_EO_1_1"}  # and its partner's fits
     finally:
         for p, (data, st) in saved.items():
             p.write_bytes(data)
@@ -637,6 +643,8 @@ def test_the_command_fits_a_trial_as_the_workflow_does(small_run, tmp_path):
                 str(wd / "results/trials/healthy/angles/S02_EO_0.5_1.tsv.gz"),
                 "--variant",
                 variant,
+                "--partner",
+                str(wd / "results/trials/healthy/angles/S02_EO_1_1.tsv.gz"),
                 "-o",
                 str(out),
             ],

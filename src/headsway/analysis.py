@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -18,7 +19,14 @@ from .model import Anthropometrics, Variant, variant_order
 from .simulation import TrialInputs, prepare_inputs
 from .stimulus import PiecewiseLinear, PRTSStimulus
 
-__all__ = ["PreparedTrial", "fit_record", "fit_variants", "prepare_table", "prepare_trial"]
+__all__ = [
+    "PreparedTrial",
+    "cross_prediction",
+    "fit_record",
+    "fit_variants",
+    "prepare_table",
+    "prepare_trial",
+]
 
 
 @dataclass(frozen=True)
@@ -35,7 +43,17 @@ class PreparedTrial:
     def objective(
         self, variant: Variant, anthro: Anthropometrics = Anthropometrics(), td_substeps: int = 1
     ) -> TrialObjective:
-        return TrialObjective(self.inputs, self.plan, self.head.H, variant, anthro, td_substeps)
+        """The weighted least-squares objective of a variant: the head FRF with the
+        record's own noise in each band (:func:`headsway.frf.band_noise_var`)."""
+        return TrialObjective(
+            self.inputs,
+            self.plan,
+            self.head.H,
+            variant,
+            anthro,
+            td_substeps,
+            noise_var=self.head.noise_var,
+        )
 
 
 def prepare_trial(
@@ -85,7 +103,8 @@ def prepare_trial(
             "check amplitude_deg, onset_s and the stimulus settings"
         )
     plan = FRFPlan.onset(stimulus_deg, fs_hz, onset_s, st, frf.discard_cycles)
-    head = plan.frf(head_deg)
+    # its noise as the frf stage's: the body's sway regressed out (headsway.frf)
+    head = plan.frf(head_deg, (legs_deg, trunk_deg))
     inputs = prepare_inputs(fs_hz, fn, legs_deg, trunk_deg, frf.lowpass_hz)
     return PreparedTrial(st, onset_s, fn, plan, head, inputs)
 
@@ -136,7 +155,9 @@ def fit_variants(
         obj = trial.objective(v, anthro, settings.td_substeps)
         if v.nests is not None:
             base = out[v.nests]
-            out[n] = fit_trial(obj, settings, warm_start=base.params, warm_error=base.error)
+            out[n] = fit_trial(
+                obj, settings, warm_start=base.params, warm_error=math.sqrt(base.chi2)
+            )
         else:
             out[n] = fit_trial(obj, settings)
         if not math.isfinite(out[n].error):
@@ -154,12 +175,17 @@ def fit_record(
     settings: FitSettings = FitSettings(),
     anthro: Anthropometrics = Anthropometrics(),
     nested: Mapping | None = None,
+    partners: Sequence = (),
 ) -> dict:
     """Fit one variant to an angles table (:class:`headsway.io.AnglesTable`): the record
     that :func:`headsway.io.write_fit_json` writes.
 
     A nesting variant is warm-started from ``nested``, the record of the variant it
     nests (:func:`fit_trial` keeps that optimum unless the search beats it).
+    ``partners`` are the angles tables of the same subject's trials in the same vision
+    condition at the other amplitudes: the fit predicts each (``cross_amplitude``), the
+    paper's test of the tilt dead zone (a model whose amplitude dependence is right
+    predicts the other amplitude's response from this one's parameters).
     """
     v = variants[variant]
     trial = prepare_table(tab, stimulus, frf)
@@ -167,7 +193,9 @@ def fit_record(
     if v.nests is not None:
         if nested is None:
             raise ValueError(f"variant {variant!r} nests {v.nests!r}: its fit is needed")
-        res = fit_trial(obj, settings, warm_start=nested["params"], warm_error=nested["error"])
+        res = fit_trial(
+            obj, settings, warm_start=nested["params"], warm_error=math.sqrt(nested["chi2"])
+        )
     else:
         res = fit_trial(obj, settings)
     out = res.to_json_dict()
@@ -177,8 +205,38 @@ def fit_record(
     out["trial"]["amplitude_deg"] = tab.amplitude_deg
     out["freq_hz"] = [float(x) for x in trial.head.freq_hz]
     out["coherence"] = [float(x) for x in trial.head.coherence]
+    out["noise_sd"] = [_fin(x) for x in trial.head.noise_sd]
+    errs = [
+        cross_prediction(p, v, res.params, stimulus=stimulus, frf=frf, anthro=anthro,
+                         td_substeps=settings.td_substeps)
+        for p in partners
+    ]  # fmt: skip
+    out["cross_amplitude"] = {
+        "trials": [Path(str(p.source)).name for p in partners],
+        "errors": [_fin(e) for e in errs],
+        "error": _fin(float(np.mean(errs))) if errs else None,
+    }
     out["out_of_sample"] = out_of_sample(trial, tab["head_deg"], v, res.params, anthro, settings)
     return out
+
+
+def cross_prediction(
+    tab,
+    variant: Variant,
+    params: Mapping[str, float],
+    *,
+    stimulus: PRTSStimulus,
+    frf: FRFSettings = FRFSettings(),
+    anthro: Anthropometrics = Anthropometrics(),
+    td_substeps: int = 1,
+) -> float:
+    """The paper's error of ``params`` (a fit to another trial) as the prediction of the
+    trial ``tab``: its model FRF, driven by this trial's own body sway and stimulus,
+    against its head FRF (inf where the parameters are unstable for it)."""
+    trial = prepare_table(tab, stimulus, frf)
+    obj = trial.objective(variant, anthro, td_substeps)
+    H = obj.model_H(dict(params))
+    return obj.error(H) if H is not None else math.inf
 
 
 def out_of_sample(
@@ -199,26 +257,37 @@ def out_of_sample(
     n = plan.starts.size
     if n < 2:
         return {"error": None, "errors": [], "in_sample": []}
+    # one cycle's band value has n times the variance of the n cycles' mean
+    noise = trial.head.noise_var * n if trial.head.noise_var is not None else None
     objs = []
     for k in range(n):
         pk = FRFPlan(plan.stimulus, plan.starts[[k]], plan.n_per, plan.X[[k]], plan.n_samples)
         H = pk.band_H(np.asarray(head_deg, dtype=float))
-        objs.append(TrialObjective(trial.inputs, pk, H, variant, anthro, settings.td_substeps))
+        objs.append(
+            TrialObjective(
+                trial.inputs, pk, H, variant, anthro, settings.td_substeps, noise_var=noise
+            )
+        )
     held, inside = [], []
     for k in range(n):
         edge, f_in = refine(objs[k], dict(params), max(settings.max_iter_polish // 3, 1))
         inside.append(f_in)
-        others = [o.residuals(edge) for j, o in enumerate(objs) if j != k]
-        held.append(
-            float(np.mean([np.linalg.norm(r) if r is not None else math.inf for r in others]))
-        )
-
-    def fin(x: float) -> float | None:
-        return float(x) if math.isfinite(x) else None
-
+        # the paper's error of the held-out cycles
+        others = []
+        for j, o in enumerate(objs):
+            if j != k:
+                H = o.model_H(edge)
+                others.append(o.error(H) if H is not None else math.inf)
+        held.append(float(np.mean(others)))
     m = float(np.mean(held))
     return {
-        "error": fin(m),
-        "errors": [fin(x) for x in held],
-        "in_sample": [fin(x) for x in inside],
+        "error": _fin(m),
+        "errors": [_fin(x) for x in held],
+        "in_sample": [_fin(x) for x in inside],
     }
+
+
+def _fin(x: float) -> float | None:
+    """A float for strict JSON: None where it is not finite."""
+    x = float(x)
+    return x if math.isfinite(x) else None

@@ -312,8 +312,12 @@ def trial_fit_figure(
     errors: Mapping[str, float],
     title: str,
     gain_ci: np.ndarray | None = None,
+    noise_sd: np.ndarray | None = None,
+    chi2_dof: Mapping[str, float] | None = None,
 ):
-    """One trial: data FRF (with its 95% gain bound) against each variant's fit."""
+    """One trial: data FRF (with its 95% gain bound, and the band values' standard
+    deviation from the record's own noise as error bars) against each variant's fit
+    (its error and chi-square per degree of freedom in the legend)."""
     # fixed margins: one of these per trial, and constrained layout costs half the drawing
     fig = _figure(6.4, 4.6, constrained=False)
     fig.subplots_adjust(left=0.11, right=0.98, top=0.92, bottom=0.1, hspace=0.1)
@@ -325,12 +329,25 @@ def trial_fit_figure(
         axs[0].fill_between(
             f, lo, np.abs(Hd) + gain_ci, color="#000000", alpha=0.1, lw=0, label="data 95% bound"
         )
+    if noise_sd is not None and np.all(np.isfinite(noise_sd)):
+        # each of the real and imaginary parts has sd / sqrt(2): so has the gain, and the
+        # phase that over the gain (radians), where the noise is small against the gain
+        sd = np.asarray(noise_sd) / math.sqrt(2.0)
+        g = np.abs(Hd)
+        lo = np.minimum(sd, 0.95 * g)
+        axs[0].errorbar(f, g, yerr=[lo, sd], fmt="none", ecolor="#555555", elinewidth=0.8,
+                        capsize=2, label="data noise (1 sd)")  # fmt: skip
+        ph_sd = np.degrees(np.minimum(sd / np.maximum(g, 1e-12), np.pi))
+        axs[1].errorbar(f, _unwrap_deg(Hd), yerr=ph_sd, fmt="none", ecolor="#555555",
+                        elinewidth=0.8, capsize=2)  # fmt: skip
     axs[0].plot(f, np.abs(Hd), "o", color="#000000", ms=4, label="data")
     axs[1].plot(f, _unwrap_deg(Hd), "o", color="#000000", ms=4)
     styles = ("-", "--", "-.", ":")
     for i, (v, Hm) in enumerate(H_models.items()):
         col = OKABE_ITO[i % 6]
-        lab = f"{v} (error {errors.get(v, math.nan):.3f})"
+        lab = f"{v} (error {errors.get(v, math.nan):.3f}"
+        c2 = (chi2_dof or {}).get(v)
+        lab += f", chi2/dof {c2:.2f})" if c2 is not None and math.isfinite(c2) else ")"
         axs[0].plot(f, np.abs(Hm), styles[i % 4], color=col, lw=1.3, label=lab)
         axs[1].plot(f, _unwrap_deg(np.asarray(Hm)), styles[i % 4], color=col, lw=1.3)
     for a in axs:

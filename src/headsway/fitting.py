@@ -24,6 +24,7 @@ errors ``sqrt(diag(s^2 (J^T J)^-1))``; a combination the data cannot determine i
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,6 +90,14 @@ class FitSettings:
     structural_rel_sv
         A singular value below this fraction of the largest marks a structurally
         non-identifiable direction.
+    optimality_tol
+        A fit has converged when it meets the first-order conditions of its bounds: for
+        every free parameter the cosine ``c`` between the residual vector and the
+        residuals' derivative along it is within this of 0 (inside its bounds), or has
+        the sign of an optimum at its bound.  No move of one parameter can then lower
+        ``chi^2`` by more than about ``c^2`` of it (0.25% at 0.05).  A fit that fails is
+        first released from the bounds it should leave, then refitted with three times
+        the starts and twice the iterations, before it is ever called unconverged.
     """
 
     n_starts: int = 3
@@ -106,6 +115,7 @@ class FitSettings:
     td_substeps: int = 1
     practical_rel_std: float = 0.5
     structural_rel_sv: float = 1e-6
+    optimality_tol: float = 0.05
 
     def __post_init__(self) -> None:
         for name, lo, hi in _FIT_RANGES:
@@ -168,6 +178,7 @@ class Identifiability:
     structural: tuple[str, ...]
     practical: tuple[str, ...]
     covariance: np.ndarray | None = None
+    gradient_cos: dict[str, float] = field(default_factory=dict)
 
     def degenerate_combinations(self, rel_sv: float = 1e-6) -> list[dict[str, float]]:
         """Directions with singular value below ``rel_sv`` of the largest, as
@@ -200,6 +211,11 @@ class FitResult:
     message: str = ""
     start_errors: tuple[float, ...] = field(default_factory=tuple)
     at_bound: tuple[str, ...] = ()
+    chi2: float = math.nan
+    dof: int = 0
+    weighted: bool = False
+    effort: int = 1
+    starts_agree: bool = True
 
     def to_json_dict(self) -> dict:
         ident = self.identifiability
@@ -207,8 +223,13 @@ class FitResult:
             "variant": self.variant,
             "params": {k: float(self.params[k]) for k in PARAM_NAMES},
             "error": float(self.error),
+            "chi2": _json_float(self.chi2),
+            "dof": int(self.dof),
+            "weighted": bool(self.weighted),
             "n_evals": int(self.n_evals),
             "converged": bool(self.converged),
+            "effort": int(self.effort),
+            "starts_agree": bool(self.starts_agree),
             "at_bound": list(self.at_bound),
             "message": self.message,
             "start_errors": [_json_float(e) for e in self.start_errors],
@@ -226,6 +247,7 @@ class FitResult:
                 },
                 "structural": list(ident.structural),
                 "practical": list(ident.practical),
+                "gradient_cos": {k: _json_float(v) for k, v in ident.gradient_cos.items()},
             }
             if ident.covariance is not None:
                 d["identifiability"]["covariance"] = [
@@ -281,6 +303,13 @@ class TrialObjective:
         The model variant.
     anthro, td_substeps
         Anthropometrics; RK4 steps per sample of the time-domain path.
+    noise_var
+        Complex variance of each band value of the data (:attr:`FRFResult.noise_var
+        <headsway.frf.FRFResult.noise_var>`): the objective is then the weighted
+        least-squares (Gaussian) one, ``chi^2 = sum_b 2 |H_model - H_data|^2 /
+        noise_var_b`` (each real and imaginary part with its variance ``noise_var / 2``);
+        None: unweighted, the paper's ``|| H_model - H_data ||``.  A band whose variance
+        the record cannot tell (NaN) takes the median of the others'.
     """
 
     def __init__(
@@ -291,11 +320,16 @@ class TrialObjective:
         variant: Variant,
         anthro: Anthropometrics = Anthropometrics(),
         td_substeps: int = 1,
+        noise_var: np.ndarray | None = None,
     ) -> None:
         self.inputs, self.plan, self.variant, self.anthro = inputs, plan, variant, anthro
         self.H_data = np.asarray(H_data, dtype=complex)
         if not np.all(np.isfinite(self.H_data)):
             raise ValueError("the data FRF has NaN or infinite values")
+        self.noise_var = _usable_variances(noise_var, self.H_data.size)
+        self.weights = (
+            np.ones(self.H_data.size) if self.noise_var is None else np.sqrt(2.0 / self.noise_var)
+        )
         self.td_substeps = td_substeps
         self._time_domain = variant.uses_time_domain
         self._fd: FrequencyDomainModel | None = None
@@ -351,22 +385,29 @@ class TrialObjective:
         return self.plan.band_H(y * (180.0 / math.pi))
 
     def residuals(self, edge: dict[str, float]) -> np.ndarray | None:
+        """The (weighted) real residuals: real and imaginary parts of each band."""
         H = self.model_H(edge)
         if H is None:
             return None
-        d = H - self.H_data
+        d = (H - self.H_data) * self.weights
         return np.concatenate([d.real, d.imag])
 
     def cost(self, edge: dict[str, float]) -> float:
+        """The objective's value: ``sqrt(chi^2)`` (weighted) or the paper's error."""
         return self._cost(NeckParams.from_edge(edge))
 
     def _cost(self, p: NeckParams) -> float:
         H = self._model_H(p)
         if H is None:
             return self._penalty(p)
-        d = H - self.H_data
+        d = (H - self.H_data) * self.weights
         c = math.sqrt(float(np.vdot(d, d).real))
         return c if math.isfinite(c) else UNSTABLE_COST
+
+    def error(self, H: np.ndarray) -> float:
+        """The paper's unweighted error ``|| H - H_data ||`` of a model FRF."""
+        d = np.asarray(H) - self.H_data
+        return float(math.sqrt(float(np.vdot(d, d).real)))
 
     def _penalty(self, p: NeckParams) -> float:
         """Finite cost of an unstable set, graded by how unstable it is (analytically for
@@ -392,6 +433,21 @@ class TrialObjective:
             return NeckParams(a[0], a[1], a[2], a[3], a[4], a[5], a[6] * d2r)
 
         return build
+
+
+def _usable_variances(noise_var: np.ndarray | None, n: int) -> np.ndarray | None:
+    """Band variances for the weights: positive and finite, a band the record cannot tell
+    at the median of the others; None without any."""
+    if noise_var is None:
+        return None
+    v = np.asarray(noise_var, dtype=float)
+    if v.shape != (n,):
+        raise ValueError(f"noise_var has {v.size} values for {n} bands")
+    ok = np.isfinite(v) & (v > 0)
+    if not ok.any():
+        return None
+    v = np.where(ok, v, float(np.median(v[ok])))
+    return v
 
 
 # ------------------------------------------------------------------ search
@@ -476,32 +532,29 @@ def fit_trial(
         Edge parameters of the nested variant's optimum (for a variant with ``nests``);
         missing free parameters take their start values, ``theta_G_deg`` 0.
     warm_error
-        The nested variant's error at ``warm_start``; the result never exceeds it.
+        The nested variant's objective value at ``warm_start`` (``sqrt(chi^2)`` of a
+        weighted objective); the result never exceeds it.
 
     Returns
     -------
     FitResult
+        ``error`` is the paper's unweighted error at the optimum, ``chi2`` the objective's
+        (weighted) value and ``dof`` the real residuals less the free parameters;
+        ``converged`` whether the optimum meets its first-order conditions
+        (:func:`kkt_violations`), after a second search with more effort if the first did
+        not.
     """
     variant = objective.variant
     tr = _Transform(variant)
-    rng = np.random.default_rng(settings.seed)
-
-    def edge_of(p: np.ndarray) -> dict[str, float]:
-        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
-
-    build = objective.params_builder()
-
-    def f(p: np.ndarray) -> float:
-        return objective._cost(build(tr.to_x(p)))
-
     objective.n_evals = 0
     n_polish = settings.n_polish
+    base = settings
     if warm_start is not None:
         from dataclasses import replace
 
         settings = replace(settings, n_starts=max(settings.nested_starts, 1))
         n_polish = 1
-    starts = _starts(variant, settings, rng)
+    starts = _starts(variant, settings, np.random.default_rng(settings.seed))
     if warm_start is not None:
         x_warm = np.array(
             [
@@ -513,28 +566,118 @@ def fit_trial(
             lo, hi = variant.bound(k)
             x_warm[i] = min(max(x_warm[i], lo), hi)
         starts = [x_warm, *starts[1:]]
-    results = []  # (cost, p, nelder-mead converged)
+    best = _search(objective, tr, settings, starts, n_polish)
+    effort = 1
+    edge, best_f, message = _kept(variant, tr, best, warm_start, warm_error)
+    H, ident, converged = _judge(objective, edge, best_f, base)
+    if not converged and H is not None and ident is not None:
+        # a parameter held at a bound it should leave (the bound's transform has no
+        # slope there): polish again from just inside it
+        bad = kkt_violations(ident, variant, edge, base.optimality_tol)
+        released = _release(objective, tr, best, edge, bad, base)
+        if released is not None and released.f < best.f:
+            best = released
+            edge, best_f, message = _kept(variant, tr, best, warm_start, warm_error)
+            H, ident, converged = _judge(objective, edge, best_f, base)
+            effort = 2
+    if not converged and H is not None:
+        # more effort before a fit is ever called unconverged: three times the starts
+        # (the best point among them), twice the evaluations, other seeds
+        from dataclasses import replace
+
+        more = replace(
+            base,
+            n_starts=min(3 * settings.n_starts + 2, MAX_STARTS),
+            max_evals_start=2 * base.max_evals_start,
+            max_iter_polish=2 * base.max_iter_polish,
+            seed=base.seed + 1,
+        )
+        extra = [tr.to_x(best.p), *_starts(variant, more, np.random.default_rng(more.seed))]
+        again = _search(objective, tr, more, extra, max(n_polish, 2))
+        effort = 3
+        if again.f < best.f:
+            best = again
+            edge, best_f, message = _kept(variant, tr, best, warm_start, warm_error)
+            H, ident, converged = _judge(objective, edge, best_f, base)
+        else:
+            converged = False
+    if H is None:  # cannot happen for a finite best_f, but never report a silent NaN
+        H = np.full_like(objective.H_data, np.nan)
+        message = "no stable parameter set found"
+    n_res = 2 * objective.H_data.size
+    return FitResult(
+        at_bound=_at_bound(variant, edge),
+        variant=variant.name,
+        params=edge,
+        error=objective.error(H) if np.all(np.isfinite(H)) else math.inf,
+        n_evals=objective.n_evals,
+        converged=bool(converged),
+        H_model=H,
+        H_data=objective.H_data,
+        identifiability=ident,
+        message=message,
+        start_errors=tuple(best.start_errors),
+        chi2=float(best_f) ** 2,
+        dof=n_res - len(variant.free),
+        weighted=objective.noise_var is not None,
+        effort=effort,
+        starts_agree=best.agree,
+    )
+
+
+@dataclass(frozen=True)
+class _Best:
+    """The best point of a search: objective value, transformed coordinates, the
+    Nelder-Mead values of every start, whether the two best polished points agree."""
+
+    f: float
+    p: np.ndarray
+    start_errors: list[float]
+    agree: bool
+
+
+def _search(
+    objective: TrialObjective,
+    tr: _Transform,
+    settings: FitSettings,
+    starts: list[np.ndarray],
+    n_polish: int,
+) -> _Best:
+    """Nelder-Mead from each start, then Levenberg-Marquardt from the best few (or
+    Nelder-Mead restarts without ``polish``)."""
+    variant = objective.variant
+    build = objective.params_builder()
+
+    def f(p: np.ndarray) -> float:
+        return objective._cost(build(tr.to_x(p)))
+
+    def edge_of(p: np.ndarray) -> dict[str, float]:
+        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
+
+    results = []  # (cost, p)
     for x0 in starts:
         x0 = _stabilise(x0, variant, objective)
         p0 = tr.to_p(x0)
         r = _nelder_mead(f, p0, _simplex(p0, x0, tr, variant), settings, settings.max_evals_start)
-        results.append((float(r.fun), r.x, bool(r.success)))
-    start_errors = [c for c, _, _ in results]
+        results.append((float(r.fun), r.x))
+    start_errors = [c for c, _ in results]
     results.sort(key=lambda t: t[0])
-    best_f, best_p, ok = results[0]
+    best_f, best_p = results[0]
+    polished: list[float] = []
     if settings.polish:
         # Levenberg-Marquardt from the best few Nelder-Mead points: it pins the
         # ill-conditioned directions (K_P, K_D, K_G) that Nelder-Mead crawls along
         tried: list[np.ndarray] = []
-        for c, p, _ in results:
+        for c, p in results:
             if len(tried) >= n_polish or c >= UNSTABLE_COST:
                 break
             if any(np.allclose(tr.to_x(p), tr.to_x(q), rtol=1e-3) for q in tried):
                 continue
             tried.append(p)
-            p1, c1, ls_ok = _polish(objective, edge_of, p, c, settings.max_iter_polish)
-            if c1 < best_f or (c1 == best_f and ls_ok):
-                best_p, best_f, ok = p1, c1, ls_ok
+            p1, c1, _ = _polish(objective, edge_of, p, c, settings.max_iter_polish)
+            polished.append(c1)
+            if c1 < best_f:
+                best_p, best_f = p1, c1
     else:
         # Nelder-Mead restarts from the best point until they stop improving
         for _ in range(settings.max_restarts):
@@ -545,38 +688,95 @@ def fit_trial(
             improved = best_f - r.fun
             if r.fun < best_f:
                 best_p, best_f = r.x, float(r.fun)
-            ok = bool(r.success)
             if improved <= 10 * settings.fatol:
                 break
-    edge = edge_of(best_p)
-    message = ""
-    if warm_error is not None and warm_start is not None and best_f >= warm_error:
-        # the nested optimum (theta_G = 0 etc.) is a point of this variant: keep it
+    polished.sort()
+    agree = len(polished) < 2 or polished[1] - polished[0] <= 1e-3 * max(polished[0], 1e-12)
+    return _Best(float(best_f), best_p, start_errors, bool(agree))
+
+
+def _release(
+    objective: TrialObjective,
+    tr: _Transform,
+    best: _Best,
+    edge: Mapping[str, float],
+    names: list[str],
+    settings: FitSettings,
+) -> _Best | None:
+    """Polish again with the parameters ``names`` that sit on a bound moved just inside
+    it (a zero step in from a lower bound, 1% of the range from an upper one)."""
+    variant = objective.variant
+    at = set(_at_bound(variant, edge))
+    x = tr.to_x(np.asarray(best.p, float))
+    moved = False
+    for i, k in enumerate(variant.free):
+        if k in names and k in at:
+            lo, hi = variant.bound(k)
+            if abs(x[i] - lo) <= abs(x[i] - hi):
+                x[i] = lo + variant.zero_step(k)
+            else:
+                x[i] = hi - 0.01 * (hi - lo)
+            moved = True
+    if not moved:
+        return None
+
+    def edge_of(p: np.ndarray) -> dict[str, float]:
+        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
+
+    p0 = tr.to_p(x)
+    r0 = objective.residuals(edge_of(p0))
+    f0 = float(np.linalg.norm(r0)) if r0 is not None else UNSTABLE_COST
+    p1, f1, _ = _polish(objective, edge_of, p0, f0, settings.max_iter_polish)
+    return _Best(float(f1), p1, best.start_errors, best.agree)
+
+
+def _kept(variant: Variant, tr: _Transform, best: _Best, warm_start, warm_error):
+    """The search's optimum, or the nested variant's when the search did not beat it (a
+    point of this variant: theta_G = 0 etc.)."""
+    edge = variant.full(dict(zip(variant.free, tr.to_x(np.asarray(best.p, float)), strict=True)))
+    if warm_error is not None and warm_start is not None and best.f >= warm_error:
         edge = variant.full({k: warm_start.get(k, 0.0) for k in variant.free})
-        best_f = float(warm_error)
-        message = "nested optimum kept: the search did not improve on it"
+        return edge, float(warm_error), "nested optimum kept: the search did not improve on it"
+    return edge, best.f, ""
+
+
+def _judge(objective: TrialObjective, edge: dict[str, float], f: float, settings: FitSettings):
+    """The model FRF, local identifiability and convergence (first-order conditions) of
+    an optimum."""
     H = objective.model_H(edge)
-    if H is None:  # cannot happen for a finite best_f, but never report a silent NaN
-        H = np.full_like(objective.H_data, np.nan)
-        converged = False
-        message = "no stable parameter set found"
-    else:
-        converged = ok and best_f < UNSTABLE_COST
-    # local identifiability also of a fit that did not converge: its interval says so
-    ident = identifiability(objective, edge, settings) if H is not None else None
-    return FitResult(
-        at_bound=_at_bound(variant, edge),
-        variant=variant.name,
-        params=edge,
-        error=float(best_f),
-        n_evals=objective.n_evals,
-        converged=bool(converged),
-        H_model=H,
-        H_data=objective.H_data,
-        identifiability=ident,
-        message=message,
-        start_errors=tuple(start_errors),
-    )
+    if H is None or not f < UNSTABLE_COST:
+        return H, None, False
+    ident = identifiability(objective, edge, settings)
+    bad = kkt_violations(ident, objective.variant, edge, settings.optimality_tol)
+    return H, ident, not bad
+
+
+def kkt_violations(
+    ident: Identifiability, variant: Variant, edge: Mapping[str, float], tol: float
+) -> list[str]:
+    """The free parameters whose first-order condition of a (bounded) least-squares
+    optimum fails: the cosine ``c_k`` between the residuals and their derivative along
+    parameter ``k`` (:attr:`Identifiability.gradient_cos`; ``d (chi^2 / 2) / d theta_k
+    = c_k |r| |dr / d theta_k|``) must be within ``tol`` of 0 inside the bounds, at least
+    ``-tol`` at the lower bound (a larger value costs more) and at most ``tol`` at the
+    upper.  A derivative that could not be taken (an unstable neighbour) fails."""
+    at = set(_at_bound(variant, edge))
+    out = []
+    for k in variant.free:
+        c = ident.gradient_cos.get(k, math.nan)
+        if not math.isfinite(c):
+            out.append(k)
+            continue
+        lo, hi = variant.bound(k)
+        if k in at and abs(edge[k] - lo) <= abs(edge[k] - hi):
+            ok = c >= -tol
+        elif k in at:
+            ok = c <= tol
+        else:
+            ok = abs(c) <= tol
+        if not ok:
+            out.append(k)
+    return out
 
 
 def refine(
@@ -687,6 +887,9 @@ def identifiability(
             tuple(names),
             tuple(names),
         )
+    norms = np.linalg.norm(J, axis=0) * float(np.linalg.norm(r0))
+    cos = np.divide(J.T @ r0, norms, out=np.zeros(len(names)), where=norms > 0)
+    gradient_cos = {k: float(c) for k, c in zip(names, cos, strict=True)}
     _, s, Vt = np.linalg.svd(J, full_matrices=False)
     dof = max(J.shape[0] - J.shape[1], 1)
     s2 = float(r0 @ r0) / dof  # residual variance per real FRF value
@@ -713,4 +916,5 @@ def identifiability(
         structural=tuple(k for k in names if k in structural),
         practical=practical,
         covariance=cov,
+        gradient_cos=gradient_cos,
     )

@@ -10,11 +10,22 @@ discarded), averaged over the stimulus' band groups and combined into
 
 Two ways of cutting cycles: ``onset`` (default: whole cycles from a given stimulus
 onset, as on any real recording) and ``lab`` (the lab's fixed sample indices for its
-commanded file, MODEL_NOTES section 5).  Any segment's FRF comes from :func:`frf`.
+commanded file).  Any segment's FRF comes from :func:`frf`.
+
+**Each band's noise, from the record alone** (:func:`band_noise_var`).  The PRTS has no
+power at the even harmonics, so a response's values there hold no stimulus-locked part;
+and every analysed cycle repeats the same stimulus, so the deviations of the cycles'
+values from their mean at an odd harmonic hold none either.  Both are samples of the
+noise near the band (complex, variance ``sigma_b^2``), after the part of the response
+that other recorded signals explain is regressed out (the head's response to the legs'
+and trunk's own sway, which a model driven by them reproduces).  The band value
+``H_b = sum conj(X) Y / sum |X|^2`` then has the complex variance
+``sigma_b^2 / sum_{c, j in b} |X_cj|^2``: a likelihood for the fit.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +40,8 @@ __all__ = [
     "FRFSettings",
     "LabWindows",
     "band_matrix",
+    "band_noise_var",
+    "band_power",
     "cycle_windows_lab",
     "cycle_windows_onset",
     "frf",
@@ -102,6 +115,9 @@ class FRFResult:
         of the record, so its bounds are narrower: these are not the lab's numbers.
     harmonic_freq_hz, harmonic_H
         The raw empirical transfer function ``Gxy / Gxx`` at every stimulated harmonic.
+    noise_var
+        Complex variance ``E|H_b - E H_b|^2`` of each band value from the record's own
+        noise (:func:`band_noise_var`); NaN where the record cannot tell.
     """
 
     freq_hz: np.ndarray
@@ -114,6 +130,15 @@ class FRFResult:
     phase_bound_rad: np.ndarray
     harmonic_freq_hz: np.ndarray
     harmonic_H: np.ndarray
+    noise_var: np.ndarray | None = None
+
+    @property
+    def noise_sd(self) -> np.ndarray:
+        """Standard deviation of each complex band value (the square root of
+        :attr:`noise_var`; each of its real and imaginary parts has ``1/sqrt(2)`` of it)."""
+        if self.noise_var is None:
+            return np.full(self.H.size, np.nan)
+        return np.sqrt(self.noise_var)
 
     @property
     def gain(self) -> np.ndarray:
@@ -276,8 +301,86 @@ def pooled_frf(X: np.ndarray, Y: np.ndarray, n_harmonics: int) -> tuple[complex,
     return complex(H), float(r[0])
 
 
-def frf_from_spectra(X: np.ndarray, Y: np.ndarray, stimulus: PRTSStimulus) -> FRFResult:
-    """Band-averaged FRF from per-cycle harmonic spectra ``X``, ``Y`` (cycles x harmonics)."""
+#: How far (in harmonic numbers) on each side of a band its noise samples reach: the
+#: even harmonics and cycle deviations from ``2 lo - 1 - NOISE_REACH`` to
+#: ``2 hi - 1 + NOISE_REACH`` (``lo, hi`` the band's odd-harmonic indices).  Wider
+#: averages more samples; narrower follows the noise's spectrum and the regression's
+#: frequency dependence closer (tests/test_frf.py measures both against the twin).
+NOISE_REACH = 4
+
+
+def band_noise_var(
+    Y: np.ndarray,
+    regressors: Sequence[np.ndarray],
+    stimulus_power: np.ndarray,
+    stimulus: PRTSStimulus,
+    reach: int = NOISE_REACH,
+) -> np.ndarray:
+    """Complex variance of each band's FRF value from the response's own noise.
+
+    Parameters
+    ----------
+    Y
+        Per-cycle spectra of the response at harmonics ``1 .. M`` (cycles x M, scaled as
+        :func:`harmonic_spectra`; ``M >= 2 n_odd - 1 + reach``).
+    regressors
+        Spectra of the same shape of recorded signals whose effect on the response is not
+        noise (for the head: the legs' and trunk's angles); regressed out per band, each
+        with one complex coefficient, from the noise samples.
+    stimulus_power
+        ``sum_{c, j in b} |X_cj|^2`` per band: the stimulus' power the band value is
+        normalised by.
+    stimulus
+        The PRTS (its band groups).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``sigma_b^2 / stimulus_power_b`` per band: ``sigma_b^2`` the mean squared residual
+        of the band's noise samples (even harmonics in every cycle; the cycles'
+        deviations from their mean at the odd harmonics, ``cycles - 1`` orthonormal
+        contrasts each) after the regression, divided by their number less the
+        regressors'.  NaN where fewer than two samples remain.
+    """
+    C, M = Y.shape
+    Q = np.linalg.svd(np.eye(C) - 1.0 / C)[0][:, : C - 1] if C > 1 else np.zeros((1, 0))
+    out = np.full(len(stimulus.band_groups), np.nan)
+    for b, (lo, hi) in enumerate(stimulus.band_groups):
+        h = np.arange(max(1, 2 * lo - 1 - reach), min(M, 2 * hi - 1 + reach) + 1)
+        even, odd = h[h % 2 == 0] - 1, h[h % 2 == 1] - 1  # column indices
+
+        y = _noise_samples(Y, even, odd, Q)
+        n = y.size
+        A = (
+            np.column_stack([_noise_samples(R, even, odd, Q) for R in regressors])
+            if regressors
+            else None
+        )
+        k = 0 if A is None else A.shape[1]
+        if A is not None and n - k >= 2:
+            coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+            y = y - A @ coef
+        else:
+            k = 0
+        if n - k >= 2 and stimulus_power[b] > 0:
+            out[b] = float(np.sum(np.abs(y) ** 2)) / (n - k) / stimulus_power[b]
+    return out
+
+
+def _noise_samples(S: np.ndarray, even: np.ndarray, odd: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """A spectrum's noise samples: its values at the even harmonics (every cycle) and the
+    cycles' orthonormal deviations from their mean at the odd ones."""
+    return np.concatenate([S[:, even].ravel(), (Q.T @ S[:, odd]).ravel()])
+
+
+def frf_from_spectra(
+    X: np.ndarray,
+    Y: np.ndarray,
+    stimulus: PRTSStimulus,
+    noise_var: np.ndarray | None = None,
+) -> FRFResult:
+    """Band-averaged FRF from per-cycle harmonic spectra ``X``, ``Y`` (cycles x harmonics),
+    with each band's noise variance if given (:func:`band_noise_var`)."""
     gxy = np.sum(np.conj(X) * Y, axis=0)
     gxx = np.sum(np.abs(X) ** 2, axis=0)
     gyy = np.sum(np.abs(Y) ** 2, axis=0)
@@ -305,7 +408,13 @@ def frf_from_spectra(X: np.ndarray, Y: np.ndarray, stimulus: PRTSStimulus) -> FR
         phase_bound_rad=ph,
         harmonic_freq_hz=stimulus.harmonic_freqs_hz(),
         harmonic_H=gxy / gxx,
+        noise_var=noise_var,
     )
+
+
+def band_power(X: np.ndarray, stimulus: PRTSStimulus) -> np.ndarray:
+    """``sum_{c, j in b} |X_cj|^2`` per band of per-cycle stimulus spectra ``X``."""
+    return (band_matrix(stimulus) > 0) @ np.sum(np.abs(X) ** 2, axis=0)
 
 
 def frf(
@@ -361,8 +470,9 @@ def frf(
     if method == "lab":
         stim0, resp0 = cycle_windows_lab(x.size, y.size, lab, discard_cycles)
         X = harmonic_spectra(x, stim0, lab.length, harmonics)
-        Y = harmonic_spectra(y, resp0, lab.length, harmonics)
-        return frf_from_spectra(X, Y, stimulus)
+        Yall = harmonic_spectra(y, resp0, lab.length, _all_harmonics(stimulus))
+        noise = band_noise_var(Yall, (), band_power(X, stimulus), stimulus)
+        return frf_from_spectra(X, Yall[:, harmonics - 1], stimulus, noise)
     raise ValueError(f"unknown FRF method {method!r}; expected 'onset' or 'lab'")
 
 
@@ -419,19 +529,41 @@ class FRFPlan:
         Y = harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
         return self._weights @ Y.ravel()
 
-    def _spectra(self, y: np.ndarray) -> np.ndarray:
-        """Checked per-cycle harmonic spectra of response ``y`` in the plan's windows."""
+    def _spectra(self, y: np.ndarray, harmonics: np.ndarray | None = None) -> np.ndarray:
+        """Checked per-cycle spectra of response ``y`` in the plan's windows (at the
+        stimulated harmonics, or at ``harmonics``)."""
         y = _check_signal("response", y)
         if y.size < self.n_needed:
             raise ValueError(
                 f"response has {y.size} samples; the stimulus windows need {self.n_needed}"
             )
-        return harmonic_spectra(y, self.starts, self.n_per, self._harmonics)
+        h = self._harmonics if harmonics is None else harmonics
+        return harmonic_spectra(y, self.starts, self.n_per, h)
 
     def pooled(self, y: np.ndarray, n_harmonics: int) -> tuple[complex, float]:
         """:func:`pooled_frf` of response ``y`` over the lowest ``n_harmonics``."""
         return pooled_frf(self.X, self._spectra(y), n_harmonics)
 
-    def frf(self, y: np.ndarray) -> FRFResult:
-        """Full FRF result of response ``y`` against the plan's stimulus."""
-        return frf_from_spectra(self.X, self._spectra(y), self.stimulus)
+    def noise_var(self, y: np.ndarray, regressors: Sequence[np.ndarray] = ()) -> np.ndarray:
+        """:func:`band_noise_var` of response ``y`` with ``regressors`` (signals on the
+        same samples) regressed out."""
+        h = _all_harmonics(self.stimulus)
+        Y = self._spectra(y, h)
+        R = [self._spectra(r, h) for r in regressors]
+        return band_noise_var(Y, R, band_power(self.X, self.stimulus), self.stimulus)
+
+    def frf(self, y: np.ndarray, regressors: Sequence[np.ndarray] = ()) -> FRFResult:
+        """Full FRF result of response ``y`` against the plan's stimulus, with each band's
+        noise variance (``regressors``: what of ``y`` is not noise, see
+        :func:`band_noise_var`)."""
+        h = _all_harmonics(self.stimulus)
+        Yall = self._spectra(y, h)
+        R = [self._spectra(r, h) for r in regressors]
+        noise = band_noise_var(Yall, R, band_power(self.X, self.stimulus), self.stimulus)
+        return frf_from_spectra(self.X, Yall[:, self._harmonics - 1], self.stimulus, noise)
+
+
+def _all_harmonics(stimulus: PRTSStimulus, reach: int = NOISE_REACH) -> np.ndarray:
+    """Harmonic numbers 1 .. (the highest stimulated one + ``reach``): what the noise
+    estimate of every band reads."""
+    return np.arange(1, 2 * stimulus.n_odd_harmonics + reach)

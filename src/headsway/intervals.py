@@ -38,41 +38,47 @@ BAND_SHIFT: dict[str, float] = {"K_P(1+K_G)": 1.0, "K_D(1+K_G)": 0.2}
 #: 95% quantile of ``|log(x_hat + s) - log(x + s)| / E`` per variant and parameter on the
 #: calibration cohorts (``python benchmarks/bench_twin.py --calibrate``: the default
 #: cohort's settings with the seeds :data:`CALIBRATION_SEEDS`, every fit of every variant:
-#: 456 fits per variant and parameter).
+#: 456 fits per variant and parameter; the weighted fits of #20, with K_G <= 10).
 #: The truth is made by variant ii; another variant's band measures its error against
 #: that truth, misspecification included.
 BAND: dict[str, dict[str, float]] = {
     "i": {
-        "K_PP": 1.289,
-        "K_PD": 1.342,
-        "delay_s": 1.142,
-        "K_P(1+K_G)": 0.4648,
-        "K_D(1+K_G)": 0.8756,
+        "K_PP": 1.261,
+        "K_PD": 1.239,
+        "delay_s": 1.126,
+        "K_P(1+K_G)": 0.3896,
+        "K_D(1+K_G)": 0.8195,
     },
     "ii": {
-        "K_P": 1.43,
-        "K_D": 1.383,
-        "K_PP": 1.077,
-        "K_PD": 1.367,
-        "K_G": 3.394,
-        "delay_s": 1.315,
+        "K_P": 1.043,
+        "K_D": 1.257,
+        "K_PP": 1.001,
+        "K_PD": 1.362,
+        "K_G": 2.087,
+        "delay_s": 1.224,
+        "K_P(1+K_G)": 0.5016,
+        "K_D(1+K_G)": 0.9164,
     },
     "iii": {
-        "K_P": 1.426,
-        "K_D": 1.457,
-        "K_PP": 1.218,
-        "K_PD": 1.462,
-        "K_G": 4.76,
-        "delay_s": 1.331,
-        "theta_G_deg": 2.921,
+        "K_P": 1.016,
+        "K_D": 1.253,
+        "K_PP": 1.005,
+        "K_PD": 1.437,
+        "K_G": 1.984,
+        "delay_s": 1.352,
+        "theta_G_deg": 2.573,
+        "K_P(1+K_G)": 1.052,
+        "K_D(1+K_G)": 1.396,
     },
     "ii_ht": {
-        "K_P": 1.105,
-        "K_D": 1.317,
-        "K_PP": 2.155,
-        "K_PD": 1.567,
-        "K_G": 2.291,
-        "delay_s": 1.116,
+        "K_P": 1.066,
+        "K_D": 1.188,
+        "K_PP": 2.045,
+        "K_PD": 1.514,
+        "K_G": 1.879,
+        "delay_s": 1.084,
+        "K_P(1+K_G)": 0.5745,
+        "K_D(1+K_G)": 0.9531,
     },
 }
 

@@ -579,19 +579,24 @@ FRF_COLUMNS: tuple[str, ...] = (
     "coherence",
     "gain_ci95",
     "phase_ci95_deg",
+    "noise_sd",
 )
 
 
 def write_frf_table(path: str | os.PathLike, meta: Mapping, frfs: Mapping) -> None:
     """Write a trial's FRF table: header keys ``meta``, then per segment (``frfs``:
     segment -> :class:`headsway.frf.FRFResult`, in :data:`SEGMENTS` order) one row per
-    band with the 95% bounds of gain and phase."""
+    band with the 95% bounds of gain and phase and the standard deviation of the complex
+    band value from the record's own noise (``noise_sd``, the FRF's unit:
+    :func:`headsway.frf.band_noise_var`; its real and imaginary parts each have
+    ``noise_sd / sqrt(2)``)."""
     with atomic_write(path) as f:
         _write_header(f, meta)
         f.write("\t".join(FRF_COLUMNS) + "\n")
         for seg in SEGMENTS:
             r = frfs[seg]
             ph = np.degrees(r.phase_rad)
+            sd = r.noise_sd
             for b in range(r.H.size):
                 vals = (
                     r.freq_hz[b],
@@ -602,6 +607,7 @@ def write_frf_table(path: str | os.PathLike, meta: Mapping, frfs: Mapping) -> No
                     r.coherence[b],
                     r.gain_bound[b],
                     math.degrees(r.phase_bound_rad[b]),
+                    sd[b],
                 )
                 f.write(seg + "\t" + "\t".join(repr(float(x)) for x in vals) + "\n")
 
@@ -642,7 +648,7 @@ RESPONSE_FRF_COLUMNS: tuple[str, ...] = FRF_COLUMNS[1:7]
 def write_response_frf(path: str | os.PathLike, r, bounds: bool = False) -> None:
     """Write one response's FRF (:class:`headsway.frf.FRFResult`): a row per band,
     :data:`RESPONSE_FRF_COLUMNS` (and the 95% bounds with ``bounds``)."""
-    cols = list(RESPONSE_FRF_COLUMNS) + (list(FRF_COLUMNS[7:]) if bounds else [])
+    cols = list(RESPONSE_FRF_COLUMNS) + (list(FRF_COLUMNS[7:9]) if bounds else [])
     ph = np.degrees(r.phase_rad)
     with atomic_write(path) as f:
         f.write("\t".join(cols) + "\n")
@@ -668,10 +674,13 @@ FIT_COLUMNS: tuple[str, ...] = (
     "delay_s",
     "theta_G_deg",
     "error",
+    "chi2",
+    "dof",
     "n_evals",
     "converged",
     "at_bound",
     "oos_error",
+    "cross_amplitude_error",
 )
 
 
@@ -707,10 +716,13 @@ def fit_row(record: Mapping) -> dict:
         **record["trial"],
         **record["params"],
         "error": record["error"],
+        "chi2": record.get("chi2"),
+        "dof": record.get("dof"),
         "n_evals": record["n_evals"],
         "converged": record["converged"],
         "at_bound": " ".join(record.get("at_bound", ())),
         "oos_error": (record.get("out_of_sample") or {}).get("error"),
+        "cross_amplitude_error": (record.get("cross_amplitude") or {}).get("error"),
     }
 
 

@@ -198,14 +198,31 @@ class NeckParams:
         }
 
 
+#: Every parameter's bounds (edge units) and why (a variant's ``bounds`` may narrow
+#: them).  A fit on a bound is a constrained estimate, kept in the statistics; one on
+#: an upper bound is listed in the report.
+BOUND_REASONS: dict[str, tuple[float, float, str]] = {
+    "K_P": (0.0, math.inf, "a stiffness cannot be negative (physics); no upper bound: "
+            "the loop's stability and the data bound it"),
+    "K_D": (0.0, math.inf, "a damping cannot be negative (physics); no upper bound: the "
+            "data bound it"),
+    "K_PP": (0.0, math.inf, "a passive stiffness cannot be negative (physics); no upper "
+             "bound: the data bound it"),
+    "K_PD": (0.0, math.inf, "a passive damping cannot be negative (physics); no upper "
+             "bound: the data bound it"),
+    "K_G": (0.0, 10.0, "a gravity gain cannot be negative (physics); at most 10 (ten "
+            "times the head's gravity torque, against about 1 measured): beyond it the "
+            "data determine only K_P (1 + K_G) and K_D (1 + K_G), and K_G ran off to 1e8 "
+            "(identifiability)"),
+    "delay_s": (0.0, 0.3, "a delay cannot be negative (physics); at most 0.3 s, the "
+                "longest neck-reflex and voluntary latencies (physiology; the paper's "
+                "search bound)"),
+    "theta_G_deg": (0.0, 5.0, "a dead zone cannot be negative (physics); at most 5 deg, "
+                    "larger than any head sway in the trials, where it would switch the "
+                    "gravity estimate off (identifiability)"),
+}  # fmt: skip
 _DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    "K_P": (0.0, math.inf),
-    "K_D": (0.0, math.inf),
-    "K_PP": (0.0, math.inf),
-    "K_PD": (0.0, math.inf),
-    "K_G": (0.0, math.inf),
-    "delay_s": (0.0, 0.3),
-    "theta_G_deg": (0.0, 5.0),
+    k: (lo, hi) for k, (lo, hi, _) in BOUND_REASONS.items()
 }
 
 #: Start values: the grand mean of the paper's Table 2 (variant ii), theta_G = 0.
@@ -343,14 +360,18 @@ class Variant:
     def reported_parameters(self) -> tuple[list[str], list[str]]:
         """The parameters a summary of this variant reports, and those it must not.
 
-        Returns ``(reported, not_identifiable)``: the free parameters with the
-        structurally non-identifiable ones replaced by :data:`COMBINATIONS`.
+        Returns ``(reported, not_identifiable)``: the free parameters and the
+        identifiable combinations :data:`COMBINATIONS` (``K_P (1 + K_G)``,
+        ``K_D (1 + K_G)``: what the closed loop's denominator sees, and what the data
+        determine best) where their parameters are free; a structurally degenerate
+        variant's K_P, K_D and K_G replaced by them.
         """
         free = list(self.free)
+        combos = [c for c, (a, g) in COMBINATIONS.items() if a in free and g in free]
         if not self.structurally_degenerate:
-            return free, []
+            return free + combos, []
         bad = [k for k in free if k in ("K_P", "K_D", "K_G")]
-        return [k for k in free if k not in bad] + list(COMBINATIONS), bad
+        return [k for k in free if k not in bad] + combos, bad
 
     def full(self, free_values: Mapping[str, float]) -> dict[str, float]:
         """All edge parameter values: the fixed ones plus ``free_values``."""

@@ -109,16 +109,18 @@ def refit_subject(
             )
             fits = fit_variants(trial, variants, names, settings, anthro)
             for n, res in fits.items():
-                rows.append(
-                    {
-                        "variant": n,
-                        **ident,
-                        **res.params,
-                        "error": res.error,
-                        "n_evals": res.n_evals,
-                        "converged": res.converged,
-                        "at_bound": " ".join(res.at_bound),
-                        **({"record": res.to_json_dict()} if records else {}),
-                    }
-                )
+                row = {
+                    "variant": n,
+                    **ident,
+                    **res.params,
+                    "error": res.error,
+                    "chi2": res.chi2,
+                    "dof": res.dof,
+                    "n_evals": res.n_evals,
+                    "converged": res.converged,
+                    "at_bound": " ".join(res.at_bound),
+                }
+                if records:
+                    row["record"] = res.to_json_dict()
+                rows.append(row)
     return rows

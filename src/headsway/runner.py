@@ -7,7 +7,8 @@ The workflow's per-trial and per-cohort rules run their stage as a shell command
 
 ``ARGS`` is one JSON object of the keyword arguments of :func:`headsway.stages.NAME`
 (settings as plain data), or ``@FILE`` naming a file that holds it, followed by
-``NAME=PATH`` words for the input and output paths.  (The workflow keeps the two apart:
+``NAME=PATH`` words for the input and output paths (a NAME given again makes a list
+of paths).  (The workflow keeps the two apart:
 a rule's JSON is a param, which Snakemake compares with the last run's to decide a rerun,
 and Snakemake does that only for params that do not depend on the job's files.)  The
 command writes its own command line as the first line of standard error (the job's log),
@@ -85,13 +86,19 @@ def parse(argv: Sequence[str]) -> tuple[str, int | None, dict]:
         raise ValueError(f"{where} is not valid JSON: {exc}") from None
     if not isinstance(kwargs, dict):
         raise ValueError(f"{where} must be a JSON object of keyword arguments")
+    seen: set[str] = set()
     for w in words:
         key, eq, value = w.partition("=")
         if not eq or not key.isidentifier():
             raise ValueError(f"expected NAME=PATH after the JSON argument, got {w!r}; {_USAGE}")
-        if key in kwargs:
+        if key in kwargs and key not in seen:
             raise ValueError(f"argument {key} is given twice (in the JSON and as {w!r})")
-        kwargs[key] = value
+        if key in seen:  # a NAME given again: a list of paths
+            prev = kwargs[key]
+            kwargs[key] = [*prev, value] if isinstance(prev, list) else [prev, value]
+        else:
+            kwargs[key] = value
+        seen.add(key)
     _check_outputs(kwargs, [w.partition("=")[0] for w in words])
     return name, threads, kwargs
 
@@ -142,11 +149,15 @@ def _check_outputs(kwargs: dict, words: Sequence[str]) -> None:
 
     outs = [k for k in words if k.startswith("out_")]
     inputs = [
-        v
+        x
         for k, v in kwargs.items()
-        if k not in outs and isinstance(v, str) and v and Path(v).exists()
+        if k not in outs
+        for x in (v if isinstance(v, list) else [v])
+        if isinstance(x, str) and x and Path(x).exists()
     ]
     for k in outs:
+        if isinstance(kwargs[k], list):
+            raise ValueError(f"output {k} is given more than once")
         out = Path(kwargs[k])
         if k.endswith("_dir"):
             if out.is_symlink() or (out.exists() and not out.is_dir()):

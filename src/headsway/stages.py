@@ -168,7 +168,11 @@ def frf(angles_path: str, out_frf: str, *, stimulus: Mapping, settings: Mapping)
         "head": tab["head_deg"],
         "head_trunk": tab["head_deg"] - tab["trunk_deg"],
     }
-    write_frf_table(out_frf, tab.meta, {k: plan.frf(v) for k, v in sig.items()})
+    # a head band's noise is what the legs' and trunk's own sway do not explain: they
+    # drive the head through the neck, and a model driven by them has that part
+    body = (tab["legs_deg"], tab["trunk_deg"])
+    reg = {"legs": (), "trunk": (), "head": body, "head_trunk": body}
+    write_frf_table(out_frf, tab.meta, {k: plan.frf(v, reg[k]) for k, v in sig.items()})
 
 
 def fit(
@@ -182,9 +186,12 @@ def fit(
     stimulus: Mapping,
     frf: Mapping,
     nested_json: str | None = None,
+    partner_angles: str | Sequence[str] = (),
 ) -> None:
     """Rule ``fit``: one variant fitted to one trial (:func:`headsway.analysis.fit_record`);
-    a nesting variant is warm-started from the nested variant's fit (``nested_json``)."""
+    a nesting variant is warm-started from the nested variant's fit (``nested_json``);
+    the fit predicts the trials ``partner_angles`` (the same subject and vision at the
+    other amplitudes; excluded ones are skipped)."""
     from .analysis import fit_record
     from .config import build
     from .config import variants as build_variants
@@ -198,6 +205,8 @@ def fit(
     if rec is not None:
         write_exclusion(out_json, *rec)
         return
+    paths = [partner_angles] if isinstance(partner_angles, str) else list(partner_angles)
+    partners = [read_angles_table(p) for p in paths if read_exclusion(p) is None]
     record = fit_record(
         read_angles_table(angles_path),
         variant,
@@ -207,6 +216,7 @@ def fit(
         settings=build(FitSettings, settings, "fit"),
         anthro=build(Anthropometrics, anthropometrics, "anthropometrics"),
         nested=read_fit_json(nested_json) if nested_json else None,
+        partners=partners,
     )
     write_fit_json(out_json, record)
 
@@ -578,9 +588,9 @@ def figure_parameters(
     cohort: str, fits: Mapping[str, str], out_stems: Mapping[str, str], *, variants: Mapping
 ) -> None:
     """Rule ``figure_parameters``: parameter distributions per condition of every variant
-    (``fits``, ``out_stems`` and ``variants`` keyed by variant); a structurally
-    degenerate variant shows its raw K_P, K_D, K_G (marked) beside their identifiable
-    combinations."""
+    (``fits``, ``out_stems`` and ``variants`` keyed by variant) and the identifiable
+    combinations; a structurally degenerate variant shows its raw K_P, K_D, K_G
+    (marked) beside them."""
     from .config import variants as build_variants
     from .figures import parameter_figure, save
     from .io import read_fit_table
@@ -591,7 +601,7 @@ def figure_parameters(
         rows = read_fit_table(path)
         reported, bad = vs[variant].reported_parameters()
         shown = list(dict.fromkeys([*bad, *reported]))
-        data = with_combinations(rows) if bad else rows
+        data = with_combinations(rows)
         title = f"Cohort {cohort}, variant {variant}: parameters per condition"
         save(parameter_figure(data, shown, title, bad), out_stems[variant])
 
@@ -655,23 +665,23 @@ def _trial_figure(args) -> None:
     from .io import read_fit_json, read_frf_table
 
     name, jsons, frf_path, stem = args
-    H_models, errors, H_data, f = {}, {}, None, None
+    H_models, errors, chi2_dof, H_data, f = {}, {}, {}, None, None
     for v, p in jsons.items():
         if read_exclusion(p) is not None:
             return
         d = read_fit_json(p)
         H_models[v] = np.array([complex(a, b) for a, b in d["H_model"]])
         errors[v] = float(d["error"])
+        if d.get("chi2") is not None and d.get("dof"):
+            chi2_dof[v] = float(d["chi2"]) / float(d["dof"])
         H_data = np.array([complex(a, b) for a, b in d["H_data"]])
         f = np.array(d["freq_hz"])
-    ci = None
+    ci = sd = None
     if frf_path and read_exclusion(frf_path) is None:
-        ci = read_frf_table(frf_path)[1]["head"]["gain_ci95"]
-    save(
-        trial_fit_figure(f, H_data, H_models, errors, f"Trial {name}: data and fitted FRFs", ci),
-        stem,
-        dpi=80,
-    )
+        head = read_frf_table(frf_path)[1]["head"]
+        ci, sd = head["gain_ci95"], head["noise_sd"]
+    title = f"Trial {name}: data and fitted FRFs"
+    save(trial_fit_figure(f, H_data, H_models, errors, title, ci, sd, chi2_dof), stem, dpi=80)
 
 
 def figures_trials(

@@ -287,23 +287,50 @@ class AuditRow:
     oos_n_lower: int = 0
     oos_n: int = 0
     oos_wilcoxon_p: float = math.nan
+    subject_n: int = 0
+    subject_wilcoxon_p: float = math.nan
 
 
-def aic(error: float, n_free: int, n_values: int = 22) -> float:
-    """Akaike's criterion of one fit from its residual norm.
+def subject_means(values: Mapping[tuple, float]) -> dict[str, float]:
+    """Per subject the mean of its trials' finite values (trial keys: subject first)."""
+    by: dict[str, list[float]] = {}
+    for k, x in values.items():
+        if math.isfinite(x):
+            by.setdefault(str(k[0]), []).append(x)
+    return {s: float(np.mean(v)) for s, v in by.items()}
 
-    The objective's error is the 2-norm of the ``n_values`` real residuals (11 complex
-    band values), so ``RSS = error^2`` and ``AIC = n ln(RSS / n) + 2 k``.
-    """
-    rss = max(float(error) ** 2, 1e-300)
-    return n_values * math.log(rss / n_values) + 2 * n_free
+
+def chi_bar_square_p(lr: Sequence[float]) -> float:
+    """p of a cohort's likelihood-ratio test of one parameter on its bound per trial
+    (theta_G = 0 of iii against ii): under the null each trial's statistic is
+    ``1/2 chi^2_0 + 1/2 chi^2_1`` (Self and Liang 1987), so their sum over ``n``
+    independent trials is the chi-bar-square mixture ``sum_k Bin(k; n, 1/2) chi^2_k``.
+    NaN without a finite statistic."""
+    from scipy.stats import binom, chi2
+
+    x = np.array([v for v in lr if math.isfinite(v)])
+    if x.size == 0:
+        return math.nan
+    t = float(np.sum(np.maximum(x, 0.0)))
+    n = x.size
+    k = np.arange(n + 1)
+    tail = np.where(k == 0, float(t <= 0.0), chi2.sf(t, np.maximum(k, 1)))
+    return float(min(1.0, np.sum(binom.pmf(k, n, 0.5) * tail)))
 
 
-def aicc(error: float, n_free: int, n_values: int = 22) -> float:
+def aic(chi2: float, n_free: int) -> float:
+    """Akaike's criterion of one fit from its weighted chi-square: with the band values'
+    variances known from the record (a Gaussian likelihood), ``-2 ln L = chi^2 +``
+    a constant of the data, so ``AIC = chi^2 + 2 k`` (up to that constant, the same for
+    every variant of a trial)."""
+    return float(chi2) + 2 * n_free
+
+
+def aicc(chi2: float, n_free: int, n_values: int = 22) -> float:
     """AIC with the small-sample correction ``2 k (k + 1) / (n - k - 1)``: with 22 real
     residuals and 6-7 parameters it penalises a parameter about twice as much as AIC."""
     k, n = n_free, n_values
-    return aic(error, k, n) + (2 * k * (k + 1) / (n - k - 1) if n - k - 1 > 0 else math.inf)
+    return aic(chi2, k) + (2 * k * (k + 1) / (n - k - 1) if n - k - 1 > 0 else math.inf)
 
 
 def _paired(e: Mapping, ref: Mapping, tie: float):
@@ -325,6 +352,7 @@ def variant_audit(
     reference: str,
     tie_tolerance: float = 1e-5,
     oos: Mapping[str, Mapping[tuple, float]] | None = None,
+    chi2: Mapping[str, Mapping[tuple, float]] | None = None,
 ) -> list[AuditRow]:
     """Mean and median error, mean AIC, and the paired Wilcoxon signed-rank test of each
     variant's per-trial errors against ``reference``'s.
@@ -344,6 +372,9 @@ def variant_audit(
     oos
         variant -> trial key -> out-of-sample error (fit on one cycle, evaluated on the
         other): the same paired comparison out of sample.
+    chi2
+        variant -> trial key -> the fit's weighted chi-square: its AIC and AICc
+        (:func:`aic`); without it, the squared error stands for it.
     """
     out = []
     ref = errors.get(reference, {})
@@ -365,8 +396,13 @@ def variant_audit(
                 )
             )
             continue
-        a = float(np.mean([aic(x, n_free[v]) for x in vals]))
-        ac = float(np.mean([aicc(x, n_free[v]) for x in vals]))
+        c2 = np.array(
+            [x for x in (chi2 or {}).get(v, {}).values() if math.isfinite(x)]
+            if chi2 is not None
+            else vals**2
+        )
+        a = float(np.mean([aic(x, n_free[v]) for x in c2])) if c2.size else math.nan
+        ac = float(np.mean([aicc(x, n_free[v]) for x in c2])) if c2.size else math.nan
         keys, d, p, med = _paired(e, ref, tie_tolerance)
         n_lower = int(np.count_nonzero(d < 0))
         msg = ""
@@ -374,17 +410,27 @@ def variant_audit(
             msg = "reference"
         elif np.count_nonzero(d) < 2:
             msg = f"no paired differences above {tie_tolerance:g} (n = {len(keys)})"
-        o = {"mean_oos_error": math.nan}
+        # the same paired test on subjects' means: trials of a subject are not independent
+        se, sr = subject_means(e), subject_means(ref)
+        subj = {(k,): x for k, x in se.items()}
+        _, sd, sp, _ = _paired(subj, {(k,): x for k, x in sr.items()}, tie_tolerance)
+        o = {
+            "mean_oos_error": math.nan,
+            "subject_n": len(sd),
+            "subject_wilcoxon_p": sp if v != reference else math.nan,
+        }
         if oos is not None and v in oos:
             ov = np.array([x for x in oos[v].values() if math.isfinite(x)])
             ok, od, op, omed = _paired(oos[v], oos.get(reference, {}), tie_tolerance)
-            o = {
-                "mean_oos_error": float(np.mean(ov)) if ov.size else math.nan,
-                "oos_median_difference": omed,
-                "oos_n_lower": int(np.count_nonzero(od < 0)),
-                "oos_n": len(ok),
-                "oos_wilcoxon_p": op if v != reference else math.nan,
-            }
+            o.update(
+                {
+                    "mean_oos_error": float(np.mean(ov)) if ov.size else math.nan,
+                    "oos_median_difference": omed,
+                    "oos_n_lower": int(np.count_nonzero(od < 0)),
+                    "oos_n": len(ok),
+                    "oos_wilcoxon_p": op if v != reference else math.nan,
+                }
+            )
         out.append(
             AuditRow(
                 v,

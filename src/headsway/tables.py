@@ -67,7 +67,7 @@ __all__ = [
 COLUMNS: dict[str, tuple[str, ...]] = {
     "table2": (
         "variant", "parameter", "vision", "amplitude_deg", "n", "mean", "std", "cv",
-        "identifiable", "note",
+        "at_bound_share", "at_upper", "identifiable", "note",
     ),
     "anova": (
         "variant", "parameter", "test", "n_subjects", "F", "df_num", "df_den", "p",
@@ -77,7 +77,8 @@ COLUMNS: dict[str, tuple[str, ...]] = {
         "variant", "n", "mean_error", "median_error", "mean_aic", "mean_aicc", "reference",
         "wilcoxon_n", "wilcoxon_p", "median_difference", "n_lower", "mean_oos_error",
         "oos_n", "oos_wilcoxon_p", "oos_median_difference", "oos_n_lower", "n_converged",
-        "nests", "nesting_worse", "nesting_n", "message",
+        "nests", "nesting_worse", "nesting_n", "subject_n", "subject_wilcoxon_p",
+        "cross_amplitude_error", "lrt_p", "message",
     ),
     "recovery": (
         "noise_factor", "marker_noise_mm", "variant", "parameter", "subset", "n", "bias",
@@ -133,7 +134,7 @@ def _floats(rows: Sequence[Mapping]) -> list[dict]:
     out = []
     for r in rows:
         d = dict(r)
-        for k in (*PARAM_NAMES, "error"):
+        for k in (*PARAM_NAMES, "error", "chi2"):
             if k in d and d[k] not in ("", None):
                 d[k] = float(d[k])
         d["amplitude_deg"] = float(d["amplitude_deg"])
@@ -148,6 +149,10 @@ def _table2_rows(variant: Variant, rows: list[dict]) -> list[dict]:
     data = with_combinations(rows) if any(k in COMBINATIONS for k in names) else rows
     out = []
     for d in dispersion(data, names, CONDITIONS):
+        cell = [
+            r for r in rows if r["vision"] == d.vision and r["amplitude_deg"] == d.amplitude_deg
+        ]
+        share, upper = _bound_share(cell, d.parameter, variant)
         note = ""
         ident = "yes"
         if d.parameter in bad:
@@ -167,11 +172,26 @@ def _table2_rows(variant: Variant, rows: list[dict]) -> list[dict]:
                 "mean": d.mean,
                 "std": d.std,
                 "cv": d.cv,
+                "at_bound_share": share,
+                "at_upper": upper,
                 "identifiable": ident,
                 "note": note,
             }
         )
     return out
+
+
+def _bound_share(cell: Sequence[Mapping], parameter: str, variant: Variant) -> tuple[float, int]:
+    """Share of a cell's fits with ``parameter`` on a bound, and how many on its upper
+    bound (NaN, 0 for a combination or an empty cell)."""
+    if parameter not in variant.free or not cell:
+        return math.nan, 0
+    on = [r for r in cell if parameter in str(r.get("at_bound") or "").split()]
+    hi = variant.bound(parameter)[1]
+    upper = sum(
+        1 for r in on if math.isfinite(hi) and abs(float(r[parameter]) - hi) < 1e-6 * max(1.0, hi)
+    )
+    return len(on) / len(cell), upper
 
 
 def _paper_layout(rows: list[dict]) -> list[dict]:
@@ -252,22 +272,17 @@ def usable_fits(
     rows: Sequence[Mapping], variant: Variant, variants: Mapping[str, Variant]
 ) -> tuple[list[dict], list[dict]]:
     """A variant's fit-table rows split into those the statistics use and those left out
-    (with a ``reason``): not converged, or a parameter at a bound.  A parameter that a
-    nesting variant frees beyond the variant it nests (theta_G of iii) may sit at its
-    bound: that is the nested optimum, a valid fit."""
-    extra = set()
-    if variant.nests is not None and variant.nests in variants:
-        extra = set(variant.free) - set(variants[variant.nests].free)
+    (with a ``reason``).  Every converged fit is used, whatever bounds it touches: a
+    value at a bound (K_G = 0, a delay of 0) is the constrained estimate, and leaving
+    such fits out would select trials by their outcome.  Left out are only the fits that
+    do not meet their first-order conditions after the search's extra effort
+    (:func:`headsway.fitting.kkt_violations`)."""
     used, out = [], []
     for r in rows:
-        bound = [k for k in str(r.get("at_bound") or "").split() if k not in extra]
-        reasons = []
         if str(r["converged"]).lower() != "true":
-            reasons.append("not converged")
-        if bound:
-            reasons.append("at a bound: " + ", ".join(bound))
-        if reasons:
-            out.append({**r, "variant": variant.name, "reason": "; ".join(reasons)})
+            reason = "not converged: the first-order conditions of its bounds fail after a "
+            reason += "second search with three times the starts"
+            out.append({**r, "variant": variant.name, "reason": reason})
         else:
             used.append(r)
     return used, out
@@ -280,23 +295,31 @@ def _reference(fits: Mapping) -> str:
 
 def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant]) -> list[dict]:
     errors = {v: {trial_key(r): float(r["error"]) for r in rows} for v, rows in fits.items()}
+    chi2 = {v: {trial_key(r): _num_or_nan(r.get("chi2")) for r in rows} for v, rows in fits.items()}
     n_free = {v: len(variants[v].free) for v in fits}
     ref = _reference(fits)
     oos = {
         v: {trial_key(r): _num_or_nan(r.get("oos_error")) for r in rows} for v, rows in fits.items()
     }
-    audit = {a.variant: a for a in variant_audit(errors, n_free, ref, oos=oos)} if fits else {}
+    audit = (
+        {a.variant: a for a in variant_audit(errors, n_free, ref, oos=oos, chi2=chi2)}
+        if fits
+        else {}
+    )
     out = []
     for v, rows in fits.items():
         a = audit[v]
         worse, n_pairs = math.nan, 0
         base_name = variants[v].nests
-        if base_name and base_name in errors:
-            base = errors[base_name]
-            pairs = [(e, base[k]) for k, e in errors[v].items() if k in base]
+        if base_name and base_name in chi2:
+            # in what both minimise: the (weighted) chi-square
+            base = chi2[base_name]
+            pairs = [(e, base[k]) for k, e in chi2[v].items() if k in base]
             n_pairs = len(pairs)
-            # worse by more than the simulators' ~1e-6 disagreement
-            worse = sum(x > y + 1e-5 for x, y in pairs) / n_pairs if pairs else math.nan
+            # worse by more than the simulators' ~1e-6 disagreement (relative)
+            worse = (
+                sum(x > y * (1 + 1e-5) + 1e-9 for x, y in pairs) / n_pairs if pairs else math.nan
+            )
         out.append(
             {
                 "variant": v,
@@ -319,10 +342,45 @@ def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant])
                 "nests": base_name or "",
                 "nesting_worse": worse,
                 "nesting_n": n_pairs,
+                "subject_n": a.subject_n,
+                "subject_wilcoxon_p": a.subject_wilcoxon_p,
+                "cross_amplitude_error": _mean_finite(
+                    _num_or_nan(r.get("cross_amplitude_error")) for r in rows
+                ),
+                "lrt_p": _lrt_p(v, variants, chi2, {trial_key(r): r.get("dof") for r in rows}),
                 "message": a.message,
             }
         )
     return out
+
+
+def _mean_finite(xs) -> float:
+    vals = [x for x in xs if math.isfinite(x)]
+    return sum(vals) / len(vals) if vals else math.nan
+
+
+def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping) -> float:
+    """The cohort's likelihood-ratio test of a nesting variant that frees one parameter
+    on a bound of the nested one (iii's theta_G = 0 against ii): each trial's statistic
+    ``(chi^2_nested - chi^2) / (chi^2 / dof)`` against the chi-bar-square mixture
+    (:func:`headsway.statistics.chi_bar_square_p`); NaN where it does not apply."""
+    from .statistics import chi_bar_square_p
+
+    var = variants[v]
+    base = var.nests
+    if base is None or base not in chi2 or base not in variants:
+        return math.nan
+    extra = set(var.free) - set(variants[base].free)
+    if len(extra) != 1 or var.bound(next(iter(extra)))[0] != variants[base].fixed.get(
+        next(iter(extra)), math.nan
+    ):
+        return math.nan
+    stats = []
+    for k, x in chi2[v].items():
+        dof = _num_or_nan(dofs.get(k))
+        if k in chi2[base] and x > 0 and math.isfinite(chi2[base][k]) and dof > 0:
+            stats.append((chi2[base][k] - x) / (x / dof))
+    return chi_bar_square_p(stats)
 
 
 def _recovery_rows(
@@ -362,18 +420,29 @@ def _recovery_rows(
     return out
 
 
+def _finite_interval(c: Mapping) -> bool:
+    return c.get("ci_low") not in ("", None) and all(
+        math.isfinite(float(c[k])) for k in ("ci_low", "ci_high")
+    )
+
+
 def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mapping]) -> list[dict]:
+    """Per quantity: the trials, those with a finite interval, the intervals' median
+    width, the cohort's spread of the estimates (their central 95% range) and whether the
+    intervals are informative: at least half of the trials have a finite one and its
+    median width is below that spread (else the trial-to-trial differences are within
+    what one fit can tell)."""
     reported = variant.reported_parameters()[0]
     est = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
     out = []
     for k in reported:
-        vals = [float(r[k]) for r in est]
+        vals = sorted(float(r[k]) for r in est)
         widths = sorted(
             float(c["ci_high"]) - float(c["ci_low"])
             for c in intervals
-            if c["parameter"] == k and c.get("ci_low") not in ("", None)
+            if c["parameter"] == k and _finite_interval(c)
         )
-        rng = (max(vals) - min(vals)) if len(vals) > 1 else math.nan
+        rng = _central_range(vals)
         med = widths[len(widths) // 2] if widths else math.nan
         out.append(
             {
@@ -383,10 +452,23 @@ def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mappi
                 "n_intervals": len(widths),
                 "median_width": med,
                 "cohort_range": rng,
-                "informative": bool(widths) and math.isfinite(rng) and med < rng,
+                "informative": bool(widths)
+                and 2 * len(widths) >= len(vals)
+                and math.isfinite(rng)
+                and med < rng,
             }
         )
     return out
+
+
+def _central_range(sorted_vals: Sequence[float]) -> float:
+    """The central 95% range of values (2.5th to 97.5th percentile, linear)."""
+    import numpy as np
+
+    if len(sorted_vals) < 2:
+        return math.nan
+    lo, hi = np.percentile(np.asarray(sorted_vals), [2.5, 97.5])
+    return float(hi - lo)
 
 
 def _coverage(
@@ -400,7 +482,7 @@ def _coverage(
     hits: dict[tuple[str, str], list[bool]] = {}
     for c in intervals:
         k = c["parameter"]
-        if k not in parameters or c.get("ci_low") in ("", None):
+        if k not in parameters or not _finite_interval(c):
             continue
         t = true_by.get(trial_key(c))
         if t is None:

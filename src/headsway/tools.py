@@ -171,6 +171,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
     st = cfg.stimulus if a.states is None else _stimulus(a.states, 1.0, None)
     tab = read_angles_table(a.trial)
     _check_angles(a.trial, tab)
+    partners = [read_angles_table(p) for p in a.partner or ()]
     chain = [a.variant]
     while variants[chain[-1]].nests is not None:
         chain.append(variants[chain[-1]].nests)
@@ -186,6 +187,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
                 settings=fit,
                 anthro=cfg.anthropometrics,
                 nested=record,
+                partners=partners,
             )
         except ValueError as exc:  # the settings were checked: what is left is the table's
             raise ValueError(f"{a.trial}: {exc}") from None
@@ -261,14 +263,21 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument(
         "--starts", type=int, default=None, help="Nelder-Mead starts (default: config's fit)"
     )
+    q.add_argument(
+        "--partner",
+        action="append",
+        default=None,
+        help="angles table of the same subject's trial at another amplitude (same vision): "
+        "the fit predicts it, the workflow's cross-amplitude test (repeatable)",
+    )
     q.add_argument("-o", "--output", required=True)
     q.set_defaults(func=_cmd_fit)
     return p
 
 
 def _inputs(a: argparse.Namespace) -> list[str]:
-    return [x for x in (getattr(a, k, None) for k in ("stimulus", "response", "trial", "config"))
-            if x]  # fmt: skip
+    one = [getattr(a, k, None) for k in ("stimulus", "response", "trial", "config")]
+    return [x for x in [*one, *(getattr(a, "partner", None) or ())] if x]
 
 
 def _check_files(a: argparse.Namespace) -> None:

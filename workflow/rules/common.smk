@@ -375,8 +375,35 @@ def variant_chain(variant):
     return out
 
 
+def partner_angles(wildcards):
+    """The angles tables of the same subject's trials (same vision and trial number) at
+    the other amplitudes: the fit predicts them (the cross-amplitude test)."""
+    r = trial_row(wildcards)
+    return [
+        f"results/trials/{c}/angles/{t}.tsv.gz"
+        for (c, t), o in TRIALS.items()
+        if c == wildcards.cohort
+        and o["subject"] == r["subject"]
+        and o["vision"] == r["vision"]
+        and o["trial"] == r["trial"]
+        and abs(float(o["amplitude_deg"]) - float(r["amplitude_deg"])) > 1e-6
+    ]
+
+
+def partner_words(wildcards):
+    """``partner_angles=PATH`` words of a fit's shell command (a param of wildcards only)."""
+    import shlex
+
+    return " ".join(
+        f"partner_angles={shlex.quote(p)}" for p in partner_angles(wildcards)
+    )
+
+
 def fit_inputs(wildcards):
-    d = {"angles": f"results/trials/{wildcards.cohort}/angles/{wildcards.trial}.tsv.gz"}
+    d = {
+        "angles": f"results/trials/{wildcards.cohort}/angles/{wildcards.trial}.tsv.gz",
+        "partners": partner_angles(wildcards),
+    }
     nests = VARIANTS[wildcards.variant].nests
     if nests is not None:
         d["nested"] = (

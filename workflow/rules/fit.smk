@@ -23,8 +23,9 @@ rule fit:
             nested_json=fit_inputs(w).get("nested"),
         ),
         code=stage_code("fit"),
+        partners=partner_words,
     shell:
-        "headsway stage fit {params.args:q} angles_path={input.angles:q} out_json={output:q} 2> {log}"
+        "headsway stage fit {params.args:q} angles_path={input.angles:q} {params.partners} out_json={output:q} 2> {log}"
 
 
 rule collect_fits:

@@ -140,6 +140,7 @@ properties:
       td_substeps: {type: integer, minimum: 1, default: 1}
       practical_rel_std: {type: number, exclusiveMinimum: 0, default: 0.5}
       structural_rel_sv: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
+      optimality_tol: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05, description: "converged: no single parameter's move lowers chi^2 by more than about this squared (headsway.fitting.kkt_violations)"}
   variants:
     type: object
     minProperties: 1

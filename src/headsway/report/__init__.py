@@ -120,6 +120,12 @@ def load_cohort(
 
 
 # ------------------------------------------------------------------ decisions: tables
+def _share(x) -> str:
+    """A share as a percentage ('' for none)."""
+    v = _num(x)
+    return f"{100 * v:.0f}%" if math.isfinite(v) else ""
+
+
 def table2_table(rows: Sequence[Mapping], variant: str) -> tuple[Table, list[str]]:
     """Table 2 of a variant and its notes."""
     sel = [r for r in rows if r["variant"] == variant]
@@ -130,8 +136,10 @@ def table2_table(rows: Sequence[Mapping], variant: str) -> tuple[Table, list[str
         + [f"{_cond(v, a)} mean" for v, a in CONDITIONS]
         + [f"{_cond(v, a)} std" for v, a in CONDITIONS]
         + [f"{_cond(v, a)} CV" for v, a in CONDITIONS]
+        + [f"{_cond(v, a)} on a bound" for v, a in CONDITIONS]
     )
     body = []
+    upper = []
     for k in params:
         cs = [cell.get((k, v, a), {}) for v, a in CONDITIONS]
         name = f"{k} [{UNITS.get(k, '')}]"
@@ -142,14 +150,23 @@ def table2_table(rows: Sequence[Mapping], variant: str) -> tuple[Table, list[str
             + [_f(c.get("mean")) for c in cs]
             + [_f(c.get("std")) for c in cs]
             + [_f(c.get("cv"), 2) for c in cs]
+            + [_share(c.get("at_bound_share")) for c in cs]
         )
+        n_up = sum(int(n) for n in (_num(c.get("at_upper")) for c in cs) if math.isfinite(n))
+        if n_up:
+            upper.append(f"{k}: {n_up}")
     ns = (
         [str(cell.get((params[0], v, a), {}).get("n", "0")) for v, a in CONDITIONS]
         if params
         else []
     )
-    body.append(["n trials", *ns, *([""] * 8)])
+    body.append(["n trials", *ns, *([""] * 12)])
     notes = []
+    if upper:
+        notes.append(
+            "Fits on an upper bound (the search's limit, not physics; see the bounds in the "
+            "methods): " + ", ".join(upper) + "."
+        )
     if any(c.get("identifiable", "yes") != "yes" for c in cell.values()):
         notes.append(
             "† not identifiable in this variant (no tilt term: the model depends on K_P, K_D "
@@ -512,26 +529,43 @@ def frf_band_notes(rows: Sequence[Mapping]) -> list[str]:
 # ------------------------------------------------------------------ decisions: text
 def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     """The comparison of a variant with the reference in words that agree with the
-    numbers: "better" only when the paired test is significant *and* AICc (which pays
-    for parameters) *and* the out-of-sample error (fit on one cycle, scored on the
-    other) prefer it; a variant that nests the reference cannot fit worse in sample, so
-    its in-sample improvement alone is never worded as a finding."""
+    numbers: "better" only when the paired test (for a nesting variant, the likelihood
+    ratio test of its extra parameter) is significant *and* AIC of the weighted
+    likelihood (which pays for parameters; AICc where there is none) *and* the
+    out-of-sample error (fit on one cycle, scored on the other) prefer it; a variant
+    that nests the reference cannot fit worse in sample, so its in-sample improvement
+    alone is never worded as a finding."""
     v, ref = r["variant"], r["reference"]
     d = _num(r["median_difference"])
-    p = _num(r["wilcoxon_p"])
-    sig = p < alpha
-    a_v, a_ref = _num(r["mean_aicc"]), _num(base["mean_aicc"])
+    # trials of a subject are not independent: the paired test on the subjects' means
+    p_subj = _num(r.get("subject_wilcoxon_p"))
+    p = p_subj if math.isfinite(p_subj) else _num(r["wilcoxon_p"])
+    lrt = _num(r.get("lrt_p"))
+    sig = (lrt < alpha) if math.isfinite(lrt) else p < alpha
+    # AIC of the weighted likelihood (the band variances are the record's own, known: no
+    # small-sample correction for an estimated variance); AICc where there is no AIC
+    crit = "AIC" if math.isfinite(_num(r.get("mean_aic"))) else "AICc"
+    key = "mean_aic" if crit == "AIC" else "mean_aicc"
+    a_v, a_ref = _num(r[key]), _num(base[key])
     aicc_prefers = v if a_v < a_ref else ref
     od = _num(r.get("oos_median_difference"))
     oos_prefers = (v if od < 0 else ref) if math.isfinite(od) else None
     prefer = aicc_prefers if oos_prefers in (None, aicc_prefers) else None
     nests = r.get("nests") == ref
     n_lower, n_pairs = int(_num(r["n_lower"])), int(_num(r["wilcoxon_n"]))
+    on = f"on the {r.get('subject_n')} subjects' means" if math.isfinite(p_subj) else "on trials"
     numbers = (
         f"mean error {_f(r['mean_error'], 3)} against {_f(base['mean_error'], 3)}, lower in "
-        f"{n_lower} of {n_pairs} trials, median paired difference {d:+.3g}, Wilcoxon "
-        f"{_peq(p)}; mean AICc {_f(a_v, 4)} against {_f(a_ref, 4)}"
+        f"{n_lower} of {n_pairs} trials, median paired difference {d:+.3g}, Wilcoxon {on} "
+        f"{_peq(p)}; mean {crit} {_f(a_v, 4)} against {_f(a_ref, 4)}"
     )
+    if math.isfinite(lrt):
+        numbers += f"; likelihood-ratio test of its extra parameter (chi-bar-square) {_peq(lrt)}"
+    xa, xb = _num(r.get("cross_amplitude_error")), _num(base.get("cross_amplitude_error"))
+    if math.isfinite(xa) and math.isfinite(xb):
+        numbers += (
+            f"; predicting the other amplitude's trial, mean error {_f(xa, 3)} against {_f(xb, 3)}"
+        )
     if oos_prefers is not None:
         numbers += (
             f"; out of sample mean error {_f(r.get('mean_oos_error'), 3)} against "
@@ -549,7 +583,7 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         verdict = "not_supported"
         text = (
             f"Variant {v} nests {ref}, so its in-sample error cannot be larger; that alone "
-            f"is no finding. AICc prefers {aicc_prefers}"
+            f"is no finding. {crit} prefers {aicc_prefers}"
             + (f" and the out-of-sample error {oos_prefers}" if oos_prefers else "")
             + ": "
             + (
@@ -565,7 +599,7 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         verdict = "unclear"
         text = (
             f"Variant {v} has a {'lower' if d < 0 else 'higher'} error than {ref} in sample, "
-            f"but AICc prefers {aicc_prefers}"
+            f"but {crit} prefers {aicc_prefers}"
             + (f" and the out-of-sample error {oos_prefers}" if oos_prefers else "")
             + f": no clear difference ({numbers})."
         )
@@ -581,6 +615,7 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
             "verdict": verdict,
             "median_difference": d,
             "p": p,
+            "lrt_p": lrt,
             "significant": sig,
             "aicc_prefers": aicc_prefers,
             "oos_prefers": oos_prefers,
@@ -704,8 +739,11 @@ def what_the_data_say(
         out.append(
             Sentence(
                 "left_out",
-                "Fits left out of Table 2, the ANOVAs and the mixed models (not converged or "
-                "stopped at a bound): " + ("; ".join(parts) if parts else "none") + ".",
+                "Fits left out of Table 2, the ANOVAs and the mixed models (not converged: "
+                "their first-order conditions fail after a second, larger search; a fit "
+                "on a bound is a constrained estimate and kept): "
+                + ("; ".join(parts) if parts else "none")
+                + ".",
                 {"left_out": counts, "fits": dict(total)},
             )
         )
