@@ -13,7 +13,6 @@ dependencies:
   - pyyaml=6.0.3
   - ezc3d=1.7.2
   - matplotlib=3.11.2
-  - seaborn=0.13.2
   - jinja2=3.1.6
   - pip
   - pip:

@@ -80,12 +80,42 @@ def test_two_way_rm_anova_matches_a_second_implementation(seed):
         assert r.effects[name].df_num == 1 and r.effects[name].df_den == n - 1
 
 
+@pytest.mark.parametrize("seed", [3, 4])
+def test_two_way_rm_anova_matches_statsmodels_anovarm(seed):
+    import pandas as pd
+    from statsmodels.stats.anova import AnovaRM
+
+    rng = np.random.default_rng(seed)
+    n = 7
+    y = rng.gamma(2.0, 3.0, (n, 1)) + rng.normal(0, 1.5, (n, 4)) + np.array([0, 1, 2, 4.0])
+    rows = _rows(y)
+    df = pd.DataFrame(
+        {"subject": [r["subject"] for r in rows], "vision": [r["vision"] for r in rows],
+         "amplitude": [f"{r['amplitude_deg']:g}" for r in rows], "y": [r["K_PP"] for r in rows]}
+    )  # fmt: skip
+    table = AnovaRM(df, "y", "subject", within=["vision", "amplitude"]).fit().anova_table
+    r = rm_anova(rows, "K_PP")
+    assert list(r.effects) == list(table.index)
+    for name, row in table.iterrows():
+        assert r.effects[name].F == pytest.approx(row["F Value"], rel=1e-9)
+        assert r.effects[name].p == pytest.approx(row["Pr > F"], rel=1e-9)
+        assert (r.effects[name].df_num, r.effects[name].df_den) == (row["Num DF"], row["Den DF"])
+
+
 def test_holm_against_statsmodels():
     from statsmodels.stats.multitest import multipletests
 
     p = [0.01, 0.04, 0.03, 0.005, 0.5]
     assert holm(p) == pytest.approx(list(multipletests(p, method="holm")[1]), rel=1e-12)
     assert holm([0.01, float("nan"), 0.02])[1] != holm([0.01, float("nan"), 0.02])[1]  # NaN stays
+    rng = np.random.default_rng(5)
+    for _ in range(50):  # ties, ones, tiny values
+        q = np.round(rng.uniform(0, 0.2, rng.integers(1, 12)), 2)
+        assert holm(q) == pytest.approx(list(multipletests(q, method="holm")[1]), rel=1e-12)
+    q = [0.04, float("nan"), 0.01, 0.03]
+    assert holm(q)[::2] + holm(q)[3:] == pytest.approx(
+        list(multipletests([0.04, 0.01, 0.03], method="holm")[1]), rel=1e-12
+    )
 
 
 def test_degenerate_input_gives_a_message():
@@ -278,3 +308,40 @@ def test_mixed_model_degenerate_input_gives_a_message():
     assert "fewer than 2 subjects" in mixed_model(few, "K_PP", "healthy").message
     flat = [dict(r, K_PP=1.0) for r in rows]
     assert "constant" in mixed_model(flat, "K_PP", "healthy").message
+
+
+def test_an_interval_is_informative_only_when_narrower_than_the_cohorts_spread():
+    from headsway.model import builtin_variant
+    from headsway.tables import _interval_rows
+
+    v = builtin_variant("ii")
+    rng = np.random.default_rng(1)
+    rows = [
+        {"subject": f"S{i}", "vision": "EC", "amplitude_deg": 1.0, "trial": 1,
+         **{k: float(x) for k, x in zip(v.free, rng.uniform(1, 20, len(v.free)), strict=True)}}
+        for i in range(40)
+    ]  # fmt: skip
+    spread = {}
+    for k in v.free:
+        lo, hi = np.percentile([r[k] for r in rows], [2.5, 97.5])
+        spread[k] = hi - lo
+
+    def cis(width_of, finite=40):
+        return [
+            {"parameter": k, "ci_low": r[k] - width_of(k) / 2 if i < finite else "",
+             "ci_high": r[k] + width_of(k) / 2 if i < finite else ""}
+            for k in v.free
+            for i, r in enumerate(rows)
+        ]  # fmt: skip
+
+    def informative(c):
+        return {r["parameter"]: r["informative"] for r in _interval_rows(v, rows, c)}
+
+    narrow = informative(cis(lambda k: 0.9 * spread[k]))
+    wide = informative(cis(lambda k: 1.1 * spread[k]))
+    few = informative(cis(lambda k: 0.1 * spread[k], finite=19))
+    for k in v.free:
+        assert narrow[k] is True and wide[k] is False and few[k] is False
+    got = {r["parameter"]: r for r in _interval_rows(v, rows, cis(lambda k: 0.5 * spread[k]))}
+    assert got["K_P"]["cohort_range"] == pytest.approx(spread["K_P"], rel=1e-12)
+    assert got["K_P"]["median_width"] == pytest.approx(0.5 * spread["K_P"], rel=1e-9)

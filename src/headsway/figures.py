@@ -1,5 +1,4 @@
-"""Figures of the report (matplotlib, object API, no pyplot state; seaborn for the
-distributions).
+"""Figures of the report (matplotlib, object API, no pyplot state).
 
 Every function takes plain arrays or table rows and returns a
 :class:`matplotlib.figure.Figure`; :func:`save` writes it as PNG (for the report) and SVG
@@ -381,37 +380,45 @@ def parameter_figure(
             **{p: [float(r[p]) for r in rows] for p in parameters},
         }
     )
-    pal = {c: AMP_COLOURS[float(c.split()[1])] for c in order}
-    # seaborn jitters the points with numpy's global generator: seed it per figure (and
-    # put it back), or the figure differs from run to run
-    state = np.random.get_state()  # noqa: NPY002 (seaborn uses the legacy generator)
-    np.random.seed(0)  # noqa: NPY002
-    try:
-        _parameter_panels(axs, df, parameters, order, pal, not_identifiable)
-    finally:
-        np.random.set_state(state)  # noqa: NPY002
+    colours = [AMP_COLOURS[float(c.split()[1])] for c in order]
+    _parameter_panels(axs, df, parameters, order, colours, not_identifiable)
     for a in axs[n:]:
         a.set_visible(False)
     fig.suptitle(title)
     return fig
 
 
-def _parameter_panels(axs, df, parameters, order, pal, not_identifiable) -> None:
-    import seaborn as sns
-
+def _parameter_panels(axs, df, parameters, order, colours, not_identifiable) -> None:
+    """A box (quartiles, whiskers to 1.5 IQR, no fliers) and the trials as jittered
+    points, per condition; the jitter is seeded per panel, so a figure is the same in
+    every run."""
+    cond = df["condition"].to_numpy()
+    x = np.arange(len(order))
     for a, p in zip(axs, parameters, strict=False):
-        common = dict(
-            data=df,
-            x="condition",
-            y=p,
-            order=order,
-            ax=a,
-            hue="condition",
-            palette=pal,
-            legend=False,
-        )
-        sns.boxplot(**common, fliersize=0, width=0.6, boxprops={"alpha": 0.35}, linewidth=0.8)
-        sns.stripplot(**common, size=2.6, jitter=0.18, alpha=0.85)
+        y = df[p].to_numpy(dtype=float)
+        groups = [y[(cond == c) & np.isfinite(y)] for c in order]
+        shown = [i for i, g in enumerate(groups) if g.size]
+        if shown:
+            box = a.boxplot(
+                [groups[i] for i in shown],
+                positions=x[shown],
+                widths=0.6,
+                showfliers=False,
+                patch_artist=True,
+                medianprops={"color": "#333333", "lw": 0.8},
+                whiskerprops={"lw": 0.8},
+                capprops={"lw": 0.8},
+                boxprops={"lw": 0.8},
+            )
+            for patch, i in zip(box["boxes"], shown, strict=True):
+                patch.set_facecolor(colours[i])
+                patch.set_alpha(0.35)
+        rng = np.random.default_rng(0)
+        for i, g in enumerate(groups):
+            jitter = rng.uniform(-0.18, 0.18, g.size)
+            a.scatter(x[i] + jitter, g, s=7, color=colours[i], alpha=0.85, lw=0)
+        a.set_xticks(x, order)
+        a.set_xlim(-0.6, len(order) - 0.4)
         a.set_xlabel("")
         a.set_ylabel(f"{p} [{UNITS.get(p, '')}]")
         a.tick_params(axis="x", labelrotation=30, labelsize=7)

@@ -1,12 +1,14 @@
 """Statistics of the fitted parameters: the paper's ANOVA and its within-vision contrasts.
 
 * :func:`rm_anova` -- two-way repeated-measures ANOVA, vision x amplitude within subjects
-  (statsmodels ``AnovaRM``), with partial eta squared.  Subjects lacking a condition are
+  (the balanced design's sums of squares, each effect against its subject-by-effect
+  stratum: statsmodels ``AnovaRM``'s test, without its model fit), with partial eta
+  squared.  Subjects lacking a condition are
   dropped from the test and named in the result.
 * :func:`amplitude_effect` -- the amplitude effect within one vision condition (a one-way
   repeated-measures ANOVA with two levels, F = t^2 of the paired t-test), the paper's
   "K_PP larger at 0.5 deg with EC, p = 0.04; EO p = 0.24".
-* :func:`holm` -- Holm's step-down adjustment across parameters (statsmodels).
+* :func:`holm` -- Holm's step-down adjustment across parameters.
 
 Degenerate input (fewer than two complete subjects, a parameter constant across trials)
 gives a result with a ``message`` and no statistics instead of an exception, so a report
@@ -139,29 +141,19 @@ class AnovaResult:
 
 
 def _cells(rows: Sequence[Mapping], parameter: str, conditions: Sequence[tuple[str, float]]):
-    """subject -> condition -> mean value (trials of a condition averaged)."""
-    import pandas as pd
-
-    df = pd.DataFrame(
-        {
-            "subject": [str(r["subject"]) for r in rows],
-            "vision": [str(r["vision"]) for r in rows],
-            "amplitude": [float(r["amplitude_deg"]) for r in rows],
-            "y": [float(r[parameter]) for r in rows],
-        }
-    )
-    keep = np.array(
-        [(v, a) in conditions for v, a in zip(df["vision"], df["amplitude"], strict=True)],
-        dtype=bool,
-    )
-    keep &= np.isfinite(df["y"].to_numpy(dtype=float))  # no value (a log of 0) is no cell
-    df = df.loc[keep]
-    out: dict[str, dict[tuple[str, float], float]] = {}
-    for (s, v, a), y in (
-        df.groupby(["subject", "vision", "amplitude"], sort=False)["y"].mean().items()
-    ):
-        out.setdefault(s, {})[(v, float(a))] = float(y)
-    return out
+    """subject -> condition -> mean value (trials of a condition averaged; subjects and
+    their conditions in the order they first appear)."""
+    wanted = {(str(v), float(a)) for v, a in conditions}
+    sums: dict[str, dict[tuple[str, float], list[float]]] = {}
+    for r in rows:
+        c = (str(r["vision"]), float(r["amplitude_deg"]))
+        y = float(r[parameter])
+        if c not in wanted or not math.isfinite(y):  # no value (a log of 0) is no cell
+            continue
+        acc = sums.setdefault(str(r["subject"]), {}).setdefault(c, [0.0, 0])
+        acc[0] += y
+        acc[1] += 1
+    return {s: {c: t / n for c, (t, n) in d.items()} for s, d in sums.items()}
 
 
 def _complete(rows, parameter, conditions, what: str):
@@ -193,7 +185,9 @@ def rm_anova(
     parameter
         Column to test.
     """
-    conditions = [(v, float(a)) for v in visions for a in amplitudes]
+    visions = list(dict.fromkeys(visions))
+    amplitudes = list(dict.fromkeys(float(a) for a in amplitudes))
+    conditions = [(v, a) for v in visions for a in amplitudes]
     cells, keep, dropped, early = _complete(rows, parameter, conditions, "all four conditions")
     if early is not None:
         return early
@@ -202,27 +196,58 @@ def rm_anova(
         return AnovaResult(
             parameter, len(keep), dropped, message=f"{parameter} is constant across trials: no test"
         )
-    import pandas as pd
-    from statsmodels.stats.anova import AnovaRM
-
-    df = pd.DataFrame(
-        [
-            {"subject": s, "vision": c[0], "amplitude": f"{c[1]:g}", "y": cells[s][c]}
-            for s in keep
-            for c in conditions
-        ]
-    )
-    try:
-        table = AnovaRM(df, "y", "subject", within=["vision", "amplitude"]).fit().anova_table
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        return AnovaResult(parameter, len(keep), dropped, message=f"AnovaRM failed: {exc}")
-    effects = {}
-    for name, row in table.iterrows():
-        F, d1, d2 = float(row["F Value"]), float(row["Num DF"]), float(row["Den DF"])
-        p = float(row["Pr > F"])
-        eta = F * d1 / (F * d1 + d2) if math.isfinite(F) else math.nan
-        effects[str(name)] = Effect(F, d1, d2, p, eta)
+    y = vals.reshape(len(keep), len(visions), len(amplitudes))
+    effects = {
+        name: _rm_effect(*ss) for name, ss in zip(RM_EFFECTS, _rm_sums_of_squares(y), strict=True)
+    }
     return AnovaResult(parameter, len(keep), dropped, effects)
+
+
+#: The effects of :func:`rm_anova`, in the order of statsmodels' ``AnovaRM`` table.
+RM_EFFECTS = ("vision", "amplitude", "vision:amplitude")
+
+
+def _rm_sums_of_squares(y: np.ndarray) -> list[tuple[float, float, float, float]]:
+    """``(SS_effect, df_effect, SS_error, df_error)`` of a two-way within-subject design,
+    ``y[subject, a, b]`` (one value per cell): each effect is tested against its own
+    interaction with subjects, as ``AnovaRM`` does::
+
+        SS_A  = n b sum_i (m_i.. - m)^2          SS_AS  = b sum_is (m_is - m_i - m_s + m)^2
+        SS_AB = n sum_ij (m_ij - m_i - m_j + m)^2
+        SS_ABS = sum_ijs (y_ijs - m_ij - m_is - m_js + m_i + m_j + m_s - m)^2
+    """
+    n, a, b = y.shape
+    m = y.mean()
+    m_s = y.mean(axis=(1, 2))[:, None, None]
+    m_a = y.mean(axis=(0, 2))[None, :, None]
+    m_b = y.mean(axis=(0, 1))[None, None, :]
+    m_ab = y.mean(axis=0)[None, :, :]
+    m_as = y.mean(axis=2)[:, :, None]
+    m_bs = y.mean(axis=1)[:, None, :]
+    ss_a = n * b * float(((m_a - m) ** 2).sum())
+    ss_as = b * float(((m_as - m_a - m_s + m) ** 2).sum())
+    ss_b = n * a * float(((m_b - m) ** 2).sum())
+    ss_bs = a * float(((m_bs - m_b - m_s + m) ** 2).sum())
+    ss_ab = n * float(((m_ab - m_a - m_b + m) ** 2).sum())
+    ss_abs = float(((y - m_ab - m_as - m_bs + m_a + m_b + m_s - m) ** 2).sum())
+    return [
+        (ss_a, a - 1.0, ss_as, (a - 1.0) * (n - 1.0)),
+        (ss_b, b - 1.0, ss_bs, (b - 1.0) * (n - 1.0)),
+        (ss_ab, (a - 1.0) * (b - 1.0), ss_abs, (a - 1.0) * (b - 1.0) * (n - 1.0)),
+    ]
+
+
+def _rm_effect(ss: float, d1: float, ss_err: float, d2: float) -> Effect:
+    """F test of one within-subject effect against its error stratum."""
+    from scipy.stats import f as fdist
+
+    if ss_err > 0:
+        F = (ss / d1) / (ss_err / d2)
+        p = float(fdist.sf(F, d1, d2))
+    else:  # no scatter of the effect across subjects: an exact effect, or none
+        F, p = (math.inf, 0.0) if ss > 0 else (math.nan, math.nan)
+    eta = F * d1 / (F * d1 + d2) if math.isfinite(F) else math.nan
+    return Effect(float(F), d1, d2, p, eta)
 
 
 def amplitude_effect(
@@ -254,15 +279,21 @@ def amplitude_effect(
 
 
 def holm(p: Sequence[float]) -> list[float]:
-    """Holm's step-down adjusted p values (statsmodels ``multipletests``); NaN entries
-    (tests that were not possible) are kept as NaN and not counted."""
-    from statsmodels.stats.multitest import multipletests
+    """Holm's step-down adjusted p values; NaN entries (tests that were not possible) are
+    kept as NaN and not counted.
 
+    With the ``m`` finite p values sorted, ``p_(1) <= ... <= p_(m)``, the adjusted value
+    is ``max_{j <= i} min(1, (m - j + 1) p_(j))`` (Holm 1979; statsmodels'
+    ``multipletests(method="holm")``, which this equals to rounding, but which runs the
+    garbage collector on every call)."""
     p = np.asarray(p, dtype=float)
     out = np.full(p.size, np.nan)
-    ok = np.isfinite(p)
-    if ok.any():
-        out[ok] = multipletests(p[ok], method="holm")[1]
+    ok = np.flatnonzero(np.isfinite(p))
+    if ok.size:
+        order = ok[np.argsort(p[ok], kind="stable")]
+        m = order.size
+        adj = np.minimum(1.0, (m - np.arange(m)) * p[order])
+        out[order] = np.maximum.accumulate(adj)
     return out.tolist()
 
 

@@ -755,7 +755,10 @@ def what_the_data_say(
         out.append(
             Sentence(
                 "intervals",
-                f"95% intervals (variant {ref}, {n_int} of {n_tr} trials have them): "
+                f"95% intervals (variant {ref}, {n_int} of {n_tr} trials have them; error "
+                "bands calibrated on the synthetic twin, scaled by each fit's error: they "
+                "assume data whose errors behave as the twin's, not yet the trial's own "
+                "likelihood): "
                 + (
                     "informative, narrower than the parameter's spread across the cohort, for "
                     + ", ".join(good)
@@ -903,7 +906,7 @@ def _versions() -> dict[str, str]:
     from .. import __version__
 
     out = {"headsway": __version__, "python": platform.python_version(), "numpy": np.__version__}
-    for mod in ("scipy", "statsmodels", "numba", "pandas", "matplotlib", "seaborn", "jinja2"):
+    for mod in ("scipy", "statsmodels", "numba", "pandas", "matplotlib", "jinja2"):
         try:
             out[mod] = version(mod)
         except PackageNotFoundError:
