@@ -318,7 +318,7 @@ def test_an_interval_is_informative_only_when_narrower_than_the_cohorts_spread()
     rng = np.random.default_rng(1)
     rows = [
         {"subject": f"S{i}", "vision": "EC", "amplitude_deg": 1.0, "trial": 1,
-         **{k: float(x) for k, x in zip(v.free, rng.uniform(1, 20, len(v.free)), strict=True)}}
+         **{k: float(rng.uniform(0.0, min(v.bound(k)[1], 20.0)) * 0.4) for k in v.free}}
         for i in range(40)
     ]  # fmt: skip
     spread = {}
@@ -342,6 +342,21 @@ def test_an_interval_is_informative_only_when_narrower_than_the_cohorts_spread()
     few = informative(cis(lambda k: 0.1 * spread[k], finite=19))
     for k in v.free:
         assert narrow[k] is True and wide[k] is False and few[k] is False
+    # K_G's estimates over most of [0, 10], its intervals as wide: narrower than the
+    # spread, yet across more than half of the range between its bounds: not informative
+    lo, hi = v.bound("K_G")
+    for r in rows:
+        r["K_G"] = float(rng.uniform(lo, hi))
+    spread["K_G"] = float(np.subtract(*np.percentile([r["K_G"] for r in rows], [97.5, 2.5])))
+    assert spread["K_G"] > 0.9 * (hi - lo)
+    assert (
+        informative(cis(lambda k: 0.6 * (hi - lo) if k == "K_G" else 0.9 * spread[k]))["K_G"]
+        is False
+    )
+    assert (
+        informative(cis(lambda k: 0.4 * (hi - lo) if k == "K_G" else 0.9 * spread[k]))["K_G"]
+        is True
+    )
     got = {r["parameter"]: r for r in _interval_rows(v, rows, cis(lambda k: 0.5 * spread[k]))}
     assert got["K_P"]["cohort_range"] == pytest.approx(spread["K_P"], rel=1e-12)
     assert got["K_P"]["median_width"] == pytest.approx(0.5 * spread["K_P"], rel=1e-9)

@@ -431,7 +431,9 @@ def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mappi
     width, the cohort's spread of the estimates (their central 95% range) and whether the
     intervals are informative: at least half of the trials have a finite one and its
     median width is below that spread (else the trial-to-trial differences are within
-    what one fit can tell)."""
+    what one fit can tell) and below half of the parameter's range between its bounds,
+    where it has two (an interval across most of ``[0, 10]`` for K_G tells nothing, even
+    if the estimates scatter over all of it)."""
     reported = variant.reported_parameters()[0]
     est = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
     out = []
@@ -444,6 +446,8 @@ def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mappi
         )
         rng = _central_range(vals)
         med = widths[len(widths) // 2] if widths else math.nan
+        lo, hi = variant.bound(k) if k in variant.free else (0.0, math.inf)
+        within_bounds = not math.isfinite(hi - lo) or med < 0.5 * (hi - lo)
         out.append(
             {
                 "variant": variant.name,
@@ -455,7 +459,8 @@ def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mappi
                 "informative": bool(widths)
                 and 2 * len(widths) >= len(vals)
                 and math.isfinite(rng)
-                and med < rng,
+                and med < rng
+                and within_bounds,
             }
         )
     return out
