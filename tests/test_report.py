@@ -343,6 +343,27 @@ def test_a_nesting_variant_is_not_called_better_for_its_in_sample_gain():
     assert variant_verdict(iii, base, 0.05).values["verdict"] != "better"
 
 
+def test_the_oversized_likelihood_ratio_test_does_not_decide_the_verdict():
+    """The chi-bar-square LRT of theta_G rejected in null cohorts (#20): a tiny lrt_p with
+    a subject-level test that finds nothing is no significant difference, and the text
+    says the LRT was not used."""
+    from headsway.report import variant_verdict
+
+    base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
+    iii = {
+        **_audit("iii", 2.05, 9.0, 0.4, -0.02, 40, oos_d=-0.01, nests="ii"),
+        "lrt_p": "1e-6", "subject_wilcoxon_p": "0.3", "subject_n": "19", "mean_aic": "9.0",
+    }  # fmt: skip
+    base["mean_aic"] = "10.0"
+    s = variant_verdict(iii, base, 0.05)
+    assert s.values["significant"] is False and s.values["verdict"] != "better"
+    assert "the improvement is not significant" in s.text
+    assert "chi-bar-square reference p < 0.001 (not used for the verdict" in s.text
+    # the same numbers with a significant subject-level test: better
+    iii["subject_wilcoxon_p"] = "0.001"
+    assert variant_verdict(iii, base, 0.05).values["verdict"] == "better"
+
+
 def test_a_variant_is_called_better_when_every_criterion_agrees():
     from headsway.report import variant_verdict
 
@@ -357,15 +378,16 @@ def test_a_variant_is_called_better_when_every_criterion_agrees():
 
 
 def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
-    """Made by iii with theta_G = 0.3 deg (the clean twin, 2 subjects): the fits, the
-    audit and the sentence agree that iii fits better; made by ii, they do not."""
+    """Made by iii with theta_G = 0.3 deg (the clean twin, 6 subjects: the paired test
+    on subjects' means that decides can reach p < 0.05 from six on): the fits, the audit
+    and the sentence agree that iii fits better; made by ii, they do not."""
     from headsway.model import BUILTIN_VARIANTS
     from headsway.recovery import refit_subject
     from headsway.report import variant_verdict
     from headsway.tables import cohort_tables
 
     for made, theta, expect in (("iii", 0.3, "better"), ("ii", 0.0, None)):
-        spec = CohortSpec(n_subjects=3, seed=4, head_variant=made, theta_G_deg=theta).as_clean()
+        spec = CohortSpec(n_subjects=6, seed=4, head_variant=made, theta_G_deg=theta).as_clean()
         rows = []
         for s in range(spec.n_subjects):
             rows += refit_subject(

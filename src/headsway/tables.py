@@ -363,7 +363,11 @@ def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping
     """The cohort's likelihood-ratio test of a nesting variant that frees one parameter
     on a bound of the nested one (iii's theta_G = 0 against ii): each trial's statistic
     ``(chi^2_nested - chi^2) / (chi^2 / dof)`` against the chi-bar-square mixture
-    (:func:`headsway.statistics.chi_bar_square_p`); NaN where it does not apply."""
+    (:func:`headsway.statistics.chi_bar_square_p`); NaN where it does not apply.
+
+    Measured too liberal for theta_G (``benchmarks/bench_false_positives.py --lrt``: it
+    rejects in null cohorts; a dead-zone threshold is not a regular parameter), so the
+    report shows it without letting it decide (:func:`headsway.report.variant_verdict`)."""
     from .statistics import chi_bar_square_p
 
     var = variants[v]

@@ -529,19 +529,22 @@ def frf_band_notes(rows: Sequence[Mapping]) -> list[str]:
 # ------------------------------------------------------------------ decisions: text
 def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     """The comparison of a variant with the reference in words that agree with the
-    numbers: "better" only when the paired test (for a nesting variant, the likelihood
-    ratio test of its extra parameter) is significant *and* AIC of the weighted
-    likelihood (which pays for parameters; AICc where there is none) *and* the
-    out-of-sample error (fit on one cycle, scored on the other) prefer it; a variant
+    numbers: "better" only when the paired test on the subjects' means is significant
+    *and* AIC of the weighted likelihood (which pays for parameters; AICc where there is
+    none) *and* the out-of-sample error (fit on one cycle, scored on the other) prefer it; a variant
     that nests the reference cannot fit worse in sample, so its in-sample improvement
-    alone is never worded as a finding."""
+    alone is never worded as a finding.  The likelihood-ratio test of a nesting variant's
+    extra parameter (``lrt_p``) is reported but does not decide: against its
+    chi-bar-square reference it rejected in every null cohort of
+    ``benchmarks/bench_false_positives.py --lrt`` (a dead-zone threshold is not a regular
+    parameter, and the mixture's reference is too small for it)."""
     v, ref = r["variant"], r["reference"]
     d = _num(r["median_difference"])
     # trials of a subject are not independent: the paired test on the subjects' means
     p_subj = _num(r.get("subject_wilcoxon_p"))
     p = p_subj if math.isfinite(p_subj) else _num(r["wilcoxon_p"])
     lrt = _num(r.get("lrt_p"))
-    sig = (lrt < alpha) if math.isfinite(lrt) else p < alpha
+    sig = p < alpha
     # AIC of the weighted likelihood (the band variances are the record's own, known: no
     # small-sample correction for an estimated variance); AICc where there is no AIC
     crit = "AIC" if math.isfinite(_num(r.get("mean_aic"))) else "AICc"
@@ -560,7 +563,11 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         f"{_peq(p)}; mean {crit} {_f(a_v, 4)} against {_f(a_ref, 4)}"
     )
     if math.isfinite(lrt):
-        numbers += f"; likelihood-ratio test of its extra parameter (chi-bar-square) {_peq(lrt)}"
+        numbers += (
+            f"; likelihood-ratio test of its extra parameter against the chi-bar-square "
+            f"reference {_peq(lrt)} (not used for the verdict: that reference is too small "
+            f"for a dead-zone threshold, it rejected in null cohorts)"
+        )
     xa, xb = _num(r.get("cross_amplitude_error")), _num(base.get("cross_amplitude_error"))
     if math.isfinite(xa) and math.isfinite(xb):
         numbers += (
