@@ -144,7 +144,7 @@ def trial_intervals(
             continue
         s = _shift(k, variant)
         w = min(bands[source][k] * error, 700.0)
-        lo, hi = variant.bound(k) if k in variant.free else (0.0, math.inf)
+        lo, hi = variant.reported_range(k)
         a = max(math.exp(math.log(est + s) - w) - s, lo)
         b = min(math.exp(math.log(est + s) + w) - s, hi)
         m = how if source == variant.name else f"{how} (the band of variant {source})"

@@ -333,6 +333,11 @@ class Variant:
         lo, hi = self.bounds.get(name, _DEFAULT_BOUNDS[name])
         return float(lo), float(hi)
 
+    def reported_range(self, name: str) -> tuple[float, float]:
+        """Where a reported quantity can lie: a free parameter's bounds, ``[0, inf)`` for
+        an identifiable combination (``K_P(1+K_G)``, ...; products of gains >= 0)."""
+        return self.bound(name) if name in self.free else (0.0, math.inf)
+
     def start_value(self, name: str) -> float:
         return float(self.start.get(name, _DEFAULT_START[name]))
 

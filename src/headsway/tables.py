@@ -450,7 +450,7 @@ def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mappi
         )
         rng = _central_range(vals)
         med = widths[len(widths) // 2] if widths else math.nan
-        lo, hi = variant.bound(k) if k in variant.free else (0.0, math.inf)
+        lo, hi = variant.reported_range(k)
         within_bounds = not math.isfinite(hi - lo) or med < 0.5 * (hi - lo)
         out.append(
             {
