@@ -9,7 +9,9 @@ effect on the neck), fitted with variant ii through the workflow's chain in memo
 statistics (:func:`headsway.tables.cohort_tables`: fits that did not converge left out,
 Holm across the parameters per test).  With ``--lrt`` each seed also fits variant iii and
 counts the rejections of its likelihood-ratio test against ii (the twin has theta_G = 0:
-the test's size).  A test "rejects" in a seed
+the test's size), the cross-amplitude comparison's (iii predicting the other amplitude
+better than ii, Wilcoxon on the subjects' means) and the report's verdict "iii fits
+better" (:func:`headsway.report.variant_verdict`).  A test "rejects" in a seed
 when any parameter is significant after Holm at ``statistics.alpha``; the rate over seeds
 must stay within alpha plus two binomial standard errors.  Per seed, for each way of
 handling the unusable fits: ``*`` a test rejected, ``-`` it did not, ``.`` no test was
@@ -30,6 +32,7 @@ from headsway.cohort import CohortSpec
 from headsway.config import settings
 from headsway.parallel import map_processes
 from headsway.recovery import refit_subject
+from headsway.report import variant_verdict
 from headsway.simulation import time_domain_kernel
 from headsway.tables import TESTS, cohort_tables
 
@@ -74,6 +77,7 @@ def main() -> None:
     }
     names = ["ii", "iii"] if a.lrt else ["ii"]
     lrt_reject = lrt_n = 0
+    cross_reject = cross_n = better = 0
     reject = {m: {t: 0 for t in TESTS} for m in modes}
     tested = {m: {t: 0 for t in TESTS} for m in modes}
     t0 = time.perf_counter()
@@ -91,11 +95,25 @@ def main() -> None:
         if a.lrt:
             both = {v: [r for r in every if r["variant"] == v] for v in names}
             audit = cohort_tables(both, {v: cfg.variants[v] for v in names})["audit"]
-            p = next(r["lrt_p"] for r in audit if r["variant"] == "iii")
+            row = {r["variant"]: r for r in audit}
+            p = row["iii"]["lrt_p"]
             if math.isfinite(p):
                 lrt_n += 1
                 lrt_reject += p < alpha
-            line.append(f"iii vs ii LRT p = {p:.3g}")
+            cp, cd = row["iii"]["cross_wilcoxon_p"], row["iii"]["cross_median_difference"]
+            if math.isfinite(cp):
+                cross_n += 1
+                cross_reject += bool(cp < alpha and cd < 0)
+            verdict = variant_verdict(
+                {k: str(x) for k, x in row["iii"].items()},
+                {k: str(x) for k, x in row["ii"].items()},
+                alpha,
+            ).values["verdict"]
+            better += verdict == "better"
+            line.append(
+                f"iii vs ii LRT p = {p:.3g}, cross-amplitude p = {cp:.3g} "
+                f"(median {cd:+.3g}), verdict {verdict}"
+            )
         for m, st in modes.items():
             tabs = cohort_tables({"ii": rows}, {"ii": cfg.variants["ii"]}, statistics_settings=st)
             hit = {}
@@ -119,6 +137,15 @@ def main() -> None:
         print("\niii vs ii likelihood-ratio test (chi-bar-square), theta_G = 0 in truth: "
               f"{lrt_reject} of {lrt_n} = {rate:.3f} (limit {alpha + 2 * se:.3f}) "
               f"{ok}")  # fmt: skip
+    if cross_n:
+        se = math.sqrt(alpha * (1 - alpha) / cross_n)
+        rate = cross_reject / cross_n
+        ok = "ok" if rate <= alpha + 2 * se else "ABOVE alpha + 2 SE"
+        print(
+            "iii vs ii predicting the other amplitude better (Wilcoxon on subjects' means): "
+            f"{cross_reject} of {cross_n} = {rate:.3f} (limit {alpha + 2 * se:.3f}) {ok}; "
+            f"the report's verdict 'iii fits better' in {better} of {a.seeds} seeds"
+        )
     for m in modes:
         print(f"\n{m}: false-positive rate per test (any parameter, Holm, alpha = {alpha:g})")
         for t in TESTS:

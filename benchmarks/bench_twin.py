@@ -11,6 +11,12 @@
    ``headsway.intervals.BAND``.
 3. The default cohort's coverage of the true values by the intervals with ``BAND``, per
    parameter (target 90-97%).
+4. With ``--laplace`` (variant ii): the alternative the intervals were measured against,
+   a Laplace interval from each fit's own local covariance (the Jacobian of the weighted
+   residuals, :class:`headsway.fitting.Identifiability`) on the scale ``log(x + s)``,
+   with a multiplier per parameter calibrated on the calibration cohorts (95% quantile
+   of ``|u_hat - u| / sd_u``); its coverage and median widths on this cohort.  Run it
+   with ``--noise 3 --corner-hz 0.3`` to see whether the multipliers carry over.
 """
 
 from __future__ import annotations
@@ -94,12 +100,90 @@ def coverage(spec, rows, cfg, variant) -> dict[str, tuple[float, int]]:
     return {k: (float(np.mean(h)), len(h)) for k, h in hit.items()}
 
 
+_LAPLACE = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s", "K_P(1+K_G)", "K_D(1+K_G)")
+
+
+def laplace(record: dict, variant) -> dict[str, tuple[float, float, float]] | None:
+    """Per quantity ``(estimate, sd of u = log(x + s), s)`` from a fit's local
+    covariance (log-parameters, or the parameter itself where it sits at 0); None
+    without a finite covariance."""
+    from headsway.intervals import BAND_SHIFT
+    from headsway.model import COMBINATIONS
+
+    idf = record.get("identifiability") or {}
+    if "covariance" not in idf:
+        return None
+    names, logs = idf["names"], idf["log_scale"]
+    C = np.array([[np.nan if x is None else x for x in row] for row in idf["covariance"]])
+    if not np.all(np.isfinite(C)):
+        return None
+    p = record["params"]
+    out = {}
+    for k in _LAPLACE:
+        g = np.zeros(len(names))
+        if k in COMBINATIONS:
+            a, kg = COMBINATIONS[k]
+            ia, ig = names.index(a), names.index(kg)
+            q, sh = p[a] * (1 + p[kg]), BAND_SHIFT[k]
+            g[ia] = (q if logs[ia] else 1 + p[kg]) / (q + sh)
+            g[ig] = (p[a] * p[kg] if logs[ig] else p[a]) / (q + sh)
+        else:
+            i = names.index(k)
+            q, sh = p[k], variant.zero_step(k)
+            g[i] = (q if logs[i] else 1.0) / (q + sh)
+        out[k] = (float(q), float(np.sqrt(max(g @ C @ g, 0.0))), float(sh))
+    return out
+
+
+def laplace_statistics(spec, rows, cfg) -> dict[str, list[float]]:
+    """``|u_hat - u| / sd_u`` per quantity over a cohort's variant-ii fits."""
+    v = cfg.variants["ii"]
+    out: dict[str, list[float]] = {}
+    for r in rows:
+        if r["variant"] != "ii" or "record" not in r:
+            continue
+        q = laplace(r["record"], v)
+        if q is None:
+            continue
+        t = truth_of(spec, r, cfg.stimulus)
+        for k, (est, sd, sh) in q.items():
+            d = abs(np.log(est + sh) - np.log(float(t[k]) + sh))
+            out.setdefault(k, []).append(d / sd if sd > 0 else (0.0 if d == 0 else 1e300))
+    return out
+
+
+def laplace_coverage(spec, rows, cfg, mult: dict[str, float]) -> None:
+    v = cfg.variants["ii"]
+    hit: dict[str, list[bool]] = {}
+    width: dict[str, list[float]] = {}
+    for r in rows:
+        if r["variant"] != "ii" or "record" not in r:
+            continue
+        q = laplace(r["record"], v)
+        if q is None:
+            continue
+        t = truth_of(spec, r, cfg.stimulus)
+        for k, (est, sd, sh) in q.items():
+            lo, hi = v.reported_range(k) if k in v.free else (0.0, np.inf)
+            w = min(mult[k] * sd, 700.0)
+            a = max(np.exp(np.log(est + sh) - w) - sh, lo)
+            b = min(np.exp(np.log(est + sh) + w) - sh, hi)
+            hit.setdefault(k, []).append(a <= float(t[k]) <= b)
+            width.setdefault(k, []).append(b - a)
+    for k in hit:
+        print(
+            f"  ii {k:11s} coverage {np.mean(hit[k]):.3f} (n = {len(hit[k])}), "
+            f"median width {np.median(width[k]):.4g}, multiplier {mult[k]:.4g}"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--subjects", type=int, default=None)
     ap.add_argument("--calibrate", action="store_true")
     ap.add_argument("--noise", type=float, default=1.0, help="marker noise and neck torque x")
     ap.add_argument("--corner-hz", type=float, default=None, help="the neck torque's corner")
+    ap.add_argument("--laplace", action="store_true", help="the calibrated Laplace intervals")
     a = ap.parse_args()
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
@@ -132,6 +216,16 @@ def main() -> None:
                 print(f'        "{k}": {float(np.quantile(z, 0.95)):.4g},  # n = {len(z)}')
             print("    },")
         print("}")
+    if a.laplace:
+        base = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
+        z: dict[str, list[float]] = {}
+        for seed in CALIBRATION_SEEDS:
+            cs = replace(base, seed=seed)
+            for k, x in laplace_statistics(cs, fits(cs, cfg, ["ii"]), cfg).items():
+                z.setdefault(k, []).extend(x)
+        mult = {k: float(np.quantile(x, 0.95)) for k, x in z.items()}
+        print(f"Laplace intervals, multipliers from the calibration cohorts {CALIBRATION_SEEDS}:")
+        laplace_coverage(spec, rows, cfg, mult)
     print("default cohort coverage with headsway.intervals.BAND (target 0.90-0.97):")
     for v in cfg.variants:
         for k, (cov, n) in coverage(spec, rows, cfg, v).items():

@@ -17,7 +17,7 @@ from headsway.numerics import (
     next_fast_len,
     pchip_interp,
 )
-from headsway.optimize import levenberg_marquardt, nelder_mead
+from headsway.optimize import bounded_levenberg_marquardt, levenberg_marquardt, nelder_mead
 
 
 @given(st.integers(1, 100000))
@@ -129,6 +129,46 @@ def test_levenberg_marquardt_finds_the_least_squares_solution():
     ref = least_squares(res, [1.0, 0.5, 0.0], jac=jac, method="lm", xtol=1e-14, ftol=1e-14)
     assert ours.success
     np.testing.assert_allclose(ours.x, ref.x, rtol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "lo,hi,n_active",
+    [
+        ([0.0, 0.0, 0.0], [np.inf, np.inf, np.inf], 0),  # the unbounded optimum is inside
+        ([0.0, 1.5, 0.6], [np.inf, np.inf, np.inf], 2),  # lower bounds active
+        ([0.0, 0.0, -np.inf], [2.0, 1.0, 0.3], 2),  # upper bounds active
+    ],
+)
+def test_bounded_levenberg_marquardt_meets_the_bounded_optimum(lo, hi, n_active):
+    """Against SciPy's bounded trust-region solver (an independent implementation), and
+    the first-order conditions: zero gradient in the free variables, outward in the
+    active ones."""
+    from scipy.optimize import least_squares
+
+    t = np.linspace(0, 4, 50)
+    y = 2.5 * np.exp(-1.3 * t) + 0.5 + 0.01 * np.sin(7 * t)
+
+    def res(p):
+        return p[0] * np.exp(-p[1] * t) + p[2] - y
+
+    def jac(p):
+        e = np.exp(-p[1] * t)
+        return np.column_stack([e, -p[0] * t * e, np.ones_like(t)])
+
+    lo, hi = np.array(lo), np.array(hi)
+    x0 = np.clip(np.array([1.0, 2.0, 0.7]), lo, hi)
+    ours = bounded_levenberg_marquardt(res, jac, x0, lo, hi, max_iter=200)
+    ref = least_squares(
+        res, x0, jac=jac, bounds=(lo, hi), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15
+    )
+    assert ours.success
+    assert np.all(ours.x >= lo) and np.all(ours.x <= hi)
+    np.testing.assert_allclose(ours.x, ref.x, rtol=1e-6, atol=1e-9)
+    g = jac(ours.x).T @ res(ours.x)
+    at_lo, at_hi = ours.x <= lo, ours.x >= hi
+    assert np.all(g[at_lo] >= 0) and np.all(g[at_hi] <= 0)
+    np.testing.assert_allclose(g[~(at_lo | at_hi)], 0.0, atol=1e-6)
+    assert np.count_nonzero(at_lo | at_hi) == n_active
 
 
 @settings(max_examples=200, deadline=None)

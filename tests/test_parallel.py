@@ -7,9 +7,16 @@ import sys
 from headsway.parallel import map_processes
 
 _LOADED = []
+_FIRST = []  # per process: whether it has met the other worker at the barrier
+_BARRIER = None  # made before the fork, inherited by the workers
 
 
 def _square(x):
+    if _BARRIER is not None and not _FIRST:
+        # each worker's first item waits for the other's: "two workers" is then a fact
+        # of the pool, not of who was quicker to grab the chunks (flaky under load)
+        _FIRST.append(True)
+        _BARRIER.wait(timeout=60)
     return x * x, os.getpid()
 
 
@@ -18,7 +25,14 @@ def _preloaded(_):
 
 
 def test_results_come_in_order_from_two_processes():
-    out = map_processes(_square, range(20), 2, chunksize=3)
+    import multiprocessing as mp
+
+    global _BARRIER
+    _BARRIER = mp.get_context("fork").Barrier(2)
+    try:
+        out = map_processes(_square, range(20), 2, chunksize=3)
+    finally:
+        _BARRIER = None
     assert [r for r, _ in out] == [x * x for x in range(20)]
     assert len({pid for _, pid in out}) == 2  # really two workers
     assert map_processes(_square, [3], 2) == [(9, os.getpid())]  # one item: inline

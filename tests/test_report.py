@@ -322,15 +322,16 @@ def _audit(variant, mean_error, aicc, p, d, n_lower, oos_d=float("nan"), nests="
     return {
         "variant": variant, "reference": "ii", "mean_error": str(mean_error),
         "mean_aicc": str(aicc), "wilcoxon_p": str(p), "median_difference": str(d),
-        "n_lower": str(n_lower), "wilcoxon_n": "76", "mean_oos_error": "2.5",
-        "oos_median_difference": str(oos_d), "oos_n_lower": "30", "oos_n": "76",
-        "oos_wilcoxon_p": "0.5", "nests": nests,
+        "n_lower": str(n_lower), "wilcoxon_n": "76", "cross_amplitude_error": "2.5",
+        "cross_median_difference": str(oos_d), "cross_n_lower": "8", "cross_n": "19",
+        "cross_wilcoxon_p": "0.5", "nests": nests,
     }  # fmt: skip
 
 
 def test_a_nesting_variant_is_not_called_better_for_its_in_sample_gain():
     """Data made by ii: iii (which nests it) fits lower in sample in almost every trial,
-    significantly, but AICc and the held-out cycle prefer ii: not "better"."""
+    significantly, but AICc and the prediction of the other amplitude prefer ii: not
+    "better"."""
     from headsway.report import variant_verdict
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
@@ -338,7 +339,7 @@ def test_a_nesting_variant_is_not_called_better_for_its_in_sample_gain():
     s = variant_verdict(iii, base, 0.05)
     assert s.values["verdict"] == "not_supported" and s.values["aicc_prefers"] == "ii"
     assert "fits better" not in s.text and "cannot be larger" in s.text and "70 of 76" in s.text
-    # AICc for iii but the held-out cycle against it: still not better
+    # AICc for iii but the prediction of the other amplitude against it: still not better
     iii = _audit("iii", 2.05, 9.0, 1e-8, -0.02, 70, oos_d=0.03, nests="ii")
     assert variant_verdict(iii, base, 0.05).values["verdict"] != "better"
 
@@ -371,6 +372,9 @@ def test_a_variant_is_called_better_when_every_criterion_agrees():
     iii = _audit("iii", 1.20, -20.0, 1e-9, -0.5, 74, oos_d=-0.4, nests="ii")
     s = variant_verdict(iii, base, 0.05)
     assert s.values["verdict"] == "better" and s.text.startswith("Variant iii fits better")
+    # the out-of-sample numbers are the audit's cross-amplitude comparison on subjects
+    assert "at the other amplitude, mean error 2.5 against 2.5, lower in 8 of 19 subjects" in s.text
+    assert "median difference -0.4, Wilcoxon on the subjects' means p = 0.5" in s.text
     worse = _audit("i", 2.5, 14.0, 0.001, 0.3, 10, oos_d=0.2)
     assert variant_verdict(worse, base, 0.05).values["verdict"] == "worse"
     none = _audit("ii_ht", 2.1, 10.2, 0.4, 0.01, 36)
@@ -396,8 +400,7 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
             )  # fmt: skip
         fits = {}
         for r in rows:
-            oos = r["record"].get("out_of_sample", {}).get("error")
-            fits.setdefault(r["variant"], []).append({**r, "oos_error": oos})
+            fits.setdefault(r["variant"], []).append(r)
         audit = {
             r["variant"]: {k: str(v) for k, v in r.items()}
             for r in cohort_tables(fits, BUILTIN_VARIANTS)["audit"]

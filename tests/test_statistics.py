@@ -158,6 +158,34 @@ def test_aic_and_variant_audit():
     assert r2["i"].wilcoxon_n == 12 and r2["i"].subject_n == 6
 
 
+def test_the_out_of_sample_comparison_is_paired_on_subjects():
+    """The cross-amplitude errors (each fit predicting the same subject's trial at the
+    other amplitude) are compared on the subjects' means: n = subjects, their median
+    difference, the count of subjects lower, Wilcoxon on the subject means."""
+    from scipy.stats import wilcoxon
+
+    from headsway.statistics import variant_audit
+
+    rng = np.random.default_rng(8)
+    keys = [(f"S{i}", vis, amp, 1) for i in range(7) for vis in ("EC", "EO") for amp in (0.5, 1.0)]
+    ii = {k: 2.0 + rng.normal(0, 0.2) for k in keys}
+    shift = {f"S{i}": (-0.3 if i < 5 else 0.2) for i in range(7)}  # 5 of 7 subjects better
+    i_ = {k: ii[k] + shift[k[0]] + rng.normal(0, 0.05) for k in keys}
+    both = {"ii": ii, "i": i_}
+    rows = {r.variant: r for r in variant_audit(both, {"ii": 6, "i": 6}, "ii", cross=both)}
+    subj = sorted(shift)
+    d = np.array(
+        [np.mean([i_[k] for k in keys if k[0] == s]) - np.mean([ii[k] for k in keys if k[0] == s])
+         for s in subj]
+    )  # fmt: skip
+    r = rows["i"]
+    assert r.cross_n == 7 and r.cross_n_lower == 5
+    assert r.cross_median_difference == pytest.approx(float(np.median(d)), rel=1e-12)
+    assert r.cross_wilcoxon_p == pytest.approx(wilcoxon(d).pvalue, rel=1e-12)
+    assert r.cross_amplitude_error == pytest.approx(np.mean(list(i_.values())), rel=1e-12)
+    assert math.isnan(rows["ii"].cross_wilcoxon_p)
+
+
 def test_the_boundary_likelihood_ratio_test_keeps_its_size():
     """Chi-bar-square (Self and Liang): each trial's statistic is 0 or chi^2_1 with
     probability 1/2 under the null; the cohort's p is uniform, so it rejects at its level;

@@ -134,7 +134,6 @@ def test_outputs_of_a_small_run(small_run):
             "n_evals",
             "converged",
             "at_bound",
-            "oos_error",
             "cross_amplitude_error",
         ]
         assert len(lines) == 1 + 8

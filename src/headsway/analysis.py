@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fitting import FitResult, FitSettings, TrialObjective, fit_trial, refine
+from .fitting import FitResult, FitSettings, TrialObjective, fit_trial
 from .frf import FRFPlan, FRFResult, FRFSettings
 from .model import Anthropometrics, Variant, variant_order
 from .simulation import TrialInputs, prepare_inputs
@@ -216,7 +216,6 @@ def fit_record(
         "errors": [_fin(e) for e in errs],
         "error": _fin(float(np.mean(errs))) if errs else None,
     }
-    out["out_of_sample"] = out_of_sample(trial, tab["head_deg"], v, res.params, anthro, settings)
     return out
 
 
@@ -237,54 +236,6 @@ def cross_prediction(
     obj = trial.objective(variant, anthro, td_substeps)
     H = obj.model_H(dict(params))
     return obj.error(H) if H is not None else math.inf
-
-
-def out_of_sample(
-    trial: PreparedTrial,
-    head_deg: np.ndarray,
-    variant: Variant,
-    params: Mapping[str, float],
-    anthro: Anthropometrics = Anthropometrics(),
-    settings: FitSettings = FitSettings(),
-) -> dict:
-    """Out-of-sample error of a fit: refit on one analysed cycle's FRF (from the fit to
-    all of them, Levenberg-Marquardt only: :func:`headsway.fitting.refine`) and evaluate
-    on the other's, both ways.  With one analysed cycle there is nothing to hold out.
-
-    Returns ``{"error": mean, "errors": [...], "in_sample": [...]}`` (``error`` null when
-    there is nothing to hold out)."""
-    plan = trial.plan
-    n = plan.starts.size
-    if n < 2:
-        return {"error": None, "errors": [], "in_sample": []}
-    # one cycle's band value has n times the variance of the n cycles' mean
-    noise = trial.head.noise_var * n if trial.head.noise_var is not None else None
-    objs = []
-    for k in range(n):
-        pk = FRFPlan(plan.stimulus, plan.starts[[k]], plan.n_per, plan.X[[k]], plan.n_samples)
-        H = pk.band_H(np.asarray(head_deg, dtype=float))
-        objs.append(
-            TrialObjective(
-                trial.inputs, pk, H, variant, anthro, settings.td_substeps, noise_var=noise
-            )
-        )
-    held, inside = [], []
-    for k in range(n):
-        edge, f_in = refine(objs[k], dict(params), max(settings.max_iter_polish // 3, 1))
-        inside.append(f_in)
-        # the paper's error of the held-out cycles
-        others = []
-        for j, o in enumerate(objs):
-            if j != k:
-                H = o.model_H(edge)
-                others.append(o.error(H) if H is not None else math.inf)
-        held.append(float(np.mean(others)))
-    m = float(np.mean(held))
-    return {
-        "error": _fin(m),
-        "errors": [_fin(x) for x in held],
-        "in_sample": [_fin(x) for x in inside],
-    }
 
 
 def _fin(x: float) -> float | None:

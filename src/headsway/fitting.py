@@ -15,6 +15,10 @@ windows as the data.  Search:
 4. A nesting variant (``Variant.nests``) starts from the nested variant's optimum and
    keeps that optimum whenever the search does not beat it, so its error is never
    larger.
+5. An optimum that fails its first-order conditions (:func:`kkt_violations`) is
+   polished again with the bounds themselves (an active-set Levenberg-Marquardt in the
+   parameters, and from just inside the bounds it should leave), and only if that
+   fails searched again from three times the starts.
 
 Local identifiability at the optimum: the Jacobian of the model FRF with respect to the
 log-parameters, its singular values and directions, and the local relative standard
@@ -96,8 +100,9 @@ class FitSettings:
         residuals' derivative along it is within this of 0 (inside its bounds), or has
         the sign of an optimum at its bound.  No move of one parameter can then lower
         ``chi^2`` by more than about ``c^2`` of it (0.25% at 0.05).  A fit that fails is
-        first released from the bounds it should leave, then refitted with three times
-        the starts and twice the iterations, before it is ever called unconverged.
+        first polished with its bounds as bounds (not through the transforms, whose
+        slope vanishes on a bound), then refitted with three times the starts and
+        twice the iterations, before it is ever called unconverged.
     """
 
     n_starts: int = 3
@@ -570,16 +575,22 @@ def fit_trial(
     effort = 1
     edge, best_f, message = _kept(variant, tr, best, warm_start, warm_error)
     H, ident, converged = _judge(objective, edge, best_f, base)
-    if not converged and H is not None and ident is not None:
-        # a parameter held at a bound it should leave (the bound's transform has no
-        # slope there): polish again from just inside it
-        bad = kkt_violations(ident, variant, edge, base.optimality_tol)
-        released = _release(objective, tr, best, edge, bad, base)
-        if released is not None and released.f < best.f:
-            best = released
+    if not converged and H is not None:
+        # the search's coordinates have no slope on a bound (x = lo + p^2), so a
+        # parameter that must leave its bound, or sits just off it, stalls there: a
+        # least-squares polish with the bounds themselves (an active set) reaches the
+        # bounded problem's first-order point at a fifth of the cost of new starts
+        polished = _bounded_polish(objective, tr, best, base.max_iter_polish * 2)
+        if ident is not None:
+            bad = kkt_violations(ident, variant, edge, base.optimality_tol)
+            released = _release(objective, tr, best, edge, bad, base)
+            if released is not None and released.f < polished.f:
+                polished = released
+        if polished.f < best.f:
+            best = polished
             edge, best_f, message = _kept(variant, tr, best, warm_start, warm_error)
             H, ident, converged = _judge(objective, edge, best_f, base)
-            effort = 2
+        effort = 2
     if not converged and H is not None:
         # more effort before a fit is ever called unconverged: three times the starts
         # (the best point among them), twice the evaluations, other seeds
@@ -695,6 +706,44 @@ def _search(
     return _Best(float(best_f), best_p, start_errors, bool(agree))
 
 
+def _bounded_polish(objective: TrialObjective, tr: _Transform, best: _Best, max_iter: int) -> _Best:
+    """Levenberg-Marquardt from the best point in the parameters themselves, held in
+    their bounds by an active set (:func:`headsway.optimize.bounded_levenberg_marquardt`);
+    the Jacobian by forward differences (backwards from an upper bound)."""
+    from .optimize import bounded_levenberg_marquardt
+
+    variant = objective.variant
+    names = variant.free
+    scale = np.array([variant.zero_step(k) for k in names])
+    n_res = 2 * objective.H_data.size
+    flat = np.full(n_res, UNSTABLE_COST / math.sqrt(n_res))
+
+    def res(x: np.ndarray) -> np.ndarray:
+        r = objective.residuals(variant.full(dict(zip(names, x, strict=True))))
+        return flat if r is None else r
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        r0 = res(x)
+        J = np.empty((n_res, x.size))
+        for i in range(x.size):
+            h = 1e-7 * max(abs(x[i]), scale[i])
+            if x[i] + h > tr.hi[i]:
+                h = -h
+            dx = x.copy()
+            dx[i] += h
+            J[:, i] = (res(dx) - r0) / h
+        return J
+
+    x0 = tr.to_x(np.asarray(best.p, float))
+    r = bounded_levenberg_marquardt(
+        res, jac, x0, tr.lo, tr.hi, max_iter=max_iter, ftol=1e-10, xtol=1e-9
+    )
+    f1 = float(np.sqrt(2.0 * r.fun))
+    if not f1 < best.f:
+        return best
+    return _Best(f1, tr.to_p(r.x), best.start_errors, best.agree)
+
+
 def _release(
     objective: TrialObjective,
     tr: _Transform,
@@ -777,27 +826,6 @@ def kkt_violations(
         if not ok:
             out.append(k)
     return out
-
-
-def refine(
-    objective: TrialObjective, edge: dict[str, float], max_iter: int
-) -> tuple[dict[str, float], float]:
-    """Levenberg-Marquardt from ``edge`` on ``objective`` (no new starts): the optimum of
-    nearby data, e.g. one cycle's FRF from the fit to both (out-of-sample scores)."""
-    variant = objective.variant
-    tr = _Transform(variant)
-    x0 = np.array(
-        [min(max(edge[k], variant.bound(k)[0]), variant.bound(k)[1]) for k in variant.free]
-    )
-    p0 = tr.to_p(x0)
-
-    def edge_of(p: np.ndarray) -> dict[str, float]:
-        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
-
-    r0 = objective.residuals(edge_of(p0))
-    f0 = float(np.linalg.norm(r0)) if r0 is not None else UNSTABLE_COST
-    p1, f1, _ = _polish(objective, edge_of, p0, f0, max_iter)
-    return edge_of(p1), float(f1)
 
 
 def _at_bound(variant: Variant, edge: dict[str, float], rel: float = 1e-6) -> tuple[str, ...]:

@@ -38,47 +38,47 @@ BAND_SHIFT: dict[str, float] = {"K_P(1+K_G)": 1.0, "K_D(1+K_G)": 0.2}
 #: 95% quantile of ``|log(x_hat + s) - log(x + s)| / E`` per variant and parameter on the
 #: calibration cohorts (``python benchmarks/bench_twin.py --calibrate``: the default
 #: cohort's settings with the seeds :data:`CALIBRATION_SEEDS`, every fit of every variant:
-#: 456 fits per variant and parameter; the weighted fits of #20, with K_G <= 10).
+#: 456 fits per variant and parameter; the weighted fits with the bounded polish, K_G <= 10).
 #: The truth is made by variant ii; another variant's band measures its error against
 #: that truth, misspecification included.
 BAND: dict[str, dict[str, float]] = {
     "i": {
         "K_PP": 1.261,
-        "K_PD": 1.239,
+        "K_PD": 1.242,
         "delay_s": 1.126,
         "K_P(1+K_G)": 0.3896,
         "K_D(1+K_G)": 0.8195,
     },
     "ii": {
-        "K_P": 1.043,
-        "K_D": 1.257,
-        "K_PP": 1.001,
-        "K_PD": 1.362,
-        "K_G": 2.087,
-        "delay_s": 1.224,
+        "K_P": 1.093,
+        "K_D": 1.326,
+        "K_PP": 0.998,
+        "K_PD": 1.37,
+        "K_G": 2.101,
+        "delay_s": 1.221,
         "K_P(1+K_G)": 0.5016,
-        "K_D(1+K_G)": 0.9164,
+        "K_D(1+K_G)": 0.9177,
     },
     "iii": {
-        "K_P": 1.016,
-        "K_D": 1.253,
-        "K_PP": 1.005,
-        "K_PD": 1.437,
-        "K_G": 1.984,
-        "delay_s": 1.352,
-        "theta_G_deg": 2.573,
-        "K_P(1+K_G)": 1.052,
-        "K_D(1+K_G)": 1.396,
+        "K_P": 1.107,
+        "K_D": 1.382,
+        "K_PP": 1.009,
+        "K_PD": 1.442,
+        "K_G": 2.113,
+        "delay_s": 1.353,
+        "theta_G_deg": 2.42,
+        "K_P(1+K_G)": 1.047,
+        "K_D(1+K_G)": 1.408,
     },
     "ii_ht": {
-        "K_P": 1.066,
-        "K_D": 1.188,
-        "K_PP": 2.045,
+        "K_P": 1.125,
+        "K_D": 1.235,
+        "K_PP": 2.007,
         "K_PD": 1.514,
-        "K_G": 1.879,
-        "delay_s": 1.084,
+        "K_G": 1.96,
+        "delay_s": 1.081,
         "K_P(1+K_G)": 0.5745,
-        "K_D(1+K_G)": 0.9531,
+        "K_D(1+K_G)": 0.9802,
     },
 }
 

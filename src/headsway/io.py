@@ -679,7 +679,6 @@ FIT_COLUMNS: tuple[str, ...] = (
     "n_evals",
     "converged",
     "at_bound",
-    "oos_error",
     "cross_amplitude_error",
 )
 
@@ -721,7 +720,6 @@ def fit_row(record: Mapping) -> dict:
         "n_evals": record["n_evals"],
         "converged": record["converged"],
         "at_bound": " ".join(record.get("at_bound", ())),
-        "oos_error": (record.get("out_of_sample") or {}).get("error"),
         "cross_amplitude_error": (record.get("cross_amplitude") or {}).get("error"),
     }
 

@@ -3,7 +3,9 @@
 :func:`nelder_mead` follows SciPy's ``minimize(method="Nelder-Mead")`` step for step
 (Lagarias et al. 1998, the algorithm of MATLAB's ``fminsearch``; with ``adaptive`` the
 dimension-dependent coefficients of Gao and Han 2012) and gives the same iterates;
-:func:`levenberg_marquardt` is a Marquardt-scaled LM with Nielsen's damping update.
+:func:`levenberg_marquardt` is a Marquardt-scaled LM with Nielsen's damping update, and
+:func:`bounded_levenberg_marquardt` the same step projected onto box bounds with an active
+set (a variable on a bound that the gradient pushes outwards is held there).
 Both live here so that a fitting job needs no SciPy import: a workflow job is a new
 process, and SciPy's import costs about as much as a fit (measured by
 ``benchmarks/bench_workflow.py``; the README gives the figures).
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["OptimizeResult", "levenberg_marquardt", "nelder_mead"]
+__all__ = ["OptimizeResult", "bounded_levenberg_marquardt", "levenberg_marquardt", "nelder_mead"]
 
 
 @dataclass(frozen=True)
@@ -189,6 +191,88 @@ def levenberg_marquardt(
         if np.linalg.norm(dx) <= xtol * (np.linalg.norm(x) + xtol):
             return OptimizeResult(x, cost, nfev, True, "step below tolerance")
         x_new = x + dx
+        r_new = res(x_new)
+        nfev += 1
+        cost_new = 0.5 * float(r_new @ r_new)
+        pred = -float(dx @ g) - 0.5 * float(dx @ (A @ dx))
+        if np.isfinite(cost_new) and cost_new < cost:
+            ratio = (cost - cost_new) / pred if pred > 0 else 0.0
+            done = (cost - cost_new) <= ftol * cost
+            x, r, cost = x_new, r_new, cost_new
+            if done:
+                return OptimizeResult(x, cost, nfev, True, "cost reduction below tolerance")
+            J = jac(x)
+            A = J.T @ J
+            lam *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
+            nu = 2.0
+        else:
+            lam *= nu
+            nu *= 2.0
+    return OptimizeResult(x, cost, nfev, False, "maximum number of iterations reached")
+
+
+def bounded_levenberg_marquardt(
+    res,
+    jac,
+    x0: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    max_iter: int = 100,
+    ftol: float = 1e-12,
+    xtol: float = 1e-12,
+    gtol: float = 1e-12,
+) -> OptimizeResult:
+    """Minimise ``0.5 |res(x)|^2`` subject to ``lo <= x <= hi`` by a projected
+    Levenberg-Marquardt step with an active set.
+
+    A variable on a bound whose gradient component points out of the box is held there
+    (it is *active*); the Marquardt-scaled step is solved for the others and the new
+    point clipped to the box.  At a solution the gradient vanishes in the free
+    variables and points outwards in the active ones: the first-order (KKT) conditions
+    of the bounded problem, which a search in transformed coordinates (``x = lo + p^2``,
+    whose slope vanishes on the bound) cannot reach when a variable must leave its
+    bound.
+
+    Parameters
+    ----------
+    res, jac
+        Residual vector and its Jacobian (``m x n``) as functions of ``x`` (``jac`` is
+        only called inside the box).
+    lo, hi
+        Bounds (``-inf``/``inf`` where there is none).
+    max_iter
+        Jacobian evaluations at most.
+    ftol, xtol, gtol
+        Relative cost reduction, relative step and projected-gradient tolerances.
+    """
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    r = res(x)
+    cost = 0.5 * float(r @ r)
+    nfev = 1
+    J = jac(x)
+    A = J.T @ J
+    lam = 1e-3 * max(float(np.max(np.diag(A))), 1e-300)
+    nu = 2.0
+    for _ in range(max_iter):
+        g = J.T @ r
+        active = ((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0))
+        free = ~active
+        if not free.any() or np.max(np.abs(g[free])) <= gtol:
+            return OptimizeResult(x, cost, nfev, True, "projected gradient below tolerance")
+        Af = A[np.ix_(free, free)]
+        D = np.maximum(np.diag(Af), 1e-12 * max(float(np.max(np.diag(A))), 1e-300))
+        try:
+            step = np.linalg.solve(Af + lam * np.diag(D), -g[free])
+        except np.linalg.LinAlgError:
+            return OptimizeResult(x, cost, nfev, False, "singular system")
+        dx = np.zeros_like(x)
+        dx[free] = step
+        x_new = np.clip(x + dx, lo, hi)
+        dx = x_new - x
+        if np.linalg.norm(dx) <= xtol * (np.linalg.norm(x) + xtol):
+            return OptimizeResult(x, cost, nfev, True, "step below tolerance")
         r_new = res(x_new)
         nfev += 1
         cost_new = 0.5 * float(r_new @ r_new)

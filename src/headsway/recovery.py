@@ -17,7 +17,10 @@ workflow would give for such a recording.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
+
+import numpy as np
 
 from .analysis import fit_variants, prepare_trial
 from .angles import trial_angles
@@ -26,7 +29,7 @@ from .fitting import FitSettings
 from .frf import FRFSettings
 from .ingest import IngestSettings, QualityError, ingest
 from .io import trial_id
-from .model import Anthropometrics, Variant
+from .model import PARAM_NAMES, Anthropometrics, Variant
 from .raw import RawTrial
 from .stimulus import PRTSStimulus
 
@@ -67,14 +70,18 @@ def refit_subject(
     -------
     list of dict
         One row per trial and variant: ``variant, subject, vision, amplitude_deg, trial``,
-        the edge parameters, ``error, n_evals, converged``; a trial that fails a quality
-        check gets ``excluded`` with the reason instead of parameters.
+        the edge parameters, ``error, n_evals, converged`` and ``cross_amplitude_error``
+        (the mean error of the fit's predictions of the subject's trials at the other
+        amplitudes in the same vision condition, as the workflow's fit records; NaN
+        without one); a trial that fails a quality check gets ``excluded`` with the
+        reason instead of parameters.
     """
     if not noise_factor >= 0:
         raise ValueError(f"recovery noise factor must be >= 0, got {noise_factor}")
     noisy = noise_factor > 0
     sp = spec.scaled_noise(noise_factor) if noisy else spec.as_clean()
     rows = []
+    prepared = {}  # (vision, amplitude) -> prepared trials
     for vis, amp in spec.conditions():
         for tr in range(1, spec.trials + 1):
             rt = synthetic_raw_trial(sp, subject, vis, amp, tr, noise=noisy, stimulus=stimulus)
@@ -107,6 +114,7 @@ def refit_subject(
                 frf=frf,
                 source=src,
             )
+            prepared.setdefault((vis, amp), []).append(trial)
             fits = fit_variants(trial, variants, names, settings, anthro)
             for n, res in fits.items():
                 row = {
@@ -123,4 +131,32 @@ def refit_subject(
                 if records:
                     row["record"] = res.to_json_dict()
                 rows.append(row)
+    objectives: dict = {}  # (vision, amplitude, trial index, variant) -> objective
+    for row in rows:
+        if "excluded" not in row:
+            row["cross_amplitude_error"] = _cross_amplitude_error(
+                row, prepared, variants[row["variant"]], anthro, settings.td_substeps, objectives
+            )
     return rows
+
+
+def _cross_amplitude_error(
+    row, prepared, variant: Variant, anthro, td_substeps: int, objectives: dict
+) -> float:
+    """The mean error of a fit's predictions of the same subject's trials at the other
+    amplitudes of its vision condition (:func:`headsway.analysis.cross_prediction` on
+    prepared trials, each trial's objective built once); NaN without such a trial or
+    where a prediction is unstable."""
+    errs = []
+    for (vis, amp), trials in prepared.items():
+        if vis != row["vision"] or amp == row["amplitude_deg"]:
+            continue
+        for i, t in enumerate(trials):
+            key = (vis, amp, i, variant.name)
+            if key not in objectives:
+                objectives[key] = t.objective(variant, anthro, td_substeps)
+            obj = objectives[key]
+            H = obj.model_H({k: row[k] for k in PARAM_NAMES})
+            errs.append(obj.error(H) if H is not None else math.inf)
+    m = float(np.mean(errs)) if errs else math.nan
+    return m if math.isfinite(m) else math.nan

@@ -313,13 +313,13 @@ class AuditRow:
     message: str = ""
     mean_aicc: float = math.nan
     n_lower: int = 0
-    mean_oos_error: float = math.nan
-    oos_median_difference: float = math.nan
-    oos_n_lower: int = 0
-    oos_n: int = 0
-    oos_wilcoxon_p: float = math.nan
     subject_n: int = 0
     subject_wilcoxon_p: float = math.nan
+    cross_amplitude_error: float = math.nan
+    cross_median_difference: float = math.nan
+    cross_n_lower: int = 0
+    cross_n: int = 0
+    cross_wilcoxon_p: float = math.nan
 
 
 def subject_means(values: Mapping[tuple, float]) -> dict[str, float]:
@@ -382,7 +382,7 @@ def variant_audit(
     n_free: Mapping[str, int],
     reference: str,
     tie_tolerance: float = 1e-5,
-    oos: Mapping[str, Mapping[tuple, float]] | None = None,
+    cross: Mapping[str, Mapping[tuple, float]] | None = None,
     chi2: Mapping[str, Mapping[tuple, float]] | None = None,
 ) -> list[AuditRow]:
     """Mean and median error, mean AIC, and the paired Wilcoxon signed-rank test of each
@@ -400,9 +400,11 @@ def variant_audit(
         Paired differences smaller than this count as ties (dropped by the signed-rank
         test): the two simulators agree to ~1e-6 in the error, so a nesting variant that
         only reproduces its nested optimum differs by numerics, not by fit.
-    oos
-        variant -> trial key -> out-of-sample error (fit on one cycle, evaluated on the
-        other): the same paired comparison out of sample.
+    cross
+        variant -> trial key -> cross-amplitude error (the mean error of the fit's
+        predictions of the same subject's trials at the other amplitudes, in the same
+        vision condition): the out-of-sample comparison, paired on the subjects' means
+        (the fits never saw the trials they predict).
     chi2
         variant -> trial key -> the fit's weighted chi-square: its AIC and AICc
         (:func:`aic`); without it, the squared error stands for it.
@@ -446,20 +448,22 @@ def variant_audit(
         subj = {(k,): x for k, x in se.items()}
         _, sd, sp, _ = _paired(subj, {(k,): x for k, x in sr.items()}, tie_tolerance)
         o = {
-            "mean_oos_error": math.nan,
             "subject_n": len(sd),
             "subject_wilcoxon_p": sp if v != reference else math.nan,
         }
-        if oos is not None and v in oos:
-            ov = np.array([x for x in oos[v].values() if math.isfinite(x)])
-            ok, od, op, omed = _paired(oos[v], oos.get(reference, {}), tie_tolerance)
+        if cross is not None and v in cross:
+            cv = np.array([x for x in cross[v].values() if math.isfinite(x)])
+            cs, cr = subject_means(cross[v]), subject_means(cross.get(reference, {}))
+            ck, cd, cp, cmed = _paired(
+                {(k,): x for k, x in cs.items()}, {(k,): x for k, x in cr.items()}, tie_tolerance
+            )
             o.update(
                 {
-                    "mean_oos_error": float(np.mean(ov)) if ov.size else math.nan,
-                    "oos_median_difference": omed,
-                    "oos_n_lower": int(np.count_nonzero(od < 0)),
-                    "oos_n": len(ok),
-                    "oos_wilcoxon_p": op if v != reference else math.nan,
+                    "cross_amplitude_error": float(np.mean(cv)) if cv.size else math.nan,
+                    "cross_median_difference": cmed,
+                    "cross_n_lower": int(np.count_nonzero(cd < 0)),
+                    "cross_n": len(ck),
+                    "cross_wilcoxon_p": cp if v != reference else math.nan,
                 }
             )
         out.append(

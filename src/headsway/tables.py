@@ -75,10 +75,10 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     ),
     "audit": (
         "variant", "n", "mean_error", "median_error", "mean_aic", "mean_aicc", "reference",
-        "wilcoxon_n", "wilcoxon_p", "median_difference", "n_lower", "mean_oos_error",
-        "oos_n", "oos_wilcoxon_p", "oos_median_difference", "oos_n_lower", "n_converged",
+        "wilcoxon_n", "wilcoxon_p", "median_difference", "n_lower", "n_converged",
         "nests", "nesting_worse", "nesting_n", "subject_n", "subject_wilcoxon_p",
-        "cross_amplitude_error", "lrt_p", "message",
+        "cross_amplitude_error", "cross_n", "cross_wilcoxon_p", "cross_median_difference",
+        "cross_n_lower", "lrt_p", "message",
     ),
     "recovery": (
         "noise_factor", "marker_noise_mm", "variant", "parameter", "subset", "n", "bias",
@@ -281,7 +281,7 @@ def usable_fits(
     for r in rows:
         if str(r["converged"]).lower() != "true":
             reason = "not converged: the first-order conditions of its bounds fail after a "
-            reason += "second search with three times the starts"
+            reason += "polish within the bounds and a second search with three times the starts"
             out.append({**r, "variant": variant.name, "reason": reason})
         else:
             used.append(r)
@@ -298,11 +298,12 @@ def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant])
     chi2 = {v: {trial_key(r): _num_or_nan(r.get("chi2")) for r in rows} for v, rows in fits.items()}
     n_free = {v: len(variants[v].free) for v in fits}
     ref = _reference(fits)
-    oos = {
-        v: {trial_key(r): _num_or_nan(r.get("oos_error")) for r in rows} for v, rows in fits.items()
+    cross = {
+        v: {trial_key(r): _num_or_nan(r.get("cross_amplitude_error")) for r in rows}
+        for v, rows in fits.items()
     }
     audit = (
-        {a.variant: a for a in variant_audit(errors, n_free, ref, oos=oos, chi2=chi2)}
+        {a.variant: a for a in variant_audit(errors, n_free, ref, cross=cross, chi2=chi2)}
         if fits
         else {}
     )
@@ -333,30 +334,22 @@ def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant])
                 "wilcoxon_p": a.wilcoxon_p,
                 "median_difference": a.median_difference,
                 "n_lower": a.n_lower,
-                "mean_oos_error": a.mean_oos_error,
-                "oos_n": a.oos_n,
-                "oos_wilcoxon_p": a.oos_wilcoxon_p,
-                "oos_median_difference": a.oos_median_difference,
-                "oos_n_lower": a.oos_n_lower,
                 "n_converged": sum(str(r["converged"]).lower() == "true" for r in rows),
                 "nests": base_name or "",
                 "nesting_worse": worse,
                 "nesting_n": n_pairs,
                 "subject_n": a.subject_n,
                 "subject_wilcoxon_p": a.subject_wilcoxon_p,
-                "cross_amplitude_error": _mean_finite(
-                    _num_or_nan(r.get("cross_amplitude_error")) for r in rows
-                ),
+                "cross_amplitude_error": a.cross_amplitude_error,
+                "cross_n": a.cross_n,
+                "cross_wilcoxon_p": a.cross_wilcoxon_p,
+                "cross_median_difference": a.cross_median_difference,
+                "cross_n_lower": a.cross_n_lower,
                 "lrt_p": _lrt_p(v, variants, chi2, {trial_key(r): r.get("dof") for r in rows}),
                 "message": a.message,
             }
         )
     return out
-
-
-def _mean_finite(xs) -> float:
-    vals = [x for x in xs if math.isfinite(x)]
-    return sum(vals) / len(vals) if vals else math.nan
 
 
 def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping) -> float:

@@ -240,7 +240,7 @@ def audit_table(rows: Sequence[Mapping]) -> Table:
                 _f(r["median_error"]),
                 _f(r["mean_aic"]),
                 _f(r["mean_aicc"]),
-                _f(r.get("mean_oos_error")),
+                _f(r.get("cross_amplitude_error")),
                 wil,
                 f"{r['n_converged']}/{r['n']}",
                 nest,
@@ -254,7 +254,7 @@ def audit_table(rows: Sequence[Mapping]) -> Table:
         "median error",
         "mean AIC",
         "mean AICc",
-        "mean out-of-sample error",
+        "mean error predicting the other amplitude",
         f"paired error difference to {ref} (Wilcoxon)",
         "converged",
         "nesting check",
@@ -531,13 +531,16 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     """The comparison of a variant with the reference in words that agree with the
     numbers: "better" only when the paired test on the subjects' means is significant
     *and* AIC of the weighted likelihood (which pays for parameters; AICc where there is
-    none) *and* the out-of-sample error (fit on one cycle, scored on the other) prefer it; a variant
-    that nests the reference cannot fit worse in sample, so its in-sample improvement
-    alone is never worded as a finding.  The likelihood-ratio test of a nesting variant's
+    none) *and* the out-of-sample error prefer it (the prediction of the same subject's
+    trial at the other amplitude, which the fit never saw: the paper's own test of the
+    dead zone; the subjects' median paired difference); a variant that nests the
+    reference cannot fit worse in sample, so its in-sample improvement alone is never
+    worded as a finding.  The likelihood-ratio test of a nesting variant's
     extra parameter (``lrt_p``) is reported but does not decide: against its
-    chi-bar-square reference it rejected in every null cohort of
+    chi-bar-square reference it rejected in 13 of the 20 null cohorts of
     ``benchmarks/bench_false_positives.py --lrt`` (a dead-zone threshold is not a regular
-    parameter, and the mixture's reference is too small for it)."""
+    parameter, and the mixture's reference is too small for it), where the verdict said
+    "better" in none."""
     v, ref = r["variant"], r["reference"]
     d = _num(r["median_difference"])
     # trials of a subject are not independent: the paired test on the subjects' means
@@ -551,7 +554,7 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     key = "mean_aic" if crit == "AIC" else "mean_aicc"
     a_v, a_ref = _num(r[key]), _num(base[key])
     aicc_prefers = v if a_v < a_ref else ref
-    od = _num(r.get("oos_median_difference"))
+    od = _num(r.get("cross_median_difference"))
     oos_prefers = (v if od < 0 else ref) if math.isfinite(od) else None
     prefer = aicc_prefers if oos_prefers in (None, aicc_prefers) else None
     nests = r.get("nests") == ref
@@ -568,17 +571,13 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
             f"reference {_peq(lrt)} (not used for the verdict: that reference is too small "
             f"for a dead-zone threshold, it rejected in null cohorts)"
         )
-    xa, xb = _num(r.get("cross_amplitude_error")), _num(base.get("cross_amplitude_error"))
-    if math.isfinite(xa) and math.isfinite(xb):
-        numbers += (
-            f"; predicting the other amplitude's trial, mean error {_f(xa, 3)} against {_f(xb, 3)}"
-        )
     if oos_prefers is not None:
         numbers += (
-            f"; out of sample mean error {_f(r.get('mean_oos_error'), 3)} against "
-            f"{_f(base.get('mean_oos_error'), 3)}, lower in {r.get('oos_n_lower')} of "
-            f"{r.get('oos_n')} trials, median difference {od:+.3g}, Wilcoxon "
-            f"{_peq(r.get('oos_wilcoxon_p'))}"
+            f"; predicting the same subject's trial at the other amplitude, mean error "
+            f"{_f(r.get('cross_amplitude_error'), 3)} against "
+            f"{_f(base.get('cross_amplitude_error'), 3)}, lower in {r.get('cross_n_lower')} "
+            f"of {r.get('cross_n')} subjects, median difference {od:+.3g}, Wilcoxon on the "
+            f"subjects' means {_peq(r.get('cross_wilcoxon_p'))}"
         )
     if sig and d < 0 and prefer == v:
         verdict = "better"
@@ -591,7 +590,11 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         text = (
             f"Variant {v} nests {ref}, so its in-sample error cannot be larger; that alone "
             f"is no finding. {crit} prefers {aicc_prefers}"
-            + (f" and the out-of-sample error {oos_prefers}" if oos_prefers else "")
+            + (
+                f" and the prediction of the other amplitude prefers {oos_prefers}"
+                if oos_prefers
+                else ""
+            )
             + ": "
             + (
                 f"no evidence that {v} describes the data better ({numbers})."
@@ -607,7 +610,11 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         text = (
             f"Variant {v} has a {'lower' if d < 0 else 'higher'} error than {ref} in sample, "
             f"but {crit} prefers {aicc_prefers}"
-            + (f" and the out-of-sample error {oos_prefers}" if oos_prefers else "")
+            + (
+                f" and the prediction of the other amplitude prefers {oos_prefers}"
+                if oos_prefers
+                else ""
+            )
             + f": no clear difference ({numbers})."
         )
     else:
