@@ -135,10 +135,10 @@ def laplace(record: dict, variant) -> dict[str, tuple[float, float, float]] | No
     return out
 
 
-def laplace_statistics(spec, rows, cfg) -> dict[str, list[float]]:
-    """``|u_hat - u| / sd_u`` per quantity over a cohort's variant-ii fits."""
+def _laplace_rows(spec, rows, cfg):
+    """``(quantity, estimate, sd_u, shift, true value)`` of every variant-ii fit with a
+    finite local covariance."""
     v = cfg.variants["ii"]
-    out: dict[str, list[float]] = {}
     for r in rows:
         if r["variant"] != "ii" or "record" not in r:
             continue
@@ -147,8 +147,15 @@ def laplace_statistics(spec, rows, cfg) -> dict[str, list[float]]:
             continue
         t = truth_of(spec, r, cfg.stimulus)
         for k, (est, sd, sh) in q.items():
-            d = abs(np.log(est + sh) - np.log(float(t[k]) + sh))
-            out.setdefault(k, []).append(d / sd if sd > 0 else (0.0 if d == 0 else 1e300))
+            yield k, est, sd, sh, float(t[k])
+
+
+def laplace_statistics(spec, rows, cfg) -> dict[str, list[float]]:
+    """``|u_hat - u| / sd_u`` per quantity over a cohort's variant-ii fits."""
+    out: dict[str, list[float]] = {}
+    for k, est, sd, sh, true in _laplace_rows(spec, rows, cfg):
+        d = abs(np.log(est + sh) - np.log(true + sh))
+        out.setdefault(k, []).append(d / sd if sd > 0 else (0.0 if d == 0 else 1e300))
     return out
 
 
@@ -156,20 +163,13 @@ def laplace_coverage(spec, rows, cfg, mult: dict[str, float]) -> None:
     v = cfg.variants["ii"]
     hit: dict[str, list[bool]] = {}
     width: dict[str, list[float]] = {}
-    for r in rows:
-        if r["variant"] != "ii" or "record" not in r:
-            continue
-        q = laplace(r["record"], v)
-        if q is None:
-            continue
-        t = truth_of(spec, r, cfg.stimulus)
-        for k, (est, sd, sh) in q.items():
-            lo, hi = v.reported_range(k) if k in v.free else (0.0, np.inf)
-            w = min(mult[k] * sd, 700.0)
-            a = max(np.exp(np.log(est + sh) - w) - sh, lo)
-            b = min(np.exp(np.log(est + sh) + w) - sh, hi)
-            hit.setdefault(k, []).append(a <= float(t[k]) <= b)
-            width.setdefault(k, []).append(b - a)
+    for k, est, sd, sh, true in _laplace_rows(spec, rows, cfg):
+        lo, hi = v.reported_range(k)
+        w = min(mult[k] * sd, 700.0)
+        a = max(np.exp(np.log(est + sh) - w) - sh, lo)
+        b = min(np.exp(np.log(est + sh) + w) - sh, hi)
+        hit.setdefault(k, []).append(a <= true <= b)
+        width.setdefault(k, []).append(b - a)
     for k in hit:
         print(
             f"  ii {k:11s} coverage {np.mean(hit[k]):.3f} (n = {len(hit[k])}), "

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.fft import next_fast_len as _scipy_next_fast_len
 
 from headsway.numerics import (
     CHI2_MEDIAN_3,
@@ -22,8 +23,9 @@ from headsway.optimize import bounded_levenberg_marquardt, levenberg_marquardt, 
 
 @given(st.integers(1, 100000))
 def test_next_fast_len_matches_scipy(n):
-    from scipy.fft import next_fast_len as ref
-
+    # imported before the first example: SciPy's import (0.3 s) is not the function's
+    # time, and counted in it broke hypothesis' 200 ms deadline when this file ran alone
+    ref = _scipy_next_fast_len
     assert next_fast_len(n) == ref(n, real=True) or next_fast_len(n) == ref(n)
 
 
@@ -112,9 +114,8 @@ def test_nelder_mead_takes_scipys_steps(adaptive, n):
     assert ours.success == ref.success
 
 
-def test_levenberg_marquardt_finds_the_least_squares_solution():
-    from scipy.optimize import least_squares
-
+def _decay_fit():
+    """Residuals and Jacobian of a decaying exponential with an offset (a small misfit)."""
     t = np.linspace(0, 4, 50)
     y = 2.5 * np.exp(-1.3 * t) + 0.5 + 0.01 * np.sin(7 * t)
 
@@ -125,6 +126,13 @@ def test_levenberg_marquardt_finds_the_least_squares_solution():
         e = np.exp(-p[1] * t)
         return np.column_stack([e, -p[0] * t * e, np.ones_like(t)])
 
+    return res, jac
+
+
+def test_levenberg_marquardt_finds_the_least_squares_solution():
+    from scipy.optimize import least_squares
+
+    res, jac = _decay_fit()
     ours = levenberg_marquardt(res, jac, np.array([1.0, 0.5, 0.0]))
     ref = least_squares(res, [1.0, 0.5, 0.0], jac=jac, method="lm", xtol=1e-14, ftol=1e-14)
     assert ours.success
@@ -145,16 +153,7 @@ def test_bounded_levenberg_marquardt_meets_the_bounded_optimum(lo, hi, n_active)
     active ones."""
     from scipy.optimize import least_squares
 
-    t = np.linspace(0, 4, 50)
-    y = 2.5 * np.exp(-1.3 * t) + 0.5 + 0.01 * np.sin(7 * t)
-
-    def res(p):
-        return p[0] * np.exp(-p[1] * t) + p[2] - y
-
-    def jac(p):
-        e = np.exp(-p[1] * t)
-        return np.column_stack([e, -p[0] * t * e, np.ones_like(t)])
-
+    res, jac = _decay_fit()
     lo, hi = np.array(lo), np.array(hi)
     x0 = np.clip(np.array([1.0, 2.0, 0.7]), lo, hi)
     ours = bounded_levenberg_marquardt(res, jac, x0, lo, hi, max_iter=200)

@@ -318,12 +318,12 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
             assert 0.90 <= r["coverage"] <= 0.97, (k, r["coverage"])
 
 
-def _audit(variant, mean_error, aicc, p, d, n_lower, oos_d=float("nan"), nests=""):
+def _audit(variant, mean_error, aicc, p, d, n_lower, cross_d=float("nan"), nests=""):
     return {
         "variant": variant, "reference": "ii", "mean_error": str(mean_error),
         "mean_aicc": str(aicc), "wilcoxon_p": str(p), "median_difference": str(d),
         "n_lower": str(n_lower), "wilcoxon_n": "76", "cross_amplitude_error": "2.5",
-        "cross_median_difference": str(oos_d), "cross_n_lower": "8", "cross_n": "19",
+        "cross_median_difference": str(cross_d), "cross_n_lower": "8", "cross_n": "19",
         "cross_wilcoxon_p": "0.5", "nests": nests,
     }  # fmt: skip
 
@@ -335,12 +335,12 @@ def test_a_nesting_variant_is_not_called_better_for_its_in_sample_gain():
     from headsway.report import variant_verdict
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
-    iii = _audit("iii", 2.05, 12.5, 1e-8, -0.02, 70, oos_d=0.03, nests="ii")
+    iii = _audit("iii", 2.05, 12.5, 1e-8, -0.02, 70, cross_d=0.03, nests="ii")
     s = variant_verdict(iii, base, 0.05)
     assert s.values["verdict"] == "not_supported" and s.values["aicc_prefers"] == "ii"
     assert "fits better" not in s.text and "cannot be larger" in s.text and "70 of 76" in s.text
     # AICc for iii but the prediction of the other amplitude against it: still not better
-    iii = _audit("iii", 2.05, 9.0, 1e-8, -0.02, 70, oos_d=0.03, nests="ii")
+    iii = _audit("iii", 2.05, 9.0, 1e-8, -0.02, 70, cross_d=0.03, nests="ii")
     assert variant_verdict(iii, base, 0.05).values["verdict"] != "better"
 
 
@@ -352,7 +352,7 @@ def test_the_oversized_likelihood_ratio_test_does_not_decide_the_verdict():
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
     iii = {
-        **_audit("iii", 2.05, 9.0, 0.4, -0.02, 40, oos_d=-0.01, nests="ii"),
+        **_audit("iii", 2.05, 9.0, 0.4, -0.02, 40, cross_d=-0.01, nests="ii"),
         "lrt_p": "1e-6", "subject_wilcoxon_p": "0.3", "subject_n": "19", "mean_aic": "9.0",
     }  # fmt: skip
     base["mean_aic"] = "10.0"
@@ -369,13 +369,13 @@ def test_a_variant_is_called_better_when_every_criterion_agrees():
     from headsway.report import variant_verdict
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
-    iii = _audit("iii", 1.20, -20.0, 1e-9, -0.5, 74, oos_d=-0.4, nests="ii")
+    iii = _audit("iii", 1.20, -20.0, 1e-9, -0.5, 74, cross_d=-0.4, nests="ii")
     s = variant_verdict(iii, base, 0.05)
     assert s.values["verdict"] == "better" and s.text.startswith("Variant iii fits better")
     # the out-of-sample numbers are the audit's cross-amplitude comparison on subjects
     assert "at the other amplitude, mean error 2.5 against 2.5, lower in 8 of 19 subjects" in s.text
     assert "median difference -0.4, Wilcoxon on the subjects' means p = 0.5" in s.text
-    worse = _audit("i", 2.5, 14.0, 0.001, 0.3, 10, oos_d=0.2)
+    worse = _audit("i", 2.5, 14.0, 0.001, 0.3, 10, cross_d=0.2)
     assert variant_verdict(worse, base, 0.05).values["verdict"] == "worse"
     none = _audit("ii_ht", 2.1, 10.2, 0.4, 0.01, 36)
     assert variant_verdict(none, base, 0.05).values["verdict"] == "no_difference"

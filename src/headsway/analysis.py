@@ -24,6 +24,7 @@ __all__ = [
     "cross_prediction",
     "fit_record",
     "fit_variants",
+    "prediction_error",
     "prepare_table",
     "prepare_trial",
 ]
@@ -232,7 +233,17 @@ def cross_prediction(
     """The paper's error of ``params`` (a fit to another trial) as the prediction of the
     trial ``tab``: its model FRF, driven by this trial's own body sway and stimulus,
     against its head FRF (inf where the parameters are unstable for it)."""
-    trial = prepare_table(tab, stimulus, frf)
+    return prediction_error(prepare_table(tab, stimulus, frf), variant, params, anthro, td_substeps)
+
+
+def prediction_error(
+    trial: PreparedTrial,
+    variant: Variant,
+    params: Mapping[str, float],
+    anthro: Anthropometrics = Anthropometrics(),
+    td_substeps: int = 1,
+) -> float:
+    """:func:`cross_prediction` of a prepared trial."""
     obj = trial.objective(variant, anthro, td_substeps)
     H = obj.model_H(dict(params))
     return obj.error(H) if H is not None else math.inf

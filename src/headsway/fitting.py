@@ -272,6 +272,7 @@ class _Transform:
     """Unconstrained coordinates ``p`` <-> bounded edge values ``x`` (fminsearchbnd)."""
 
     def __init__(self, variant: Variant) -> None:
+        self.variant = variant
         self.names = variant.free
         self.lo = np.array([variant.bound(k)[0] for k in self.names])
         self.hi = np.array([variant.bound(k)[1] for k in self.names])
@@ -282,6 +283,11 @@ class _Transform:
         two = self.two
         x[two] = self.lo[two] + (self.hi[two] - self.lo[two]) * (np.sin(p[two]) + 1.0) / 2.0
         return x
+
+    def edge(self, p: np.ndarray) -> dict[str, float]:
+        """All edge parameters of the variant at the search coordinates ``p``."""
+        x = self.to_x(np.asarray(p, float))
+        return self.variant.full(dict(zip(self.names, x, strict=True)))
 
     def to_p(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -662,9 +668,6 @@ def _search(
     def f(p: np.ndarray) -> float:
         return objective._cost(build(tr.to_x(p)))
 
-    def edge_of(p: np.ndarray) -> dict[str, float]:
-        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
-
     results = []  # (cost, p)
     for x0 in starts:
         x0 = _stabilise(x0, variant, objective)
@@ -685,7 +688,7 @@ def _search(
             if any(np.allclose(tr.to_x(p), tr.to_x(q), rtol=1e-3) for q in tried):
                 continue
             tried.append(p)
-            p1, c1, _ = _polish(objective, edge_of, p, c, settings.max_iter_polish)
+            p1, c1, _ = _polish(objective, tr.edge, p, c, settings.max_iter_polish)
             polished.append(c1)
             if c1 < best_f:
                 best_p, best_f = p1, c1
@@ -715,25 +718,13 @@ def _bounded_polish(objective: TrialObjective, tr: _Transform, best: _Best, max_
     variant = objective.variant
     names = variant.free
     scale = np.array([variant.zero_step(k) for k in names])
-    n_res = 2 * objective.H_data.size
-    flat = np.full(n_res, UNSTABLE_COST / math.sqrt(n_res))
+    res = _residual_fn(objective, lambda x: variant.full(dict(zip(names, x, strict=True))))
 
-    def res(x: np.ndarray) -> np.ndarray:
-        r = objective.residuals(variant.full(dict(zip(names, x, strict=True))))
-        return flat if r is None else r
+    def step(x: np.ndarray) -> np.ndarray:
+        h = 1e-7 * np.maximum(np.abs(x), scale)
+        return np.where(x + h > tr.hi, -h, h)
 
-    def jac(x: np.ndarray) -> np.ndarray:
-        r0 = res(x)
-        J = np.empty((n_res, x.size))
-        for i in range(x.size):
-            h = 1e-7 * max(abs(x[i]), scale[i])
-            if x[i] + h > tr.hi[i]:
-                h = -h
-            dx = x.copy()
-            dx[i] += h
-            J[:, i] = (res(dx) - r0) / h
-        return J
-
+    jac = _forward_jacobian(res, step)
     x0 = tr.to_x(np.asarray(best.p, float))
     r = bounded_levenberg_marquardt(
         res, jac, x0, tr.lo, tr.hi, max_iter=max_iter, ftol=1e-10, xtol=1e-9
@@ -769,20 +760,17 @@ def _release(
     if not moved:
         return None
 
-    def edge_of(p: np.ndarray) -> dict[str, float]:
-        return variant.full(dict(zip(variant.free, tr.to_x(np.asarray(p, float)), strict=True)))
-
     p0 = tr.to_p(x)
-    r0 = objective.residuals(edge_of(p0))
+    r0 = objective.residuals(tr.edge(p0))
     f0 = float(np.linalg.norm(r0)) if r0 is not None else UNSTABLE_COST
-    p1, f1, _ = _polish(objective, edge_of, p0, f0, settings.max_iter_polish)
+    p1, f1, _ = _polish(objective, tr.edge, p0, f0, settings.max_iter_polish)
     return _Best(float(f1), p1, best.start_errors, best.agree)
 
 
 def _kept(variant: Variant, tr: _Transform, best: _Best, warm_start, warm_error):
     """The search's optimum, or the nested variant's when the search did not beat it (a
     point of this variant: theta_G = 0 etc.)."""
-    edge = variant.full(dict(zip(variant.free, tr.to_x(np.asarray(best.p, float)), strict=True)))
+    edge = tr.edge(best.p)
     if warm_error is not None and warm_start is not None and best.f >= warm_error:
         edge = variant.full({k: warm_start.get(k, 0.0) for k in variant.free})
         return edge, float(warm_error), "nested optimum kept: the search did not improve on it"
@@ -839,6 +827,37 @@ def _at_bound(variant: Variant, edge: dict[str, float], rel: float = 1e-6) -> tu
     return tuple(out)
 
 
+def _residual_fn(objective: TrialObjective, edge_of):
+    """The objective's residuals as a function of search coordinates (``edge_of`` maps
+    them to edge parameters), a flat vector of the unstable cost where the model is
+    unstable (a least-squares step never takes it)."""
+    n_res = 2 * objective.H_data.size
+    flat = np.full(n_res, UNSTABLE_COST / math.sqrt(n_res))
+
+    def res(q: np.ndarray) -> np.ndarray:
+        r = objective.residuals(edge_of(q))
+        return flat if r is None else r
+
+    return res
+
+
+def _forward_jacobian(res, step):
+    """The Jacobian of ``res`` by forward differences, ``step(q)`` the signed step of each
+    coordinate (every model evaluation is counted by the objective)."""
+
+    def jac(q: np.ndarray) -> np.ndarray:
+        r0 = res(q)
+        h = step(q)
+        J = np.empty((r0.size, q.size))
+        for i in range(q.size):
+            dq = q.copy()
+            dq[i] += h[i]
+            J[:, i] = (res(dq) - r0) / h[i]
+        return J
+
+    return jac
+
+
 def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_iter: int):
     """Levenberg-Marquardt on the residual vector, in the transformed coordinates.
 
@@ -847,22 +866,8 @@ def _polish(objective: TrialObjective, edge_of, p: np.ndarray, f0: float, max_it
     """
     from .optimize import levenberg_marquardt
 
-    n_res = 2 * objective.H_data.size
-    flat = np.full(n_res, UNSTABLE_COST / math.sqrt(n_res))
-
-    def res(q: np.ndarray) -> np.ndarray:
-        r = objective.residuals(edge_of(q))
-        return flat if r is None else r
-
-    def jac(q: np.ndarray) -> np.ndarray:
-        r0 = res(q)
-        J = np.empty((n_res, q.size))
-        for i in range(q.size):
-            h = 1e-7 * max(1.0, abs(q[i]))
-            dq = q.copy()
-            dq[i] += h
-            J[:, i] = (res(dq) - r0) / h
-        return J
+    res = _residual_fn(objective, edge_of)
+    jac = _forward_jacobian(res, lambda q: 1e-7 * np.maximum(1.0, np.abs(q)))
 
     # tolerances at the objective's own precision: the two simulators agree to ~1e-6 and
     # the Jacobian is a forward difference, so a relative step below 1e-9 (in the

@@ -171,44 +171,7 @@ def levenberg_marquardt(
     OptimizeResult
         ``fun`` is the cost ``0.5 |r|^2``; ``nfev`` counts residual evaluations.
     """
-    x = np.asarray(x0, dtype=float).copy()
-    r = res(x)
-    cost = 0.5 * float(r @ r)
-    nfev = 1
-    J = jac(x)
-    A = J.T @ J
-    lam = 1e-3 * max(float(np.max(np.diag(A))), 1e-300)
-    nu = 2.0
-    for _ in range(max_iter):
-        g = J.T @ r
-        if np.max(np.abs(g)) <= gtol:
-            return OptimizeResult(x, cost, nfev, True, "gradient below tolerance")
-        D = np.maximum(np.diag(A), 1e-12 * max(float(np.max(np.diag(A))), 1e-300))
-        try:
-            dx = np.linalg.solve(A + lam * np.diag(D), -g)
-        except np.linalg.LinAlgError:
-            return OptimizeResult(x, cost, nfev, False, "singular system")
-        if np.linalg.norm(dx) <= xtol * (np.linalg.norm(x) + xtol):
-            return OptimizeResult(x, cost, nfev, True, "step below tolerance")
-        x_new = x + dx
-        r_new = res(x_new)
-        nfev += 1
-        cost_new = 0.5 * float(r_new @ r_new)
-        pred = -float(dx @ g) - 0.5 * float(dx @ (A @ dx))
-        if np.isfinite(cost_new) and cost_new < cost:
-            ratio = (cost - cost_new) / pred if pred > 0 else 0.0
-            done = (cost - cost_new) <= ftol * cost
-            x, r, cost = x_new, r_new, cost_new
-            if done:
-                return OptimizeResult(x, cost, nfev, True, "cost reduction below tolerance")
-            J = jac(x)
-            A = J.T @ J
-            lam *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
-            nu = 2.0
-        else:
-            lam *= nu
-            nu *= 2.0
-    return OptimizeResult(x, cost, nfev, False, "maximum number of iterations reached")
+    return _lm(res, jac, x0, None, None, max_iter, ftol, xtol, gtol)
 
 
 def bounded_levenberg_marquardt(
@@ -247,7 +210,17 @@ def bounded_levenberg_marquardt(
     """
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
-    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    return _lm(res, jac, x0, lo, hi, max_iter, ftol, xtol, gtol)
+
+
+def _lm(res, jac, x0, lo, hi, max_iter, ftol, xtol, gtol) -> OptimizeResult:
+    """The Levenberg-Marquardt iteration (Marquardt scaling, Nielsen's damping update);
+    with bounds ``lo, hi`` (None: none) the step is taken in the free variables and
+    clipped to the box."""
+    bounded = lo is not None
+    x = np.asarray(x0, dtype=float).copy()
+    if bounded:
+        x = np.clip(x, lo, hi)
     r = res(x)
     cost = 0.5 * float(r @ r)
     nfev = 1
@@ -257,22 +230,31 @@ def bounded_levenberg_marquardt(
     nu = 2.0
     for _ in range(max_iter):
         g = J.T @ r
-        active = ((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0))
-        free = ~active
-        if not free.any() or np.max(np.abs(g[free])) <= gtol:
-            return OptimizeResult(x, cost, nfev, True, "projected gradient below tolerance")
-        Af = A[np.ix_(free, free)]
+        if bounded:
+            free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
+            if not free.any() or np.max(np.abs(g[free])) <= gtol:
+                return OptimizeResult(x, cost, nfev, True, "gradient below tolerance")
+            Af = A[np.ix_(free, free)]
+        else:
+            if np.max(np.abs(g)) <= gtol:
+                return OptimizeResult(x, cost, nfev, True, "gradient below tolerance")
+            free, Af = slice(None), A
         D = np.maximum(np.diag(Af), 1e-12 * max(float(np.max(np.diag(A))), 1e-300))
         try:
             step = np.linalg.solve(Af + lam * np.diag(D), -g[free])
         except np.linalg.LinAlgError:
             return OptimizeResult(x, cost, nfev, False, "singular system")
-        dx = np.zeros_like(x)
-        dx[free] = step
-        x_new = np.clip(x + dx, lo, hi)
-        dx = x_new - x
+        if bounded:
+            dx = np.zeros_like(x)
+            dx[free] = step
+            x_new = np.clip(x + dx, lo, hi)
+            dx = x_new - x
+        else:
+            dx = step
         if np.linalg.norm(dx) <= xtol * (np.linalg.norm(x) + xtol):
             return OptimizeResult(x, cost, nfev, True, "step below tolerance")
+        if not bounded:
+            x_new = x + dx
         r_new = res(x_new)
         nfev += 1
         cost_new = 0.5 * float(r_new @ r_new)

@@ -22,7 +22,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .analysis import fit_variants, prepare_trial
+from .analysis import fit_variants, prediction_error, prepare_trial
 from .angles import trial_angles
 from .cohort import CohortSpec, synthetic_raw_trial
 from .fitting import FitSettings
@@ -131,32 +131,25 @@ def refit_subject(
                 if records:
                     row["record"] = res.to_json_dict()
                 rows.append(row)
-    objectives: dict = {}  # (vision, amplitude, trial index, variant) -> objective
     for row in rows:
         if "excluded" not in row:
             row["cross_amplitude_error"] = _cross_amplitude_error(
-                row, prepared, variants[row["variant"]], anthro, settings.td_substeps, objectives
+                row, prepared, variants[row["variant"]], anthro, settings.td_substeps
             )
     return rows
 
 
-def _cross_amplitude_error(
-    row, prepared, variant: Variant, anthro, td_substeps: int, objectives: dict
-) -> float:
+def _cross_amplitude_error(row, prepared, variant: Variant, anthro, td_substeps: int) -> float:
     """The mean error of a fit's predictions of the same subject's trials at the other
-    amplitudes of its vision condition (:func:`headsway.analysis.cross_prediction` on
-    prepared trials, each trial's objective built once); NaN without such a trial or
-    where a prediction is unstable."""
-    errs = []
-    for (vis, amp), trials in prepared.items():
-        if vis != row["vision"] or amp == row["amplitude_deg"]:
-            continue
-        for i, t in enumerate(trials):
-            key = (vis, amp, i, variant.name)
-            if key not in objectives:
-                objectives[key] = t.objective(variant, anthro, td_substeps)
-            obj = objectives[key]
-            H = obj.model_H({k: row[k] for k in PARAM_NAMES})
-            errs.append(obj.error(H) if H is not None else math.inf)
+    amplitudes of its vision condition (:func:`headsway.analysis.prediction_error`, as
+    the workflow's fit records); NaN without such a trial or where a prediction is
+    unstable."""
+    params = {k: row[k] for k in PARAM_NAMES}
+    errs = [
+        prediction_error(t, variant, params, anthro, td_substeps)
+        for (vis, amp), trials in prepared.items()
+        if vis == row["vision"] and amp != row["amplitude_deg"]
+        for t in trials
+    ]
     m = float(np.mean(errs)) if errs else math.nan
     return m if math.isfinite(m) else math.nan
