@@ -66,11 +66,25 @@ def main() -> None:
         help="also fit iii: the size of its likelihood-ratio test against ii (the twin has "
         "no gravity dead zone, theta_G = 0)",
     )
+    ap.add_argument(
+        "--twin",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the synthetic cohort on top of the default config's (again for "
+        "more), e.g. anthro_cv=0: each subject's body is the model's",
+    )
     a = ap.parse_args()
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
     alpha = cfg.statistics.alpha
-    base = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
+    twin = dict(raw["cohorts"]["healthy"]["synthetic"])
+    for kv in a.twin:
+        k, _, v = kv.partition("=")
+        twin[k] = yaml.safe_load(v)
+    base = CohortSpec.from_mapping(twin)
+    if a.twin:
+        print(f"twin: {', '.join(a.twin)} on the default config's", flush=True)
     modes = {
         "default (unconverged fits left out)": cfg.statistics,
         "every fit kept (include_unconverged)": replace(cfg.statistics, include_unconverged=True),
@@ -78,6 +92,7 @@ def main() -> None:
     names = ["ii", "iii"] if a.lrt else ["ii"]
     lrt_reject = lrt_n = 0
     cross_reject = cross_n = better = 0
+    lr_stats: list[float] = []  # each trial's (chi2_ii - chi2_iii) / (chi2_iii / dof)
     reject = {m: {t: 0 for t in TESTS} for m in modes}
     tested = {m: {t: 0 for t in TESTS} for m in modes}
     t0 = time.perf_counter()
@@ -97,6 +112,12 @@ def main() -> None:
             audit = cohort_tables(both, {v: cfg.variants[v] for v in names})["audit"]
             row = {r["variant"]: r for r in audit}
             p = row["iii"]["lrt_p"]
+            key = ("subject", "vision", "amplitude_deg", "trial")
+            nested = {tuple(r[k] for k in key): r for r in both["ii"]}
+            for r in both["iii"]:
+                q = nested.get(tuple(r[k] for k in key))
+                if q is not None and r["chi2"] > 0 and r["dof"] > 0:
+                    lr_stats.append((q["chi2"] - r["chi2"]) / (r["chi2"] / r["dof"]))
             if math.isfinite(p):
                 lrt_n += 1
                 lrt_reject += p < alpha
@@ -137,6 +158,11 @@ def main() -> None:
         print("\niii vs ii likelihood-ratio test (chi-bar-square), theta_G = 0 in truth: "
               f"{lrt_reject} of {lrt_n} = {rate:.3f} (limit {alpha + 2 * se:.3f}) "
               f"{ok}")  # fmt: skip
+        x = sorted(lr_stats)
+        zero = sum(v <= 1e-6 for v in x) / len(x)
+        print(f"  per-trial statistics ({len(x)} trials): mean {sum(x) / len(x):.3f} (the "
+              f"chi-bar-square's 0.5), share at 0 {zero:.2f} (its 0.5), 95th percentile "
+              f"{x[int(0.95 * len(x))]:.2f} (its 2.71)")  # fmt: skip
     if cross_n:
         se = math.sqrt(alpha * (1 - alpha) / cross_n)
         rate = cross_reject / cross_n

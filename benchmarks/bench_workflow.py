@@ -8,9 +8,11 @@ paper's study) in a temporary copy of the repository, then with K x N subjects
 <= 180 s for the default config, stretch 120 s), the time per rule from the ``benchmark:``
 files, the share spent starting processes and importing modules (measured with
 ``headsway stage fit`` shell jobs on an exclusion record: every import of a fit job, no
-science), Snakemake's own CPU time per job, their sum as the per-job fixed cost (target
-<= 0.15 s), and the scaling ratio (target <= 4.5 x for 4 x the subjects).  Run it in
-the README's virtual environment.
+science; and the same jobs forked from a stage server, ``headsway.zygote``, as the
+workflow runs them), Snakemake's own CPU time per job, their sum as the per-job fixed cost
+(target <= 0.15 s), and the scaling ratio (target <= 4.5 x for 4 x the subjects).  Run it
+in the README's virtual environment; ``HEADSWAY_ZYGOTE=off`` measures the workflow with
+every job a process of its own.
 """
 
 from __future__ import annotations
@@ -90,11 +92,13 @@ def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, di
     return wall, per_rule, n_jobs, main_cpu
 
 
-def startup_cost(cores: int, n: int = 100) -> tuple[float, float, float]:
+def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float, float, float]:
     """Seconds of one ``headsway stage fit`` shell job, as the workflow runs it, whose
     input is an exclusion record: the process, the command and every import of a fit job
     (from a byte-compiled copy of the package), then no science.  Median and quartiles
-    of ``n`` jobs (Snakemake's benchmark files round to 10 ms)."""
+    of ``n`` jobs (Snakemake's benchmark files round to 10 ms).  With ``server``, the
+    jobs fork from a stage server (:mod:`headsway.zygote`) as the workflow's do: the
+    command's process, the request and the fork."""
     import json
 
     wd = Path(tempfile.mkdtemp(prefix="hs-start-"))
@@ -131,19 +135,42 @@ def startup_cost(cores: int, n: int = 100) -> tuple[float, float, float]:
         "    params: a=lambda w, output: json.dumps(dict(json.loads(ARGS), out_json=output[0]))\n"
         f"    shell: '{cmd} stage fit {{params.a:q}} 2> /dev/null'\n"
     )
-    subprocess.run(
-        ["snakemake", "-c", str(cores), "-q", "-d", str(wd), "--scheduler", "greedy"],
-        check=True,
-        capture_output=True,
-        cwd=wd,
-        env=dict(env, PYTHONPATH=f"{wd / 'src'}{os.pathsep}{wd}"),
-    )
+    env = dict(env, PYTHONPATH=f"{wd / 'src'}{os.pathsep}{wd}", HEADSWAY_ZYGOTE="off")
+    proc = None
+    if server:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", "import sys; from headsway import zygote; "
+             "s = zygote.start(['fit'], 'server.log'); print(s[0], flush=True); "
+             "s[1].wait()"],
+            cwd=wd, env={k: v for k, v in env.items() if k != "HEADSWAY_ZYGOTE"},
+            stdout=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        env["HEADSWAY_ZYGOTE"] = proc.stdout.readline().strip()
+        t0 = time.perf_counter()
+        while "loaded" not in _read(wd / "server.log") and time.perf_counter() - t0 < 60:
+            time.sleep(0.1)
+    try:
+        subprocess.run(
+            ["snakemake", "-c", str(cores), "-q", "-d", str(wd), "--scheduler", "greedy"],
+            check=True, capture_output=True, cwd=wd, env=env,
+        )  # fmt: skip
+    finally:
+        if proc is not None:
+            proc.kill()  # the server ends with its parent
+            proc.wait()
     times = [
         float((wd / "b" / f"{i}.tsv").read_text().splitlines()[1].split("\t")[0]) for i in range(n)
     ]
     shutil.rmtree(wd, ignore_errors=True)
     times.sort()
     return times[n // 2], times[n // 4], times[(3 * n) // 4]
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text()
+    except OSError:
+        return ""
 
 
 def main() -> None:
@@ -155,7 +182,11 @@ def main() -> None:
     a = ap.parse_args()
     # first, on the idle machine: after a clean run the disk is still writing its results
     # back, and a job's start-up (reading its modules) measured then was up to 0.05 s longer
-    start, start_q1, start_q3 = startup_cost(a.cores)
+    own, own_q1, own_q3 = startup_cost(a.cores)
+    served = os.environ.get("HEADSWAY_ZYGOTE", "x").lower() not in ("", "0", "off", "no", "false")
+    start, start_q1, start_q3 = (
+        startup_cost(a.cores, server=True) if served else (own, own_q1, own_q3)
+    )
     wall, per_rule, n_jobs, main_cpu = run(a.subjects, a.cores, a.keep)
     busy = sum(sum(v) for v in per_rule.values())
     print(
@@ -168,10 +199,15 @@ def main() -> None:
         print(f"{rule:<16}{len(v):>6}{sum(v):>10.1f}{sum(v) / len(v):>9.2f}")
     print(f"job time in all {n_jobs} benchmarked jobs: {busy:.1f} s (of {a.cores} x {wall:.1f} s)")
     print(
-        f"process start + imports of one job (headsway stage fit, no science): {start:.2f} s"
-        f" (quartiles {start_q1:.2f}-{start_q3:.2f} s)"
-        f" -> {100 * start * n_jobs / busy:.0f}% of the job time"
+        f"process start + imports of one job (headsway stage fit, no science): {own:.2f} s"
+        f" (quartiles {own_q1:.2f}-{own_q3:.2f} s)"
     )
+    if served:
+        print(
+            f"the same job forked from the stage server (the workflow's way): {start:.2f} s"
+            f" (quartiles {start_q1:.2f}-{start_q3:.2f} s)"
+        )
+    print(f"  -> {100 * start * n_jobs / busy:.0f}% of the job time")
     print(
         f"Snakemake's own process (DAG, scheduling, job set-up): {main_cpu:.1f} core-s "
         f"= {main_cpu / n_jobs:.3f} s a job"

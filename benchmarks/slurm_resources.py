@@ -8,8 +8,10 @@ wall time (``s``) over its jobs, and the request derived from them for
 least 200), ``runtime`` (minutes) three times the longest job rounded up (at least 1),
 ``cpus_per_task`` the rule's ``threads``.  With ``--check``, exits 1 naming every rule
 whose measured use exceeds what the profile requests (the SLURM test runs this on its own
-run).  Run it on the benchmark files of the default config's clean run
-(``benchmarks/bench_workflow.py --keep DIR``) to refresh the profile.
+run).  Run it on the benchmark files of the default config's clean run with every job a
+process of its own (``HEADSWAY_ZYGOTE=off python benchmarks/bench_workflow.py --keep
+DIR``) to refresh the profile: a job forked from the local run's stage server
+(``headsway.zygote``) is measured as its command's small process, not the stage's memory.
 """
 
 from __future__ import annotations

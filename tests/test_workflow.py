@@ -106,6 +106,9 @@ def small_run(tmp_path_factory):
     rec = {
         "PYTHONPATH": f"{wd / 'src'}{os.pathsep}{REPO / 'tests' / 'import_recorder'}",
         "HEADSWAY_IMPORT_LOG": str(log),
+        # each job a process of its own, so that it records what it imports (a job
+        # forked from the stage server finds most modules loaded)
+        "HEADSWAY_ZYGOTE": "off",
     }
     t0 = time.perf_counter()
     run = _smk(wd, "-c2", env=rec)
@@ -320,13 +323,19 @@ def test_a_deleted_intermediate_is_rebuilt_by_the_documented_command(small_run):
 
 
 def test_one_and_two_cores_give_identical_tables(tmp_path):
+    """... and so do jobs forked from the stage server (the two-core run, as by default)
+    and jobs that are processes of their own (the one-core run)."""
     runs = []
-    for cores in ("1", "2"):
+    for cores, server in (("1", "off"), ("2", None)):
         wd = _copy_repo(tmp_path / f"c{cores}")
         cfg = _config(cohorts={"healthy": {"synthetic": {"n_subjects": 1, "seed": 8}}})
         (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
-        _smk(wd, f"-c{cores}")
+        _smk(wd, f"-c{cores}", env={"HEADSWAY_ZYGOTE": server} if server else None)
         runs.append(wd)
+    assert not (runs[0] / ".snakemake/headsway/stage-server.log").exists()
+    log = (runs[1] / ".snakemake/headsway/stage-server.log").read_text()
+    served = int(log.rsplit(": ", 1)[1].split()[0])
+    assert served >= 10, log  # most shell jobs: all but those before it listened
     tables = sorted(
         p.relative_to(runs[0])
         for p in (runs[0] / "results").rglob("*")
@@ -701,7 +710,9 @@ def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tm
     import psutil
 
     clean, wd = _clean_run_and_a_copy(tmp_path, n_subjects=3)
-    env = {**os.environ, "PYTHONPATH": str(wd / "src")}
+    # the job as a process of its own (its workers die with it); a job forked from the
+    # stage server: tests/test_zygote.py
+    env = {**os.environ, "PYTHONPATH": str(wd / "src"), "HEADSWAY_ZYGOTE": "off"}
     run = subprocess.Popen(
         # --keep-going: Snakemake does not kill the failed job's process group on its way
         # out (without it, it does, and would hide the fault)

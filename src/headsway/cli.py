@@ -19,6 +19,14 @@ __all__ = ["main"]
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; return its exit status (0 done, 2 refused with one line)."""
+    if argv is None and sys.argv[1:2] == ["stage"]:
+        # the workflow's stage server runs the job in a warm child (headsway.zygote);
+        # without one (None), the job runs here
+        from .zygote import delegate
+
+        status = delegate(sys.argv[1:])
+        if status is not None:
+            _end_process(status)
     from .parallel import one_blas_thread
 
     # one BLAS thread before numpy loads: the tools' numbers are the workflow's, whatever

@@ -307,10 +307,13 @@ def script_entries(path: str | Path) -> set[tuple[str, str]]:
 def stage_entries(stage: str) -> set[tuple[str, str]]:
     """The package names a ``headsway stage STAGE`` job runs: the command's dispatcher
     (its module-level code only: it imports the tools of the other subcommands lazily),
-    the stage runner (:mod:`headsway.runner`, which imports the stages module by name,
-    invisibly to the analysis: hence this function) and the stage's function."""
+    the stage server's client and child (:mod:`headsway.zygote`, the whole module: a job
+    is sent to it, or forked in it), the stage runner (:mod:`headsway.runner`, which
+    imports the stages module by name, invisibly to the analysis: hence this function)
+    and the stage's function."""
     return {
         (f"{PACKAGE}.cli", _IMPORT),
+        (f"{PACKAGE}.zygote", "*"),
         (f"{PACKAGE}.runner", "main"),
         (f"{PACKAGE}.stages", stage),
     }

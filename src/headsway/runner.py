@@ -13,7 +13,9 @@ a rule's JSON is a param, which Snakemake compares with the last run's to decide
 and Snakemake does that only for params that do not depend on the job's files.)  The
 command writes its own command line as the first line of standard error (the job's log),
 so the log reproduces the job by hand.  A job started this way costs a Python process and
-numpy, not Snakemake's script preamble (``benchmarks/bench_workflow.py`` measures it).
+numpy, not Snakemake's script preamble; in a local run, only the command's small process,
+the stage itself running in a child forked from the run's stage server
+(:mod:`headsway.zygote`; ``benchmarks/bench_workflow.py`` measures both).
 
 Exit status: 0 done; 2 refused or failed with one line ``headsway stage NAME: error: ...``
 naming the argument or file (a wrong argument, an unreadable input, a wrong setting);

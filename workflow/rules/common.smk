@@ -144,6 +144,43 @@ def compile_package():
     compileall.compile_dir(str(SRC), quiet=2)
 
 
+_STAGE_SERVER = []
+
+
+def start_stage_server():
+    """Start the run's stage server (:mod:`headsway.zygote`): the shell rules' jobs fork
+    from a process that has imported what their stages import, instead of importing it
+    each.  Local runs only (a cluster's job runs where its scheduler put it); the shell
+    rules' stages are read from the rules themselves.  ``HEADSWAY_ZYGOTE=off`` in the
+    environment keeps every job a process of its own."""
+    from headsway import zygote
+
+    if workflow.non_local_exec or workflow.touch or workflow.remote_exec:
+        return
+    if workflow.subprocess_exec:
+        return
+    stages = {
+        m.group(1)
+        for r in workflow.rules
+        if r.shellcmd and (m := re.match(r"\s*headsway stage (\w+)", r.shellcmd))
+    }
+    if not stages:
+        return
+    started = zygote.start(stages, Path(".snakemake/headsway/stage-server.log"))
+    if started is not None:
+        name, proc = started
+        os.environ[zygote.ENV] = name
+        _STAGE_SERVER.append(proc)
+
+
+def stop_stage_server():
+    """Stop the run's stage server (the run is over)."""
+    from headsway import zygote
+
+    while _STAGE_SERVER:
+        zygote.stop(_STAGE_SERVER.pop())
+
+
 # The shell rules run the `headsway` command of the Python that runs this workflow: its
 # folder goes first on the jobs' PATH (with --use-conda, the rule's environment goes
 # before it, with its own `headsway`).
