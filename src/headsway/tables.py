@@ -359,8 +359,10 @@ def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping
     (:func:`headsway.statistics.chi_bar_square_p`); NaN where it does not apply.
 
     Measured too liberal for theta_G (``benchmarks/bench_false_positives.py --lrt``: it
-    rejects in null cohorts; a dead-zone threshold is not a regular parameter), so the
-    report shows it without letting it decide (:func:`headsway.report.variant_verdict`)."""
+    rejects in null cohorts, the ``clean`` twin's too; the per-trial statistic is 0 in a
+    quarter of the trials, not half: theta_G's effect is mostly collinear with K_G's, and
+    at this information the chi-bar-square asymptotics do not hold), so the report shows
+    it without letting it decide (:func:`headsway.report.variant_verdict`)."""
     from .statistics import chi_bar_square_p
 
     var = variants[v]
