@@ -180,10 +180,13 @@ def main() -> None:
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--keep", help="copy the first run's results/ to this directory")
     a = ap.parse_args()
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.zygote import switched_off  # whether the workflow's jobs fork from a server
+
     # first, on the idle machine: after a clean run the disk is still writing its results
     # back, and a job's start-up (reading its modules) measured then was up to 0.05 s longer
     own, own_q1, own_q3 = startup_cost(a.cores)
-    served = os.environ.get("HEADSWAY_ZYGOTE", "x").lower() not in ("", "0", "off", "no", "false")
+    served = not switched_off()
     start, start_q1, start_q3 = (
         startup_cost(a.cores, server=True) if served else (own, own_q1, own_q3)
     )

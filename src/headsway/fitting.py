@@ -286,7 +286,10 @@ class _Transform:
 
     def edge(self, p: np.ndarray) -> dict[str, float]:
         """All edge parameters of the variant at the search coordinates ``p``."""
-        x = self.to_x(np.asarray(p, float))
+        return self.edge_x(self.to_x(np.asarray(p, float)))
+
+    def edge_x(self, x: np.ndarray) -> dict[str, float]:
+        """All edge parameters of the variant at the free parameters' values ``x``."""
         return self.variant.full(dict(zip(self.names, x, strict=True)))
 
     def to_p(self, x: np.ndarray) -> np.ndarray:
@@ -715,10 +718,8 @@ def _bounded_polish(objective: TrialObjective, tr: _Transform, best: _Best, max_
     the Jacobian by forward differences (backwards from an upper bound)."""
     from .optimize import bounded_levenberg_marquardt
 
-    variant = objective.variant
-    names = variant.free
-    scale = np.array([variant.zero_step(k) for k in names])
-    res = _residual_fn(objective, lambda x: variant.full(dict(zip(names, x, strict=True))))
+    scale = np.array([tr.variant.zero_step(k) for k in tr.names])
+    res = _residual_fn(objective, tr.edge_x)
 
     def step(x: np.ndarray) -> np.ndarray:
         h = 1e-7 * np.maximum(np.abs(x), scale)

@@ -251,10 +251,9 @@ def _lm(res, jac, x0, lo, hi, max_iter, ftol, xtol, gtol) -> OptimizeResult:
             dx = x_new - x
         else:
             dx = step
+            x_new = x + dx
         if np.linalg.norm(dx) <= xtol * (np.linalg.norm(x) + xtol):
             return OptimizeResult(x, cost, nfev, True, "step below tolerance")
-        if not bounded:
-            x_new = x + dx
         r_new = res(x_new)
         nfev += 1
         cost_new = 0.5 * float(r_new @ r_new)

@@ -38,7 +38,7 @@ from __future__ import annotations
 import os
 import sys
 
-__all__ = ["ENV", "delegate", "package_digest", "serve", "server_name", "start"]
+__all__ = ["ENV", "delegate", "package_digest", "serve", "server_name", "start", "switched_off"]
 
 #: The environment variable that names the server; ``off`` (or ``0``, empty) disables it.
 ENV = "HEADSWAY_ZYGOTE"
@@ -52,11 +52,17 @@ _HEADER = 8  # the request's length, little-endian
 _MAX_REQUEST = 1 << 24
 
 
+def switched_off(environ=os.environ) -> bool:
+    """True where ``environ`` turns the server off (``HEADSWAY_ZYGOTE=off``, ``0``, ...)
+    or the platform has no abstract sockets (not Linux); unset is on."""
+    value = environ.get(ENV)
+    return (value is not None and value.lower() in _OFF) or not sys.platform.startswith("linux")
+
+
 def _enabled() -> str | None:
+    """The server's name for a job: None where it is off or not named."""
     name = os.environ.get(ENV, "")
-    if name.lower() in _OFF or not sys.platform.startswith("linux"):
-        return None
-    return name
+    return None if not name or switched_off() else name
 
 
 def _package_dir() -> str:
@@ -206,7 +212,7 @@ def start(stages, log_path: str | os.PathLike, workdir: str | os.PathLike = ".")
     import subprocess
     from pathlib import Path
 
-    if os.environ.get(ENV, "x").lower() in _OFF or not sys.platform.startswith("linux"):
+    if switched_off():
         return None
     pkg = _package_dir()
     digest = package_digest(pkg)

@@ -155,9 +155,12 @@ def start_stage_server():
     environment keeps every job a process of its own."""
     from headsway import zygote
 
-    if workflow.non_local_exec or workflow.touch or workflow.remote_exec:
-        return
-    if workflow.subprocess_exec:
+    if (
+        workflow.non_local_exec
+        or workflow.touch
+        or workflow.remote_exec
+        or workflow.subprocess_exec
+    ):
         return
     stages = {
         m.group(1)

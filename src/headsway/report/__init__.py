@@ -557,6 +557,9 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     od = _num(r.get("cross_median_difference"))
     oos_prefers = (v if od < 0 else ref) if math.isfinite(od) else None
     prefer = aicc_prefers if oos_prefers in (None, aicc_prefers) else None
+    also = (
+        f" and the prediction of the other amplitude prefers {oos_prefers}" if oos_prefers else ""
+    )
     nests = r.get("nests") == ref
     n_lower, n_pairs = int(_num(r["n_lower"])), int(_num(r["wilcoxon_n"]))
     on = f"on the {r.get('subject_n')} subjects' means" if math.isfinite(p_subj) else "on trials"
@@ -590,11 +593,7 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         text = (
             f"Variant {v} nests {ref}, so its in-sample error cannot be larger; that alone "
             f"is no finding. {crit} prefers {aicc_prefers}"
-            + (
-                f" and the prediction of the other amplitude prefers {oos_prefers}"
-                if oos_prefers
-                else ""
-            )
+            + also
             + ": "
             + (
                 f"no evidence that {v} describes the data better ({numbers})."
@@ -609,13 +608,7 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
         verdict = "unclear"
         text = (
             f"Variant {v} has a {'lower' if d < 0 else 'higher'} error than {ref} in sample, "
-            f"but {crit} prefers {aicc_prefers}"
-            + (
-                f" and the prediction of the other amplitude prefers {oos_prefers}"
-                if oos_prefers
-                else ""
-            )
-            + f": no clear difference ({numbers})."
+            f"but {crit} prefers {aicc_prefers}" + also + f": no clear difference ({numbers})."
         )
     else:
         verdict = "no_difference"
