@@ -68,3 +68,14 @@ frf_statistics:
   seed: 0
   segments: [legs, trunk, head, head_trunk]
   comparisons: [vision, amplitude, conditions, cohorts]
+
+# population values per condition: the trials pooled (hierarchical) beside the mean of the
+# fits (two-stage); README, "Population values"
+population:
+  hierarchical_variants: [ii]
+  max_relinearisations: 20
+  tolerance: 0.05
+  em_iterations: 100
+  resamples: 2000
+  seed: 0
+  dispersion: true

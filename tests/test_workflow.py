@@ -201,6 +201,34 @@ def test_outputs_of_a_small_run(small_run):
         "ci_high", "method",
     ]  # fmt: skip
     assert len(ci) == 1 + 8 * 8  # six parameters and the two identifiable combinations
+    # population values: every quantity per condition, hierarchical and two-stage; the
+    # contrasts' p-values never 0, at the config's alpha; between cohorts per variant
+    from headsway.io import read_comments, read_rows
+    from headsway.population import BETWEEN_COLUMNS, CONTRAST_COLUMNS, POPULATION_COLUMNS
+
+    for v in ("i", "ii", "iii", "ii_ht"):
+        vals = read_rows(wd / f"results/population/healthy/{v}.tsv")
+        assert list(vals[0]) == list(POPULATION_COLUMNS)
+        # pooled hierarchically: ii (population.hierarchical_variants); all: two-stage
+        methods = {"hierarchical", "two-stage"} if v == "ii" else {"two-stage"}
+        assert {r["method"] for r in vals} == methods
+        assert len(vals) == len(methods) * 4 * {"i": 5, "ii": 8, "iii": 9, "ii_ht": 8}[v]
+        assert all(r["n_subjects"] == "2" for r in vals)
+        con = read_rows(wd / f"results/population/healthy/{v}.contrasts.tsv")
+        assert list(con[0]) == list(CONTRAST_COLUMNS)
+        assert all(float(r["p"]) > 0 for r in con if r["p"] != "nan")
+        assert "alpha 0.05" in read_comments(wd / f"results/population/healthy/{v}.tsv")[0]
+    lab = read_rows(wd / "results/population/lab/ii.contrasts.tsv")
+    assert lab == []  # one subject, no two conditions of a contrast: none
+    between = read_rows(wd / "results/population/between_cohorts.tsv")
+    assert list(between[0]) == list(BETWEEN_COLUMNS)
+    assert {(r["variant"], r["cohort"], r["method"]) for r in between} == {
+        (v, "lab", m)
+        for v in ("i", "ii", "iii", "ii_ht")
+        for m in ("two-stage", "hierarchical")
+        if m == "two-stage" or v == "ii"
+    }
+    assert "Population values, variant ii (synthetic cohort)" in html
     # nesting: iii never fits worse than ii
     ii = (wd / "results/fits/healthy/ii.tsv").read_text().splitlines()[1:]
     iii = (wd / "results/fits/healthy/iii.tsv").read_text().splitlines()[1:]

@@ -55,6 +55,8 @@ groups:
   excluded: summary
   statistics: summary
   between_cohorts: summary
+  population: summary
+  population_between: summary
   frf_statistics: summary
   frf_between: summary
   figure_prts: summary

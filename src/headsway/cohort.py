@@ -85,6 +85,11 @@ class CohortSpec:
         vision and amplitude differences are built in); ``"none"``: every condition from
         one distribution per parameter, Table 2 pooled over the conditions (no effect to
         find: for false-positive rates).
+    effect_scale
+        With ``effects: table2``, each condition's mean is Table 2's pooled mean times
+        (its Table 2 mean / the pooled mean) to this power, its coefficient of variation
+        Table 2's: 1 is the paper's condition differences, 2 twice them on the log
+        scale, 0 none (for the population estimator's power).
     marker_noise_mm, platform_noise_deg
         Gaussian measurement noise per coordinate and of the platform sensor.
     neck_noise_nm, neck_noise_corner_hz
@@ -119,6 +124,7 @@ class CohortSpec:
     head_variant: str = "ii"
     theta_G_deg: float = 0.0
     effects: str = "table2"
+    effect_scale: float = 1.0
     marker_noise_mm: float = 0.1
     platform_noise_deg: float = 0.002
     neck_noise_nm: float = 0.08
@@ -161,7 +167,13 @@ class CohortSpec:
             raise ValueError("synthetic time_jitter_s must be below half a raw sample")
         if self.effects not in ("table2", "none"):
             raise ValueError(f"synthetic effects must be 'table2' or 'none', got {self.effects!r}")
-        for k in ("marker_noise_mm", "neck_noise_nm", "anthro_cv", "platform_corner_hz"):
+        for k in (
+            "marker_noise_mm",
+            "neck_noise_nm",
+            "anthro_cv",
+            "platform_corner_hz",
+            "effect_scale",
+        ):
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"synthetic {k} must be >= 0, got {v}")
@@ -275,6 +287,9 @@ def draw_parameters(
     vals = {}
     for i, k in enumerate(FITTED_PARAMS):
         m, s = TABLE2[(vision, amp)][k] if spec.effects == "table2" else _pooled(k)
+        if spec.effects == "table2" and spec.effect_scale != 1.0:
+            pm = _pooled(k)[0]
+            m, s = pm * (m / pm) ** spec.effect_scale, s / m * pm * (m / pm) ** spec.effect_scale
         f = spec.differences.get(k, 1.0)
         mu, sg = _lognormal(m * f, s * f)
         z = math.sqrt(rho) * zs[i] + math.sqrt(1 - rho) * ze[i] if attempt == 0 else ze[i]

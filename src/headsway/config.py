@@ -16,6 +16,7 @@ readers, and a test checks that they agree):
 ``recovery``        :class:`headsway.statistics.RecoverySettings`
 ``statistics``      :class:`headsway.statistics.StatisticsSettings`
 ``frf_statistics``  :class:`headsway.frfstats.FRFStatisticsSettings`
+``population``      :class:`headsway.statistics.PopulationSettings`
 ``cohorts``         name -> :class:`CohortConfig`
 ==================  ==============================================
 
@@ -62,7 +63,7 @@ def _classes() -> dict[str, type]:
     from .ingest import IngestSettings
     from .model import Anthropometrics
     from .raw import RawFormat
-    from .statistics import RecoverySettings, StatisticsSettings
+    from .statistics import PopulationSettings, RecoverySettings, StatisticsSettings
     from .stimulus import PRTSStimulus
 
     return {
@@ -75,6 +76,7 @@ def _classes() -> dict[str, type]:
         "recovery": RecoverySettings,
         "statistics": StatisticsSettings,
         "frf_statistics": FRFStatisticsSettings,
+        "population": PopulationSettings,
     }
 
 
@@ -90,6 +92,7 @@ SECTIONS = (
     "recovery",
     "statistics",
     "frf_statistics",
+    "population",
 )
 
 #: Fields of a settings class that are not configuration (set per trial).
@@ -213,6 +216,7 @@ class Settings:
     recovery: Any
     statistics: Any
     frf_statistics: Any
+    population: Any
 
     def plain(self, name: str) -> dict:
         """Section ``name`` as plain data (:func:`section`); ``variants`` by name."""
@@ -221,14 +225,18 @@ class Settings:
         return section(name, getattr(self, name))
 
     def check(self) -> None:
-        """The workflow's cross-section checks: the recovery audit's variants must
-        exist."""
-        unknown = [v for v in self.recovery.variants if v not in self.variants]
-        if unknown:
-            raise ConfigError(
-                f"config key recovery.variants: {unknown} are not among the variants "
-                f"{sorted(self.variants)}"
-            )
+        """The workflow's cross-section checks: the recovery audit's variants and the
+        hierarchically pooled ones must exist."""
+        for key, names in (
+            ("recovery.variants", self.recovery.variants),
+            ("population.hierarchical_variants", self.population.hierarchical_variants),
+        ):
+            unknown = [v for v in names if v not in self.variants]
+            if unknown:
+                raise ConfigError(
+                    f"config key {key}: {unknown} are not among the variants "
+                    f"{sorted(self.variants)}"
+                )
 
 
 def settings(config: Mapping) -> Settings:
@@ -385,6 +393,11 @@ def check_names(config: Mapping) -> None:
     rec = config.get("recovery")
     if isinstance(rec, Mapping) and isinstance(rec.get("variants"), list):
         named += [("recovery.variants entry", x) for x in rec["variants"]]
+    pop = config.get("population")
+    if isinstance(pop, Mapping) and isinstance(pop.get("hierarchical_variants"), list):
+        named += [
+            ("population.hierarchical_variants entry", x) for x in pop["hierarchical_variants"]
+        ]
     if isinstance(config.get("variants"), Mapping):
         for k, v in config["variants"].items():
             if isinstance(v, Mapping) and v.get("nests") is not None:

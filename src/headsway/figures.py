@@ -93,14 +93,15 @@ def _unwrap_deg(H: np.ndarray) -> np.ndarray:
     return np.degrees(np.unwrap(np.angle(H)))
 
 
-def _log(ax, which: str = "x") -> None:
+def _log(ax, which: str = "x", subs: tuple[float, ...] = (1.0, 2.0, 5.0)) -> None:
     """A log axis with plain ``%g`` labels (the default scientific labels go through
-    mathtext, which costs most of a figure's drawing time)."""
+    mathtext, which costs most of a figure's drawing time); ``subs=(1.0,)``: decades
+    only, for wide ranges."""
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
     axis = ax.xaxis if which == "x" else ax.yaxis
     (ax.set_xscale if which == "x" else ax.set_yscale)("log")
-    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_locator(LogLocator(base=10.0, subs=subs, numticks=12))
     axis.set_major_formatter(FormatStrFormatter("%g"))
     axis.set_minor_locator(NullLocator())
 
@@ -481,4 +482,93 @@ def recovery_figure(
     for a in axs[n:]:
         a.set_visible(False)
     fig.suptitle(title)
+    return fig
+
+
+# ------------------------------------------------------------------ population values
+def population_figure(rows: Sequence[Mapping], title: str = ""):
+    """Forest plot of the population values (``results/population/{cohort}/{variant}.tsv``
+    rows): a panel per quantity, a line per condition, the hierarchical estimate (filled)
+    above the two-stage reference (open) with their 95% intervals."""
+    qs = list(dict.fromkeys(r["parameter"] for r in rows))
+    conds = list(dict.fromkeys((r["vision"], float(r["amplitude_deg"])) for r in rows))
+    ncol = min(4, len(qs))
+    nrow = math.ceil(len(qs) / ncol)
+    fig = _figure(2.1 * ncol + 0.4, 0.35 * len(conds) * nrow + 0.9 * nrow + 0.4)
+    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+    styles = {"hierarchical": (-0.15, "full"), "two-stage": (0.15, "none")}
+    for ax, q in zip(axs, qs, strict=False):
+        log = q != "delay_s"  # a gain on a log axis, an interval cut at 100 x its estimate
+        xs = []
+        for r in rows:
+            if r["parameter"] != q:
+                continue
+            y = conds.index((r["vision"], float(r["amplitude_deg"])))
+            dy, fill = styles[r["method"]]
+            c = AMP_COLOURS.get(float(r["amplitude_deg"]), OKABE_ITO[2])
+            est, lo, hi = (float(r[k]) for k in ("estimate", "ci_low", "ci_high"))
+            if log:
+                est = max(est, 1e-3)
+                lo, hi = max(lo, est / 100.0), min(hi, est * 100.0)
+            ax.plot([lo, hi], [y + dy, y + dy], color=c, lw=1.2)
+            ax.plot([est], [y + dy], marker="o", color=c, fillstyle=fill, ms=5, ls="")
+            xs += [lo, hi]
+        if log and xs:
+            wide = max(xs) / min(xs) > 30.0
+            _log(ax, "x", (1.0,) if wide else (1.0, 2.0, 5.0))
+            ax.set_xlim(min(xs) / 1.3, max(xs) * 1.3)
+        ax.set_yticks(range(len(conds)), [f"{v} {a:g}°" for v, a in conds])
+        ax.set_ylim(len(conds) - 0.5, -0.5)
+        ax.set_title(f"{q} ({UNITS.get(q, '')})")
+        ax.grid(True, axis="x", alpha=0.25, lw=0.5)
+    for a in axs[len(qs) :]:
+        a.set_visible(False)
+    fig.suptitle(
+        title + "\nfilled: hierarchical, open: two-stage; lines: 95% intervals (a gain's cut at"
+        " 100 x its estimate)"
+    )
+    return fig
+
+
+def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: float = 0.05):
+    """Forest plot of the population contrasts (``{variant}.contrasts.tsv`` rows): a panel
+    per contrast, a line per quantity, the ratio (log axis) with its 95% interval, the
+    hierarchical estimate (filled) above the two-stage reference (open); a ratio
+    significant after Holm in black."""
+    cons = list(dict.fromkeys(r["contrast"] for r in rows))
+    qs = list(dict.fromkeys(r["parameter"] for r in rows))
+    ncol = min(3, max(len(cons), 1))
+    nrow = max(math.ceil(len(cons) / ncol), 1)
+    fig = _figure(2.6 * ncol + 0.6, 0.3 * len(qs) * nrow + 0.9 * nrow + 0.4)
+    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+    for ax, con in zip(axs, cons, strict=False):
+        xs = [1.0]
+        for r in rows:
+            if r["contrast"] != con or not math.isfinite(float(r["ratio"])):
+                continue
+            y = qs.index(r["parameter"]) + (-0.15 if r["method"] == "hierarchical" else 0.15)
+            sig = float(r["p_holm"]) < alpha
+            c = "black" if sig else OKABE_ITO[0]
+            lo = max(float(r["ci_low"]), 0.01)  # cut at a hundredfold either way
+            hi = min(float(r["ci_high"]), 100.0)
+            ax.plot([lo, hi], [y, y], color=c, lw=1.2)
+            xs += [lo, hi]
+            fill = "full" if r["method"] == "hierarchical" else "none"
+            ax.plot([float(r["ratio"])], [y], "o", color=c, fillstyle=fill, ms=5)
+        _log(ax, "x", (1.0,) if max(xs) / min(xs) > 30.0 else (1.0, 2.0, 5.0))
+        ax.set_xlim(min(xs) / 1.3, max(xs) * 1.3)
+        ax.axvline(1.0, color="grey", lw=0.8)
+        ax.set_yticks(range(len(qs)), qs)
+        ax.set_ylim(len(qs) - 0.5, -0.5)
+        ax.set_title(con)
+        ax.set_xlabel("ratio")
+    for a in axs[len(cons) :]:
+        a.set_visible(False)
+    if not cons:
+        axs[0].text(0.5, 0.5, "no contrast: the design has no pair of conditions", ha="center")
+        axs[0].set_axis_off()
+    fig.suptitle(
+        title + "\nfilled: hierarchical, open: two-stage; black: Holm p < alpha; intervals cut"
+        " at 0.01 and 100"
+    )
     return fig

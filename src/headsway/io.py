@@ -57,6 +57,7 @@ __all__ = [
     "read_fit_json",
     "read_fit_table",
     "read_frf_table",
+    "read_population_model",
     "read_rows",
     "read_sample_sheet",
     "read_table",
@@ -69,6 +70,7 @@ __all__ = [
     "write_fit_json",
     "write_fit_table",
     "write_frf_table",
+    "write_population_model",
     "write_response_frf",
     "write_rows",
     "write_sample_sheet",
@@ -706,6 +708,32 @@ def read_fit_json(path: str | os.PathLike) -> dict:
         raise ValueError(f"{path}: not a fit JSON ({exc})") from None
     if not isinstance(d, dict) or "params" not in d or "error" not in d:
         raise ValueError(f"{path}: not a fit JSON (no 'params' and 'error')")
+    return d
+
+
+def write_population_model(path: str | os.PathLike, model: Mapping) -> None:
+    """Write a fitted population model (:meth:`headsway.population.Hierarchical.to_json_dict`
+    and the two-stage reference's values), strict JSON (no NaN: a missing cell is null)."""
+    with atomic_write(path) as f:
+        json.dump(model, f, indent=1, allow_nan=False)
+        f.write("\n")
+
+
+def read_population_model(path: str | os.PathLike) -> dict:
+    """A population model as written by :func:`write_population_model`.
+
+    Raises
+    ------
+    ValueError
+        Naming the file if it is not a JSON object with ``hierarchical`` and ``two_stage``.
+    """
+    try:
+        with open(path, encoding="utf-8") as f:
+            d = json.load(f)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a population model JSON ({exc})") from None
+    if not isinstance(d, dict) or "hierarchical" not in d or "two_stage" not in d:
+        raise ValueError(f"{path}: not a population model JSON (no 'hierarchical', 'two_stage')")
     return d
 
 

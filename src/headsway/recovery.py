@@ -49,6 +49,7 @@ def refit_subject(
     ingest_settings: IngestSettings = IngestSettings(),
     frf: FRFSettings = FRFSettings(),
     records: bool = False,
+    prepared: bool = False,
 ) -> list[dict]:
     """Fit every trial of one synthetic subject made at ``noise_factor`` x its marker noise.
 
@@ -65,6 +66,10 @@ def refit_subject(
         The configured variants and those to fit (nested ones are fitted as needed).
     records
         Add each fit's whole record (``record``, as the fit JSON) to its row.
+    prepared
+        Add the trial ready for fitting (``prepared``, :class:`headsway.analysis.PreparedTrial`)
+        and its true parameters (``truth``) to its rows (the population estimator's
+        harness builds objectives from them).
 
     Returns
     -------
@@ -81,7 +86,7 @@ def refit_subject(
     noisy = noise_factor > 0
     sp = spec.scaled_noise(noise_factor) if noisy else spec.as_clean()
     rows = []
-    prepared = {}  # (vision, amplitude) -> prepared trials
+    ready = {}  # (vision, amplitude) -> prepared trials
     for vis, amp in spec.conditions():
         for tr in range(1, spec.trials + 1):
             rt = synthetic_raw_trial(sp, subject, vis, amp, tr, noise=noisy, stimulus=stimulus)
@@ -114,7 +119,7 @@ def refit_subject(
                 frf=frf,
                 source=src,
             )
-            prepared.setdefault((vis, amp), []).append(trial)
+            ready.setdefault((vis, amp), []).append(trial)
             fits = fit_variants(trial, variants, names, settings, anthro)
             for n, res in fits.items():
                 row = {
@@ -130,11 +135,13 @@ def refit_subject(
                 }
                 if records:
                     row["record"] = res.to_json_dict()
+                if prepared:
+                    row["prepared"], row["truth"] = trial, dict(rt.truth)
                 rows.append(row)
     for row in rows:
         if "excluded" not in row:
             row["cross_amplitude_error"] = _cross_amplitude_error(
-                row, prepared, variants[row["variant"]], anthro, settings.td_substeps
+                row, ready, variants[row["variant"]], anthro, settings.td_substeps
             )
     return rows
 

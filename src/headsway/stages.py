@@ -35,6 +35,7 @@ __all__ = [
     "figure_frf",
     "figure_frf_between",
     "figure_parameters",
+    "figure_population",
     "figure_prts",
     "figure_recovery",
     "figures_trials",
@@ -43,6 +44,8 @@ __all__ = [
     "frf_between",
     "frf_statistics",
     "ingest",
+    "population",
+    "population_between",
     "recovery_fit",
     "report",
     "simulate_cohort",
@@ -409,6 +412,172 @@ def between_cohorts(
     write_rows(out_tsv, COLUMNS["between"], rows)
 
 
+def population(
+    fits_tsv: str,
+    out_values: str,
+    out_contrasts: str,
+    out_subjects: str,
+    out_model: str,
+    *,
+    variant: str,
+    variants: Mapping,
+    anthropometrics: Mapping,
+    stimulus: Mapping,
+    frf: Mapping,
+    statistics: Mapping,
+    settings: Mapping,
+    angles: str | Sequence[str] = (),
+) -> None:
+    """Rule ``population``: the population values of one cohort and variant, hierarchical
+    and two-stage (:mod:`headsway.population`), their contrasts, the shrunken trials and
+    the fitted model (for the comparison between cohorts).  Every fitted trial's own
+    likelihood enters the hierarchical model (its angles table among ``angles``); the
+    two-stage reference averages the fits the statistics use
+    (:func:`headsway.tables.usable_fits`)."""
+    from .analysis import prepare_table
+    from .config import build
+    from .config import variants as build_variants
+    from .frf import FRFSettings
+    from .io import (
+        read_angles_table,
+        read_fit_table,
+        trial_id,
+        write_population_model,
+        write_rows,
+    )
+    from .model import PARAM_NAMES, Anthropometrics
+    from .population import (
+        CONTRAST_COLUMNS,
+        POPULATION_COLUMNS,
+        SUBJECT_COLUMNS,
+        UNDEFINED_RATIO,
+        PopulationSettings,
+        PopulationTrial,
+        condition_rows,
+        contrast_rows,
+        hierarchical,
+        subject_rows,
+        two_stage,
+    )
+    from .statistics import StatisticsSettings
+    from .stimulus import PRTSStimulus
+    from .tables import usable_fits
+
+    vs = build_variants(variants)
+    v = vs[variant]
+    st = build(PRTSStimulus, stimulus, "stimulus")
+    fr = build(FRFSettings, frf, "frf")
+    anthro = build(Anthropometrics, anthropometrics, "anthropometrics")
+    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    ps = build(PopulationSettings, settings, "population")
+    paths = [angles] if isinstance(angles, str) else list(angles)
+    by_id = {Path(p).name.removesuffix(".tsv.gz"): p for p in paths}
+    rows = read_fit_table(fits_tsv)
+    if not rows:
+        note = [f"variant {variant}: no fitted trials, no population values"]
+        write_rows(out_values, POPULATION_COLUMNS, [], note)
+        write_rows(out_contrasts, CONTRAST_COLUMNS, [], note)
+        write_rows(out_subjects, SUBJECT_COLUMNS, [], note)
+        write_population_model(out_model, {"hierarchical": None, "two_stage": None})
+        return
+    ts = two_stage(usable_fits(rows, v, vs)[0], v, ps)
+    if variant not in ps.hierarchical_variants:
+        note = [
+            f"variant {variant}; hierarchical: not run (population.hierarchical_variants); "
+            f"two-stage: {len(ts.subjects)} subjects, {ps.resamples} resamples; alpha {alpha:g}"
+        ]
+        write_rows(out_values, POPULATION_COLUMNS, condition_rows(ts, alpha), note)
+        write_rows(out_contrasts, CONTRAST_COLUMNS, contrast_rows(ts, alpha), note)
+        write_rows(out_subjects, SUBJECT_COLUMNS, [], note)
+        write_population_model(out_model, {"hierarchical": None, "two_stage": ts.to_json_dict(ps)})
+        return
+    trials = []
+    for r in rows:
+        tid = trial_id(r["subject"], r["vision"], float(r["amplitude_deg"]), int(r["trial"]))
+        if tid not in by_id:
+            raise ValueError(f"{fits_tsv}: trial {tid} has no angles table among the inputs")
+        prepared = prepare_table(read_angles_table(by_id[tid]), st, fr)
+        trials.append(
+            PopulationTrial(
+                r["subject"],
+                r["vision"],
+                float(r["amplitude_deg"]),
+                prepared.objective(v, anthro),
+                {k: float(r[k]) for k in PARAM_NAMES},
+                int(r["trial"]),
+            )
+        )
+    h = hierarchical(trials, v, ps)
+    note = [
+        f"variant {variant}; hierarchical: {len(h.subjects)} subjects, "
+        f"{'converged' if h.converged else 'NOT converged'} after "
+        f"{h.n_relinearisations} relinearisations, dispersion {h.dispersion:.4g}; "
+        f"two-stage: {len(ts.subjects)} subjects, {ps.resamples} resamples; alpha {alpha:g}"
+    ]
+    write_rows(
+        out_values, POPULATION_COLUMNS, condition_rows(h, alpha) + condition_rows(ts, alpha), note
+    )
+    con = contrast_rows(h, alpha) + contrast_rows(ts, alpha)
+    undefined = [UNDEFINED_RATIO] if any(r["ratio"] != r["ratio"] for r in con) else []
+    write_rows(out_contrasts, CONTRAST_COLUMNS, con, note + undefined)
+    write_rows(out_subjects, SUBJECT_COLUMNS, subject_rows(h, alpha), note)
+    write_population_model(
+        out_model, {"hierarchical": h.to_json_dict(), "two_stage": ts.to_json_dict(ps)}
+    )
+
+
+def population_between(
+    models: Mapping[str, Mapping[str, str]],
+    out_tsv: str,
+    *,
+    variants: Mapping,
+    reference: str,
+    statistics: Mapping,
+) -> None:
+    """Rule ``population_between``: ``results/population/between_cohorts.tsv``, each
+    cohort's population values against the reference cohort's, per variant
+    (:func:`headsway.population.between_cohort_rows`)."""
+    from .config import build
+    from .config import variants as build_variants
+    from .io import read_population_model, write_rows
+    from .population import (
+        BETWEEN_COLUMNS,
+        UNDEFINED_RATIO,
+        Hierarchical,
+        TwoStage,
+        between_cohort_rows,
+    )
+    from .statistics import StatisticsSettings
+
+    if len(models) < 2:
+        write_rows(out_tsv, BETWEEN_COLUMNS, [], ["one cohort: no between-cohort comparison"])
+        return
+    vs = build_variants(variants)
+    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    rows = []
+    for name in vs:
+        loaded = {c: read_population_model(by[name]) for c, by in models.items() if name in by}
+        for method, cls, key in (
+            ("hierarchical", Hierarchical, "hierarchical"),
+            ("two-stage", TwoStage, "two_stage"),
+        ):
+            # a cohort without fitted trials of the variant (or not pooled) has none
+            est = {
+                c: cls.from_json_dict(d[key], vs[name])
+                for c, d in loaded.items()
+                if d[key] is not None
+            }
+            if reference not in est:
+                continue
+            rows += [
+                {"variant": name, **r}
+                for r in between_cohort_rows(est, reference, alpha)
+                if r["method"] == method
+            ]
+    undefined = [UNDEFINED_RATIO] if any(r["ratio"] != r["ratio"] for r in rows) else []
+    write_rows(out_tsv, BETWEEN_COLUMNS, rows, undefined)
+
+
 def _frf_records(records: Sequence[Mapping]) -> list[dict]:
     """Per trial (``trial, subject, vision, amplitude_deg, path`` of its FRF table): the
     band FRFs, or ``excluded`` with the reason."""
@@ -618,6 +787,27 @@ def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
     save(paired_error_figure(errors, f"Cohort {cohort}: fit error per variant"), out_stem)
 
 
+def figure_population(
+    cohort: str,
+    values: str,
+    contrasts: str,
+    out_stem: str,
+    out_contrasts_stem: str,
+    *,
+    variant: str,
+    alpha: float,
+) -> None:
+    """Rule ``figure_population``: forest plots of a cohort's population values and
+    contrasts of one variant (:func:`headsway.figures.population_figure`)."""
+    from .figures import population_contrast_figure, population_figure, save
+    from .io import read_rows
+
+    title = f"Cohort {cohort}, variant {variant}: population values"
+    save(population_figure(read_rows(values), title), out_stem)
+    title = f"Cohort {cohort}, variant {variant}: contrasts"
+    save(population_contrast_figure(read_rows(contrasts), title, alpha), out_contrasts_stem)
+
+
 def figure_recovery(
     cohort: str,
     fits: Mapping[str, str],
@@ -716,6 +906,8 @@ def report(
     frf_tests: str | None = None,
     frf_between_figure: str | None = None,
     data: Mapping[str, Mapping] | None = None,
+    population: Mapping[str, Mapping[str, Mapping[str, str]]] | None = None,
+    population_between: str | None = None,
 ) -> None:
     """Rule ``report``: the self-contained HTML report (:func:`headsway.report.write_report`).
 
@@ -740,4 +932,6 @@ def report(
         frf_tests=frf_tests,
         frf_between_figure=frf_between_figure,
         data=data,
+        population=population,
+        population_between=population_between,
     )

@@ -30,6 +30,7 @@ __all__ = [
     "AuditRow",
     "Dispersion",
     "MixedResult",
+    "PopulationSettings",
     "Recovery",
     "RecoverySettings",
     "StatisticsSettings",
@@ -112,6 +113,49 @@ class RecoverySettings:
     def refit_levels(self) -> tuple[float, ...]:
         """The levels that are refitted (the own level, 1, is the main fits)."""
         return tuple(f for f in self.noise_factors if f != 1.0)
+
+
+@dataclass(frozen=True)
+class PopulationSettings:
+    """The ``population`` section of the configuration (:mod:`headsway.population`).
+
+    Attributes
+    ----------
+    max_relinearisations
+        Upper limit of the outer iterations (linearise every trial, fit the linear
+        mixed model, move every trial to its posterior mode).
+    tolerance
+        The outer iterations stop when no condition mean moves by more than this many
+        of its standard errors.
+    em_iterations
+        Upper limit of the EM iterations of one linear mixed-model fit.
+    resamples, seed
+        Subject resamples of the two-stage reference and their seed.
+    dispersion
+        Scale every trial's likelihood by the cohort's pooled ``chi^2 / dof`` at the
+        per-trial fits (quasi-likelihood): the band noise from the record can be off by
+        a common factor (on the ``clean`` twin it is about 70 times too large), and the
+        pooling weighs trials by it.
+    hierarchical_variants
+        The variants whose trials are pooled hierarchically (10-20 s of one core each
+        on the default cohort); every variant gets the two-stage reference.
+    """
+
+    hierarchical_variants: tuple[str, ...] = ("ii",)
+    max_relinearisations: int = 20
+    tolerance: float = 0.05
+    em_iterations: int = 100
+    resamples: int = 2000
+    seed: int = 0
+    dispersion: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hierarchical_variants", tuple(self.hierarchical_variants))
+        for k in ("max_relinearisations", "em_iterations", "resamples"):
+            if int(getattr(self, k)) < 1:
+                raise ValueError(f"population {k} must be >= 1, got {getattr(self, k)}")
+        if not self.tolerance > 0:
+            raise ValueError(f"population tolerance must be positive, got {self.tolerance}")
 
 
 @dataclass(frozen=True)

@@ -116,6 +116,8 @@ try:
 except hcfg.ConfigError as exc:
     raise WorkflowError(str(exc))
 VARIANTS = SETTINGS.variants
+#: The variant the population figure shows: the paper's (ii) where it is configured.
+REFERENCE_VARIANT = "ii" if "ii" in VARIANTS else next(iter(VARIANTS))
 config.setdefault("reference_cohort", next(iter(COHORTS)))
 if config["reference_cohort"] not in COHORTS:
     raise WorkflowError(
@@ -439,6 +441,24 @@ def partner_words(wildcards):
     )
 
 
+def population_angles(wildcards):
+    """The angles tables a population job reads: the cohort's, for a variant pooled
+    hierarchically (the two-stage reference needs the fits only)."""
+    if wildcards.variant not in SETTINGS.population.hierarchical_variants:
+        return []
+    return [
+        f"results/trials/{wildcards.cohort}/angles/{t}.tsv.gz"
+        for t in trials_of(wildcards.cohort)
+    ]
+
+
+def angles_words(wildcards):
+    """``angles=PATH`` words of :func:`population_angles` (a param of wildcards only)."""
+    import shlex
+
+    return " ".join(f"angles={shlex.quote(p)}" for p in population_angles(wildcards))
+
+
 def fit_inputs(wildcards):
     d = {
         "angles": f"results/trials/{wildcards.cohort}/angles/{wildcards.trial}.tsv.gz",
@@ -543,6 +563,10 @@ def figure_files(cohort):
         f"results/figures/{cohort}/paired_errors.png",
     ]
     out += [f"results/figures/{cohort}/parameters_{v}.png" for v in VARIANTS]
+    out += [
+        f"results/figures/{cohort}/population.png",
+        f"results/figures/{cohort}/population_contrasts.png",
+    ]
     if cohort in SYNTHETIC:
         out += [f"results/figures/{cohort}/recovery_{v}.png" for v in VARIANTS]
     return out
@@ -563,6 +587,13 @@ def report_inputs(wildcards):
         "frf_stats": [
             f"results/statistics/{c}/{t}.tsv" for c in COHORTS for t in FRF_TABLES
         ],
+        "population": [
+            f"results/population/{c}/{v}{s}.tsv"
+            for c in COHORTS
+            for v in VARIANTS
+            for s in ("", ".contrasts")
+        ],
+        "population_between": "results/population/between_cohorts.tsv",
     }
     if len(COHORTS) > 1:
         d["frf_between_figure"] = "results/figures/frf_between.png"

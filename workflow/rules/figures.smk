@@ -140,6 +140,39 @@ rule figure_errors:
         "../scripts/figure_errors.py"
 
 
+rule figure_population:
+    input:
+        values=f"results/population/{{cohort}}/{REFERENCE_VARIANT}.tsv",
+        contrasts=f"results/population/{{cohort}}/{REFERENCE_VARIANT}.contrasts.tsv",
+    output:
+        png=report(
+            "results/figures/{cohort}/population.png",
+            caption="../report/population.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        svg="results/figures/{cohort}/population.svg",
+        contrasts_png=report(
+            "results/figures/{cohort}/population_contrasts.png",
+            caption="../report/population.rst",
+            category="Figures",
+            subcategory="{cohort}",
+        ),
+        contrasts_svg="results/figures/{cohort}/population_contrasts.svg",
+    log:
+        "logs/figures/{cohort}/population.log",
+    benchmark:
+        "results/benchmarks/figure_population/{cohort}.tsv"
+    conda:
+        "../../envs/headsway.yaml"
+    params:
+        variant=REFERENCE_VARIANT,
+        alpha=SETTINGS.statistics.alpha,
+        code=code_of("figure_population"),
+    script:
+        "../scripts/figure_population.py"
+
+
 rule figure_recovery:
     input:
         unpack(cohort_fit_tables),

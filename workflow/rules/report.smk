@@ -44,6 +44,16 @@ rule report:
             }
             for c in COHORTS
         },
+        population={
+            c: {
+                v: {
+                    "values": f"results/population/{c}/{v}.tsv",
+                    "contrasts": f"results/population/{c}/{v}.contrasts.tsv",
+                }
+                for v in VARIANTS
+            }
+            for c in COHORTS
+        },
         config=RUN_CONFIG,
         data=DATA_PROVENANCE,
         code=code_of("report"),

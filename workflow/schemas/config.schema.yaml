@@ -33,6 +33,7 @@ properties:
             head_variant: {type: string}
             theta_G_deg: {type: number, minimum: 0}
             effects: {enum: [table2, none]}
+            effect_scale: {type: number, minimum: 0, description: "the Table 2 condition differences to this power (log scale; 1 the paper's)"}
             marker_noise_mm: {type: number, minimum: 0}
             neck_noise_nm: {type: number, minimum: 0}
             neck_noise_corner_hz: {type: number, exclusiveMinimum: 0}
@@ -210,4 +211,17 @@ properties:
         default: [vision, amplitude, conditions, cohorts]
         description: vision and amplitude (paired), conditions (PERMANOVA within subjects), cohorts (unpaired against the reference cohort, PERMANOVA across cohorts)
       min_subjects: {type: integer, minimum: 3, default: 3, description: fewest subjects for a band or test}
+  population:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: population values per condition, hierarchical and two-stage (headsway.population); the level is statistics.alpha
+    properties:
+      hierarchical_variants: {type: array, items: {type: string}, uniqueItems: true, default: [ii], description: "the variants pooled hierarchically (10-20 s of one core each on the default cohort); every variant gets the two-stage reference"}
+      max_relinearisations: {type: integer, minimum: 1, default: 20, description: outer iterations (linearise every trial, fit the linear mixed model, move every trial)}
+      tolerance: {type: number, exclusiveMinimum: 0, default: 0.05, description: the iterations stop when no condition mean moves by more than this many of its standard errors}
+      em_iterations: {type: integer, minimum: 1, default: 100, description: EM iterations of one linear mixed-model fit (warm-started at each relinearisation)}
+      resamples: {type: integer, minimum: 1, default: 2000, description: subject resamples of the two-stage reference}
+      seed: {type: integer, minimum: 0, default: 0, description: seed of the two-stage resamples}
+      dispersion: {type: boolean, default: true, description: "scale the trials' likelihoods by the cohort's pooled chi^2 / dof at the fits (quasi-likelihood)"}
 required: [cohorts]

@@ -21,4 +21,6 @@ report(
     trial_figures=list(i.trial_figures),
     frf_tests=i.frf_tests,
     frf_between_figure=i.get("frf_between_figure"),
+    population=sm.params.population,
+    population_between=i.population_between,
 )

@@ -390,6 +390,79 @@ def between_table(rows: Sequence[Mapping], alpha: float) -> Table:
     return Table(head, body, "between")
 
 
+def _interval(r: Mapping, digits: int = 3, key: str = "estimate") -> str:
+    return f"{_f(r[key], digits)} [{_f(r['ci_low'], digits)}, {_f(r['ci_high'], digits)}]"
+
+
+def population_table(rows: Sequence[Mapping], coverage: Mapping | None = None) -> Table:
+    """A cohort's population values of one variant: each quantity and condition, the
+    hierarchical estimate beside the two-stage reference, with their intervals; with
+    ``coverage`` (method -> quantity -> share, :data:`headsway.population.TWIN_COVERAGE`)
+    the share of the twin's true values the intervals held, below 0.9 marked."""
+    by = {(r["parameter"], r["vision"], r["amplitude_deg"], r["method"]): r for r in rows}
+
+    def cov(method: str, q: str):
+        x = (coverage or {}).get(method, {}).get(q)
+        if x is None:
+            return "-"
+        return {"text": f"{x:.0%}", "cls": "bad"} if x < 0.9 else f"{x:.0%}"
+
+    keys = list(dict.fromkeys((r["parameter"], r["vision"], r["amplitude_deg"]) for r in rows))
+    out = []
+    for q, vis, amp in keys:
+        h, t = by.get((q, vis, amp, "hierarchical")), by.get((q, vis, amp, "two-stage"))
+        out.append(
+            [
+                f"{q} ({UNITS.get(q, '')})",
+                _cond(vis, amp),
+                _interval(h) if h else "",
+                _interval(t) if t else "",
+                h["n_subjects"] if h else t["n_subjects"],
+                [cov("hierarchical", q), " / ", cov("two-stage", q)],
+            ]
+        )
+    head = ["quantity", "condition", "hierarchical [95% CI]", "two-stage [95% CI]", "subjects"]
+    return Table([*head, "coverage on the twin (hierarchical / two-stage)"], out)
+
+
+def population_contrasts_table(rows: Sequence[Mapping], alpha: float) -> Table:
+    """A cohort's contrasts of one variant (ratios of condition values), hierarchical
+    beside two-stage; bold where significant after Holm at ``alpha``."""
+    by = {(r["parameter"], r["contrast"], r["method"]): r for r in rows}
+    keys = list(dict.fromkeys((r["parameter"], r["contrast"]) for r in rows))
+
+    def cell(r):
+        if r is None:
+            return ""
+        if not math.isfinite(_num(r["ratio"])):
+            return "not defined (a condition value at 0)"
+        text = f"{_interval(r, 3, 'ratio')}, Holm p {_p(r['p_holm'])}"
+        return {"text": text, "cls": "sig"} if _num(r["p_holm"]) < alpha else text
+
+    return Table(
+        ["quantity", "contrast", "hierarchical ratio [95% CI]", "two-stage ratio [95% CI]"],
+        [
+            [q, c, cell(by.get((q, c, "hierarchical"))), cell(by.get((q, c, "two-stage")))]
+            for q, c in keys
+        ],
+    )
+
+
+def population_between_table(rows: Sequence[Mapping], alpha: float) -> Table:
+    """Each cohort's population values against the reference cohort's, per variant."""
+    out = []
+    for r in rows:
+        if not math.isfinite(_num(r["ratio"])):
+            cell = "not defined (a condition value at 0)"
+        else:
+            cell = f"{_interval(r, 3, 'ratio')}, Holm p {_p(r['p_holm'])}"
+            cell = {"text": cell, "cls": "sig"} if _num(r["p_holm"]) < alpha else cell
+        out.append([r["variant"], r["cohort"], r["parameter"], r["method"], cell])
+    return Table(
+        ["variant", "cohort", "quantity", "method", "ratio to the reference [95% CI]"], out
+    )
+
+
 def _pir_points(bands: str) -> int:
     """How many PIR time points a ``significant_bands`` text of the PIR domain names
     (spans ``a-b`` per segment)."""
@@ -937,6 +1010,7 @@ def _cohort_section(
     alpha: float,
     n_se: float,
     frf_tests: Sequence[Mapping] = (),
+    population: Mapping[str, Mapping[str, str]] | None = None,
 ) -> dict:
     from ..cohort import CohortSpec
     from ..config import build
@@ -973,6 +1047,12 @@ def _cohort_section(
                 "anova": anova_table(st.get("anova", []), v, alpha),
                 "anova_log": anova_table(st.get("anova_log", []), v, alpha),
                 "figure": figures.get(f"parameters_{v}"),
+                **_population_block((population or {}).get(v), alpha, v),
+                "population_figures": [
+                    figures[k] for k in ("population", "population_contrasts") if k in figures
+                ]
+                if v == REFERENCE_VARIANT
+                else [],
             }
         )
     recovery = []
@@ -1042,6 +1122,20 @@ def _cohort_section(
     }
 
 
+def _population_block(paths: Mapping[str, str] | None, alpha: float, variant: str) -> dict:
+    """A variant's population values and contrasts for the template (none without)."""
+    if not paths:
+        return {"population": None}
+    from ..population import TWIN_COVERAGE
+
+    values, contrasts = read_rows(paths["values"]), read_rows(paths["contrasts"])
+    return {
+        "population": population_table(values, TWIN_COVERAGE if variant == "ii" else None),
+        "population_contrasts": population_contrasts_table(contrasts, alpha),
+        "population_notes": read_comments(paths["contrasts"]),
+    }
+
+
 def _frf_section(
     name: str, st: Mapping, frf_tests: Sequence[Mapping], figures: Mapping, alpha: float
 ) -> dict:
@@ -1091,6 +1185,8 @@ def write_report(
     frf_tests: str | None = None,
     frf_between_figure: str | None = None,
     data: Mapping[str, Mapping] | None = None,
+    population: Mapping[str, Mapping[str, Mapping[str, str]]] | None = None,
+    population_between: str | None = None,
 ) -> None:
     """Write ``results/report.html``.
 
@@ -1114,6 +1210,9 @@ def write_report(
         cohort -> its data's provenance: ``{"synthetic": True}``, or a recorded cohort's
         ``sheet``, ``sheet_content`` (its content hash), ``files`` and ``content`` (one
         hash of its trial files' content hashes).
+    population, population_between
+        cohort -> variant -> ``{"values": ..., "contrasts": ...}`` of
+        ``results/population/{cohort}/``; ``results/population/between_cohorts.tsv``.
     """
     import yaml
 
@@ -1135,6 +1234,7 @@ def write_report(
             alpha,
             n_se,
             tests,
+            (population or {}).get(c),
         )
         for c, by_v in fits.items()
     ]
@@ -1158,6 +1258,9 @@ def write_report(
         "frf_between_say": [frf_test_sentence(r, alpha) for r in between_frf],
         "frf_between": frf_tests_table(between_frf, alpha) if between_frf else None,
         "frf_between_figure": frf_between_figure,
+        "population_between": population_between_table(read_rows(population_between), alpha)
+        if population_between and read_rows(population_between)
+        else None,
         "frf_n_tests": sum(math.isfinite(_num(r.get("p"))) for r in tests),
         "css": (TEMPLATES / "report.css").read_text(encoding="utf-8"),
     }

@@ -1,0 +1,326 @@
+"""The population estimators against a generator's ground truth.
+
+The trials here are linear-Gaussian: each trial's residuals are ``L_t (phi - phi_t) +
+eps_t`` in the variant's pooling coordinates, with ``phi_t`` drawn from the model
+``mu_c + b_s + e_t`` (known), so the truth of every condition value and contrast is
+known in closed form and the linearised model is exact.  (On the twin the estimator is
+validated by ``benchmarks/bench_population.py``.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from headsway import population as pop
+from headsway.cohort import CohortSpec, draw_parameters
+from headsway.model import BUILTIN_VARIANTS, COMBINATIONS
+
+VARIANT = BUILTIN_VARIANTS["ii"]
+CO = pop.coordinates(VARIANT)
+CONDS = [("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0)]
+# condition means on the coordinates' scales (log(x + s) of the gains, the delay in s),
+# and the unit of each coordinate's spread
+BASE = CO.from_edge(
+    {"K_P": 13.0 / 1.9, "K_D": 2.0 / 1.9, "K_PP": 9.0, "K_PD": 3.0, "K_G": 0.9, "delay_s": 0.06}
+)
+UNIT = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.03])
+
+
+class LinearTrial:
+    """A trial whose residuals are linear in the coordinates (an exact Gaussian
+    likelihood of known information)."""
+
+    def __init__(self, L: np.ndarray, phi_true: np.ndarray, eps: np.ndarray) -> None:
+        self.L, self.phi_true, self.eps, self.n_evals = L, phi_true, eps, 0
+
+    def residuals(self, edge):
+        self.n_evals += 1
+        return self.L @ (CO.from_edge(edge) - self.phi_true) + self.eps
+
+
+def linear_cohort(seed: int, n_subjects: int = 19, effect: np.ndarray | None = None, name="S"):
+    """Trials of a linear-Gaussian cohort and the true phi of each (rows: trials)."""
+    rng = np.random.default_rng(seed)
+    P = len(CO.names)
+    mu = np.tile(BASE, (4, 1))
+    if effect is not None:  # added to the EO conditions
+        mu[2:] += effect
+    b = rng.normal(0.0, 0.3, (n_subjects, P)) * UNIT
+    trials, truth = [], []
+    scale = np.array([3.0, 1.0, 1.0, 1.0, 0.3, 1.0]) / UNIT  # K_G weakly determined
+    for s in range(n_subjects):
+        for c, (v, a) in enumerate(CONDS):
+            phi = mu[c] + b[s] + rng.normal(0.0, 0.3, P) * UNIT
+            L = rng.normal(0.0, 1.0, (22, P)) * scale
+            eps = rng.normal(0.0, 1.0, 22)
+            start = np.clip(phi - np.linalg.lstsq(L, eps, rcond=None)[0], CO.low, CO.high)
+            trials.append(
+                pop.PopulationTrial(
+                    f"{name}{s:02d}", v, a, LinearTrial(L, phi, eps), CO.to_edge(start)
+                )
+            )
+            truth.append(phi)
+    return trials, np.array(truth), mu
+
+
+def _fit(trials):
+    return pop.hierarchical(trials, VARIANT, pop.PopulationSettings(max_relinearisations=2))
+
+
+def test_coordinates_round_trip_and_the_degenerate_variant():
+    e = {
+        "K_P": 4.0,
+        "K_D": 1.5,
+        "K_PP": 9.0,
+        "K_PD": 2.0,
+        "K_G": 0.7,
+        "delay_s": 0.06,
+        "theta_G_deg": 0.0,
+    }
+    phi = CO.from_edge(e)
+    assert CO.names == ("K_P(1+K_G)", "K_D(1+K_G)", "K_PP", "K_PD", "K_G", "delay_s")
+    # gains on log(x + s), s the zero step (1 for K_P(1+K_G)); the delay linear
+    assert phi[0] == pytest.approx(math.log(4.0 * 1.7 + 1.0))
+    assert phi[4] == pytest.approx(math.log(0.7 + VARIANT.zero_step("K_G")))
+    assert phi[5] == pytest.approx(0.06)
+    back = CO.to_edge(phi)
+    assert all(back[k] == pytest.approx(e[k]) for k in e)
+    # a gain at its bound of 0 is the lower limit log(s), finite; the delay's upper bound
+    assert CO.from_edge({**e, "K_G": 0.0})[4] == CO.low[4] == pytest.approx(math.log(0.1))
+    assert CO.to_edge(CO.low)["K_G"] == 0.0
+    assert CO.from_edge({**e, "delay_s": 0.5})[5] == pytest.approx(0.3)
+    assert CO.from_edge({**e, "delay_s": 0.0})[5] == CO.low[5] == 0.0
+    lin = pop.coordinates(BUILTIN_VARIANTS["i"])
+    assert "K_G" not in lin.names and "K_P(1+K_G)" in lin.names
+    back = lin.to_edge(lin.from_edge(e))  # the combinations kept, with K_G = 0
+    assert back["K_G"] == 0.0 and back["K_P"] == pytest.approx(4.0 * 1.7)
+    assert back["K_D"] == pytest.approx(1.5 * 1.7)
+
+
+def test_condition_values_cover_the_cohorts_truth():
+    """Over 4 cohorts x 4 conditions x 8 quantities, the 95% intervals hold the cohort's
+    true condition value (mean over its subjects of the true log values) in >= 90%,
+    and no estimate is off by more than 4 of its standard errors."""
+    inside = total = 0
+    for seed in range(4):
+        trials, truth, _ = linear_cohort(seed)
+        h = _fit(trials)
+        rows = pop.condition_rows(h, 0.05)
+        for r in rows:
+            if r["parameter"] not in CO.names:
+                continue
+            j = CO.names.index(r["parameter"])
+            c = h.conditions.index((r["vision"], r["amplitude_deg"]))
+            t = truth[h.trial_condition == c, j].mean()
+            sc = CO.scales[j]
+            lo, hi = float(sc.fwd(r["ci_low"])), float(sc.fwd(r["ci_high"]))
+            se = (hi - lo) / (2 * 2.1)
+            assert abs(float(sc.fwd(r["estimate"])) - t) < 4 * se, r
+            inside += lo <= t <= hi
+            total += 1
+    assert total == 4 * 4 * 6
+    assert inside / total >= 0.9
+
+
+def test_k_p_is_the_geometric_mean_the_model_implies():
+    """K_P's population value: the mean over the population's (normal) spread of its
+    coordinates of log(K_P + 1), K_P = K_P(1+K_G) / (1 + K_G), here by Monte Carlo."""
+    trials, _, _ = linear_cohort(0)
+    h = _fit(trials)
+    rows = {(r["parameter"], r["vision"], r["amplitude_deg"]): r for r in pop.condition_rows(h)}
+    a, g = CO.names.index("K_P(1+K_G)"), CO.names.index("K_G")
+    cov = (h.sigma + h.tau)[np.ix_([a, g], [a, g])]
+    z = np.random.default_rng(0).multivariate_normal([0, 0], cov, 400_000)
+    for c, (v, amp) in enumerate(h.conditions):
+        comb = np.maximum(np.exp(h.mu[c, a] + z[:, 0]) - 1.0, 0.0)
+        kg = np.maximum(np.exp(h.mu[c, g] + z[:, 1]) - 0.1, 0.0)
+        want = math.exp(np.mean(np.log(comb / (1 + kg) + 1.0))) - 1.0
+        assert rows[("K_P", v, amp)]["estimate"] == pytest.approx(want, rel=2e-3)
+        assert rows[("K_P(1+K_G)", v, amp)]["estimate"] == pytest.approx(math.exp(h.mu[c, a]) - 1)
+
+
+def test_a_built_in_vision_effect_is_found_and_none_elsewhere():
+    effect = np.zeros(len(CO.names))
+    effect[CO.names.index("K_PP")] = 0.6  # EO's K_PP 1.8 times EC's
+    trials, _, _ = linear_cohort(11, effect=effect)
+    rows = pop.contrast_rows(_fit(trials), 0.05)
+    by = {(r["parameter"], r["contrast"]): r for r in rows}
+    hit = by[("K_PP", "vision")]
+    assert hit["p_holm"] < 0.05
+    j = CO.names.index("K_PP")
+    want = float(CO.scales[j].inv(BASE[j] + 0.6) / CO.scales[j].inv(BASE[j]))  # about 1.9
+    assert hit["ci_low"] <= want <= hit["ci_high"]
+    assert {r["contrast"] for r in rows} == set(pop.CONTRASTS)
+    # the generator has no other effect: at most one false rejection among the rest
+    others = [r for r in rows if (r["parameter"], r["contrast"]) != ("K_PP", "vision")]
+    assert sum(r["p_holm"] < 0.05 for r in others) <= 1
+    assert all(0 < r["p"] <= 1 and r["p"] <= r["p_holm"] <= 1 for r in rows)
+
+
+def test_p_values_are_never_0_and_intervals_follow_alpha():
+    effect = np.zeros(len(CO.names))
+    effect[0] = 5.0  # a 150-fold K_P(1+K_G): a t statistic in the hundreds
+    trials, _, _ = linear_cohort(3, effect=effect)
+    h = _fit(trials)
+    wide = {(r["parameter"], r["contrast"]): r for r in pop.contrast_rows(h, 0.01)}
+    narrow = {(r["parameter"], r["contrast"]): r for r in pop.contrast_rows(h, 0.2)}
+    big = wide[("K_P(1+K_G)", "vision")]
+    assert 0 < big["p"] < 1e-20
+    for k, r in wide.items():
+        assert r["p"] > 0 and r["p_holm"] > 0
+        assert r["ci_low"] < narrow[k]["ci_low"] <= narrow[k]["ci_high"] < r["ci_high"]
+        assert r["p"] == narrow[k]["p"]  # the test does not depend on the level
+
+
+def test_between_cohorts_finds_a_built_in_difference_and_none_without():
+    trials_a, _, _ = linear_cohort(21, n_subjects=12, name="A")
+    same, _, _ = linear_cohort(22, n_subjects=12, name="B")
+    shifted = []
+    k_pd = CO.names.index("K_PD")
+    for t in linear_cohort(23, n_subjects=12, name="C")[0]:
+        o = t.objective
+        phi = o.phi_true.copy()
+        phi[k_pd] += 0.8  # the patients' K_PD 2.2 times the controls'
+        start = CO.from_edge(t.start)
+        start[k_pd] += 0.8
+        shifted.append(replace(t, objective=LinearTrial(o.L, phi, o.eps), start=CO.to_edge(start)))
+    est = {"ref": _fit(trials_a), "same": _fit(same), "patients": _fit(shifted)}
+    rows = pop.between_cohort_rows(est, "ref", 0.05)
+    assert {r["cohort"] for r in rows} == {"same", "patients"}
+    hit = next(r for r in rows if r["cohort"] == "patients" and r["parameter"] == "K_PD")
+    want = float(CO.scales[k_pd].inv(BASE[k_pd] + 0.8) / CO.scales[k_pd].inv(BASE[k_pd]))
+    assert hit["p_holm"] < 0.05 and hit["ci_low"] <= want <= hit["ci_high"]
+    assert not any(r["p_holm"] < 0.05 for r in rows if r["cohort"] == "same")
+
+
+def _fit_rows(values_by_subject):
+    rows = []
+    for s, conds in values_by_subject.items():
+        for (v, a), x in conds.items():
+            rows.append({"subject": s, "vision": v, "amplitude_deg": a, **x})
+    return rows
+
+
+def test_two_stage_is_the_mean_on_each_scale_with_a_subject_bootstrap():
+    rng = np.random.default_rng(5)
+    vals = {}
+    for s in range(10):
+        vals[f"S{s:02d}"] = {
+            c: {
+                "K_P": float(rng.uniform(1, 10)),
+                "K_D": float(rng.uniform(0.5, 3)),
+                "K_PP": float(rng.uniform(1, 10)) * (2.0 if c[0] == "EO" else 1.0),
+                "K_PD": float(rng.uniform(0.5, 3)),
+                "K_G": 0.0 if s % 3 == 0 else float(rng.uniform(0.1, 2)),
+                "delay_s": float(rng.uniform(0.0, 0.1)),
+                "theta_G_deg": 0.0,
+            }
+            for c in CONDS
+        }
+    rows = _fit_rows(vals)
+    ts = pop.two_stage(rows, VARIANT, pop.PopulationSettings(resamples=500))
+    out = {(r["parameter"], r["vision"], r["amplitude_deg"]): r for r in pop.condition_rows(ts)}
+    for q in ("K_P", "K_G", "delay_s", "K_P(1+K_G)"):
+        shift = 1.0 if q == "K_P(1+K_G)" else VARIANT.zero_step(q)
+        for c in CONDS:
+            xs = []
+            for s in vals:
+                x = dict(vals[s][c])
+                for n, (a, g) in COMBINATIONS.items():
+                    x[n] = x[a] * (1 + x[g])
+                xs.append(x[q])
+            if q == "delay_s":  # linear
+                want = float(np.mean(xs))
+            else:  # the shifted geometric mean
+                want = math.exp(np.mean(np.log(np.array(xs) + shift))) - shift
+            r = out[(q, *c)]
+            assert r["estimate"] == pytest.approx(want)
+            assert r["ci_low"] <= r["estimate"] <= r["ci_high"] and r["n_subjects"] == 10
+    con = {(r["parameter"], r["contrast"]): r for r in pop.contrast_rows(ts)}
+    assert con[("K_PP", "vision")]["p"] >= 2 / 501
+    assert con[("K_PP", "vision")]["p_holm"] < 0.05  # every subject's EO K_PP is doubled... in mean
+    assert all(r["method"] == "two-stage" for r in con.values())
+
+
+def test_contrast_weights_follow_the_design():
+    w = pop.contrast_weights(CONDS)
+    assert list(w) == list(pop.CONTRASTS)
+    np.testing.assert_allclose(w["vision"], [-0.5, -0.5, 0.5, 0.5])
+    np.testing.assert_allclose(w["vision:amplitude"], [1, -1, -1, 1])
+    ec_only = pop.contrast_weights([("EC", 0.5), ("EC", 1.0)])
+    assert list(ec_only) == ["amplitude", "amplitude within EC"]
+
+
+def test_effect_scale_scales_the_condition_differences():
+    spec = CohortSpec(n_subjects=3, seed=9)
+    same = [draw_parameters(spec, 0, v, a, 1) for v, a in CONDS]
+    one = [draw_parameters(replace(spec, effect_scale=1.0), 0, v, a, 1) for v, a in CONDS]
+    assert same == one  # the default is the paper's differences, bit for bit
+    flat = [draw_parameters(replace(spec, effect_scale=0.0), 0, v, a, 1) for v, a in CONDS]
+    double = [draw_parameters(replace(spec, effect_scale=2.0), 0, v, a, 1) for v, a in CONDS]
+    # with the same random draws, log K_PP moves from the pooled mean twice as far
+    for f, s1, s2 in zip(flat, same, double, strict=True):
+        d1 = math.log(s1.K_PP / f.K_PP)
+        d2 = math.log(s2.K_PP / f.K_PP)
+        assert d2 == pytest.approx(2 * d1, rel=1e-6, abs=1e-9)
+
+
+def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
+    from headsway.report import population_contrasts_table, population_table
+
+    trials, _, _ = linear_cohort(2, n_subjects=8)
+    h = _fit(trials)
+    ts = pop.two_stage(
+        [{"subject": t.subject, "vision": t.vision, "amplitude_deg": t.amplitude_deg, **t.start}
+         for t in trials],
+        VARIANT,
+        pop.PopulationSettings(resamples=200),
+    )  # fmt: skip
+    rows = pop.condition_rows(h) + pop.condition_rows(ts)
+    tab = population_table(rows, pop.TWIN_COVERAGE)
+    assert len(tab.rows) == 8 * 4  # a row per quantity and condition, both methods in it
+    delay = next(r for r in tab.rows if r[0].startswith("delay_s"))
+    assert delay[-1][0] == {"text": "60%", "cls": "bad"}  # below 90% on the twin: marked
+    kpg = next(r for r in tab.rows if r[0].startswith("K_P(1+K_G)"))
+    assert kpg[-1][0] == "100%"
+    con = pop.contrast_rows(h) + pop.contrast_rows(ts)
+    con[0] = {**con[0], "ratio": math.nan, "ci_low": math.nan, "ci_high": math.nan}
+    ctab = population_contrasts_table(con, 0.05)
+    assert ctab.rows[0][2] == "not defined (a condition value at 0)"
+    assert len(ctab.rows) == 8 * 5
+
+
+def test_the_model_file_round_trip_gives_the_same_comparison(tmp_path):
+    """The between-cohorts rule reads the fitted models back (io's one writer and reader):
+    the comparison from the files equals the one from the fits."""
+    from headsway.io import read_population_model, write_population_model
+
+    a, _, _ = linear_cohort(31, n_subjects=6, name="A")
+    b, _, _ = linear_cohort(32, n_subjects=6, name="B")
+    ps = pop.PopulationSettings(resamples=300)
+    est = {}
+    for name, trials in (("ref", a), ("other", b)):
+        h = _fit(trials)
+        rows = [
+            {"subject": t.subject, "vision": t.vision, "amplitude_deg": t.amplitude_deg, **t.start}
+            for t in trials
+        ]
+        ts = pop.two_stage(rows, VARIANT, ps)
+        path = tmp_path / f"{name}.json"
+        write_population_model(
+            path, {"hierarchical": h.to_json_dict(), "two_stage": ts.to_json_dict(ps)}
+        )
+        d = read_population_model(path)
+        est[name] = (h, ts, pop.Hierarchical.from_json_dict(d["hierarchical"], VARIANT),
+                     pop.TwoStage.from_json_dict(d["two_stage"], VARIANT))  # fmt: skip
+    for i, j in ((0, 2), (1, 3)):
+        direct = pop.between_cohort_rows({k: v[i] for k, v in est.items()}, "ref")
+        via_file = pop.between_cohort_rows({k: v[j] for k, v in est.items()}, "ref")
+        assert direct == via_file and len(direct) == 8
+    with pytest.raises(ValueError, match="not a population model"):
+        (tmp_path / "bad.json").write_text("{}")
+        read_population_model(tmp_path / "bad.json")
