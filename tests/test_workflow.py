@@ -378,7 +378,8 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
     # left_out, intervals
     # + the FRF statistics: 4 per cohort, frf_tests and frf_differences, the difference
     # figure x 2 formats
-    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 4 + 4 + 2 + 2
+    # + the population values: 4 files x 4 variants, between cohorts, 2 forest plots x 2
+    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 4 + 4 + 2 + 2 + 16 + 1 + 4
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 
@@ -538,7 +539,7 @@ def test_report_renders_in_headless_chromium(small_run, tmp_path):
     assert res["bad"] == [], f"images that did not load: {res['bad']}"
     # fig5, per cohort fig6 + FRF differences + errors + 4 parameter figures, healthy 4
     # recovery; trials 8 + 2; the between-cohort FRF differences
-    assert res["n"] == 1 + 2 * 7 + 4 + 8 + 2 + 1
+    assert res["n"] == 1 + 2 * 7 + 4 + 8 + 2 + 1 + 2 * 2  # + the population forest plots
     for sec in ("summary", "provenance", "methods", "cohort-healthy", "cohort-lab", "between"):
         assert sec in res["secs"]
     for h in (

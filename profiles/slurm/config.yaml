@@ -63,6 +63,7 @@ groups:
   figure_frf: summary
   figure_frf_between: summary
   figure_parameters: summary
+  figure_population: summary
   figure_errors: summary
   figure_recovery: summary
   figures_trials: summary

@@ -492,6 +492,11 @@ def population_figure(rows: Sequence[Mapping], title: str = ""):
     above the two-stage reference (open) with their 95% intervals."""
     qs = list(dict.fromkeys(r["parameter"] for r in rows))
     conds = list(dict.fromkeys((r["vision"], float(r["amplitude_deg"])) for r in rows))
+    if not qs:
+        fig = _figure(4.0, 1.5)
+        fig.text(0.5, 0.5, "no population values: no fitted trials", ha="center")
+        fig.suptitle(title)
+        return fig
     ncol = min(4, len(qs))
     nrow = math.ceil(len(qs) / ncol)
     fig = _figure(2.1 * ncol + 0.4, 0.35 * len(conds) * nrow + 0.9 * nrow + 0.4)
@@ -507,12 +512,17 @@ def population_figure(rows: Sequence[Mapping], title: str = ""):
             dy, fill = styles[r["method"]]
             c = AMP_COLOURS.get(float(r["amplitude_deg"]), OKABE_ITO[2])
             est, lo, hi = (float(r[k]) for k in ("estimate", "ci_low", "ci_high"))
+            if not math.isfinite(est):
+                continue
             if log:
-                est = max(est, 1e-3)
-                lo, hi = max(lo, est / 100.0), min(hi, est * 100.0)
+                est = max(est, 1e-3)  # (a value at 0 drawn at 0.001)
+                lo = min(max(lo, est / 100.0), est)
+                hi = max(min(hi, est * 100.0), est)
+            else:  # an interval nothing bounds (one subject): cut at the delay's range
+                lo, hi = max(lo, 0.0) if math.isfinite(lo) else 0.0, min(hi, 0.3)
             ax.plot([lo, hi], [y + dy, y + dy], color=c, lw=1.2)
             ax.plot([est], [y + dy], marker="o", color=c, fillstyle=fill, ms=5, ls="")
-            xs += [lo, hi]
+            xs += [x for x in (lo, hi) if math.isfinite(x)]
         if log and xs:
             wide = max(xs) / min(xs) > 30.0
             _log(ax, "x", (1.0,) if wide else (1.0, 2.0, 5.0))
@@ -537,6 +547,11 @@ def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: 
     significant after Holm in black."""
     cons = list(dict.fromkeys(r["contrast"] for r in rows))
     qs = list(dict.fromkeys(r["parameter"] for r in rows))
+    if not cons:
+        fig = _figure(4.0, 1.5)
+        fig.text(0.5, 0.5, "no contrast: the design has no pair of conditions", ha="center")
+        fig.suptitle(title)
+        return fig
     ncol = min(3, max(len(cons), 1))
     nrow = max(math.ceil(len(cons) / ncol), 1)
     fig = _figure(2.6 * ncol + 0.6, 0.3 * len(qs) * nrow + 0.9 * nrow + 0.4)
@@ -551,6 +566,7 @@ def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: 
             c = "black" if sig else OKABE_ITO[0]
             lo = max(float(r["ci_low"]), 0.01)  # cut at a hundredfold either way
             hi = min(float(r["ci_high"]), 100.0)
+            lo, hi = (lo if math.isfinite(lo) else 0.01), (hi if math.isfinite(hi) else 100.0)
             ax.plot([lo, hi], [y, y], color=c, lw=1.2)
             xs += [lo, hi]
             fill = "full" if r["method"] == "hierarchical" else "none"
@@ -564,9 +580,6 @@ def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: 
         ax.set_xlabel("ratio")
     for a in axs[len(cons) :]:
         a.set_visible(False)
-    if not cons:
-        axs[0].text(0.5, 0.5, "no contrast: the design has no pair of conditions", ha="center")
-        axs[0].set_axis_off()
     fig.suptitle(
         title + "\nfilled: hierarchical, open: two-stage; black: Holm p < alpha; intervals cut"
         " at 0.01 and 100"

@@ -134,7 +134,7 @@ class PopulationSettings:
     dispersion
         Scale every trial's likelihood by the cohort's pooled ``chi^2 / dof`` at the
         per-trial fits (quasi-likelihood): the band noise from the record can be off by
-        a common factor (on the ``clean`` twin it is about 70 times too large), and the
+        a common factor (on the ``clean`` twin it is about 30 times too large), and the
         pooling weighs trials by it.
     hierarchical_variants
         The variants whose trials are pooled hierarchically (10-20 s of one core each
