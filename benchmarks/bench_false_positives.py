@@ -55,6 +55,17 @@ def _one(args):
     )
 
 
+def config_and_twin(overrides: list[str]):
+    """The default config's settings and its synthetic cohort with ``KEY=VALUE``
+    overrides (``--twin``) on top; the benchmarks that make twin cohorts share it."""
+    raw = yaml.safe_load((REPO / "config.yaml").read_text())
+    twin = dict(raw["cohorts"]["healthy"]["synthetic"])
+    for kv in overrides:
+        k, _, v = kv.partition("=")
+        twin[k] = yaml.safe_load(v)
+    return settings(raw), CohortSpec.from_mapping(twin)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=20)
@@ -75,14 +86,8 @@ def main() -> None:
         "more), e.g. anthro_cv=0: each subject's body is the model's",
     )
     a = ap.parse_args()
-    raw = yaml.safe_load((REPO / "config.yaml").read_text())
-    cfg = settings(raw)
+    cfg, base = config_and_twin(a.twin)
     alpha = cfg.statistics.alpha
-    twin = dict(raw["cohorts"]["healthy"]["synthetic"])
-    for kv in a.twin:
-        k, _, v = kv.partition("=")
-        twin[k] = yaml.safe_load(v)
-    base = CohortSpec.from_mapping(twin)
     if a.twin:
         print(f"twin: {', '.join(a.twin)} on the default config's", flush=True)
     modes = {

@@ -33,13 +33,10 @@ import math
 import time
 from collections import defaultdict
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
-import yaml
+from bench_false_positives import config_and_twin
 
-from headsway.cohort import CohortSpec
-from headsway.config import settings
 from headsway.parallel import map_processes
 from headsway.population import (
     PopulationSettings,
@@ -54,7 +51,6 @@ from headsway.recovery import refit_subject
 from headsway.simulation import time_domain_kernel
 from headsway.tables import cohort_tables
 
-REPO = Path(__file__).resolve().parents[1]
 # the ANOVA tests that are the population contrasts
 ANOVA_TESTS = {
     "vision": "vision",
@@ -150,14 +146,8 @@ def main() -> None:
     ap.add_argument("--twin", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--json", help="write every seed's cells to this file (JSON lines)")
     a = ap.parse_args()
-    raw = yaml.safe_load((REPO / "config.yaml").read_text())
-    cfg = settings(raw)
+    cfg, base = config_and_twin(a.twin)
     alpha = cfg.statistics.alpha
-    twin = dict(raw["cohorts"]["healthy"]["synthetic"])
-    for kv in a.twin:
-        k, _, v = kv.partition("=")
-        twin[k] = yaml.safe_load(v)
-    base = CohortSpec.from_mapping(twin)
     variant = cfg.variants["ii"]
     cover = defaultdict(lambda: [0, 0])
     bias = defaultdict(list)

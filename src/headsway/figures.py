@@ -486,6 +486,24 @@ def recovery_figure(
 
 
 # ------------------------------------------------------------------ population values
+def _message_figure(text: str, title: str):
+    """A small figure that says why there is nothing to draw."""
+    fig = _figure(4.0, 1.5)
+    fig.text(0.5, 0.5, text, ha="center")
+    fig.suptitle(title)
+    return fig
+
+
+def _panel_grid(n: int, ncol: int, w_in: float, h_in: float):
+    """``n`` panels in rows of ``ncol``, each ``w_in`` x ``h_in``; the unused ones hidden."""
+    nrow = math.ceil(n / ncol)
+    fig = _figure(w_in * ncol + 0.5, (h_in + 0.9) * nrow + 0.4)
+    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+    for a in axs[n:]:
+        a.set_visible(False)
+    return fig, axs[:n]
+
+
 def population_figure(rows: Sequence[Mapping], title: str = ""):
     """Forest plot of the population values (``results/population/{cohort}/{variant}.tsv``
     rows): a panel per quantity, a line per condition, the hierarchical estimate (filled)
@@ -493,16 +511,10 @@ def population_figure(rows: Sequence[Mapping], title: str = ""):
     qs = list(dict.fromkeys(r["parameter"] for r in rows))
     conds = list(dict.fromkeys((r["vision"], float(r["amplitude_deg"])) for r in rows))
     if not qs:
-        fig = _figure(4.0, 1.5)
-        fig.text(0.5, 0.5, "no population values: no fitted trials", ha="center")
-        fig.suptitle(title)
-        return fig
-    ncol = min(4, len(qs))
-    nrow = math.ceil(len(qs) / ncol)
-    fig = _figure(2.1 * ncol + 0.4, 0.35 * len(conds) * nrow + 0.9 * nrow + 0.4)
-    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+        return _message_figure("no population values: no fitted trials", title)
+    fig, axs = _panel_grid(len(qs), min(4, len(qs)), 2.1, 0.35 * len(conds))
     styles = {"hierarchical": (-0.15, "full"), "two-stage": (0.15, "none")}
-    for ax, q in zip(axs, qs, strict=False):
+    for ax, q in zip(axs, qs, strict=True):
         log = q != "delay_s"  # a gain on a log axis, an interval cut at 100 x its estimate
         xs = []
         for r in rows:
@@ -531,8 +543,6 @@ def population_figure(rows: Sequence[Mapping], title: str = ""):
         ax.set_ylim(len(conds) - 0.5, -0.5)
         ax.set_title(f"{q} ({UNITS.get(q, '')})")
         ax.grid(True, axis="x", alpha=0.25, lw=0.5)
-    for a in axs[len(qs) :]:
-        a.set_visible(False)
     fig.suptitle(
         title + "\nfilled: hierarchical, open: two-stage; lines: 95% intervals (a gain's cut at"
         " 100 x its estimate)"
@@ -548,15 +558,9 @@ def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: 
     cons = list(dict.fromkeys(r["contrast"] for r in rows))
     qs = list(dict.fromkeys(r["parameter"] for r in rows))
     if not cons:
-        fig = _figure(4.0, 1.5)
-        fig.text(0.5, 0.5, "no contrast: the design has no pair of conditions", ha="center")
-        fig.suptitle(title)
-        return fig
-    ncol = min(3, max(len(cons), 1))
-    nrow = max(math.ceil(len(cons) / ncol), 1)
-    fig = _figure(2.6 * ncol + 0.6, 0.3 * len(qs) * nrow + 0.9 * nrow + 0.4)
-    axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
-    for ax, con in zip(axs, cons, strict=False):
+        return _message_figure("no contrast: the design has no pair of conditions", title)
+    fig, axs = _panel_grid(len(cons), min(3, len(cons)), 2.6, 0.3 * len(qs))
+    for ax, con in zip(axs, cons, strict=True):
         xs = [1.0]
         for r in rows:
             if r["contrast"] != con or not math.isfinite(float(r["ratio"])):
@@ -578,8 +582,6 @@ def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: 
         ax.set_ylim(len(qs) - 0.5, -0.5)
         ax.set_title(con)
         ax.set_xlabel("ratio")
-    for a in axs[len(cons) :]:
-        a.set_visible(False)
     fig.suptitle(
         title + "\nfilled: hierarchical, open: two-stage; black: Holm p < alpha; intervals cut"
         " at 0.01 and 100"

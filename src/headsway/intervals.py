@@ -26,7 +26,15 @@ from collections.abc import Mapping
 
 from .model import COMBINATIONS, Variant
 
-__all__ = ["BAND", "BAND_SHIFT", "CALIBRATION_SEEDS", "CI_COLUMNS", "band_error", "trial_intervals"]
+__all__ = [
+    "BAND",
+    "BAND_SHIFT",
+    "CALIBRATION_SEEDS",
+    "CI_COLUMNS",
+    "band_error",
+    "log_shift",
+    "trial_intervals",
+]
 
 #: The seeds of the calibration cohorts (the default cohort's is 2024).
 CALIBRATION_SEEDS: tuple[int, ...] = (7, 8, 9, 10, 11, 12)
@@ -96,13 +104,15 @@ CI_COLUMNS = (
 )
 
 
-def _shift(name: str, variant: Variant) -> float:
+def log_shift(name: str, variant: Variant) -> float:
+    """The shift ``s`` of a quantity's scale ``log(x + s)``: a combination's
+    :data:`BAND_SHIFT`, a parameter's zero step."""
     return BAND_SHIFT[name] if name in BAND_SHIFT else variant.zero_step(name)
 
 
 def band_error(name: str, estimate: float, true: float, error: float, variant: Variant) -> float:
     """The calibration statistic of one fit: ``|u(x_hat) - u(x)| / E``."""
-    s = _shift(name, variant)
+    s = log_shift(name, variant)
     return abs(math.log(estimate + s) - math.log(true + s)) / error
 
 
@@ -142,7 +152,7 @@ def trial_intervals(
             why = "no band measured for this parameter: no interval"
             rows.append({"parameter": k, "estimate": est, "method": why})
             continue
-        s = _shift(k, variant)
+        s = log_shift(k, variant)
         w = min(bands[source][k] * error, 700.0)
         lo, hi = variant.reported_range(k)
         a = max(math.exp(math.log(est + s) - w) - s, lo)

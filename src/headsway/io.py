@@ -685,12 +685,30 @@ FIT_COLUMNS: tuple[str, ...] = (
 )
 
 
+def _write_json(path: str | os.PathLike, obj: Mapping) -> None:
+    """A JSON object, strict (no NaN), atomically."""
+    with atomic_write(path) as f:
+        json.dump(obj, f, indent=1, allow_nan=False)
+        f.write("\n")
+
+
+def _read_json_object(path: str | os.PathLike, what: str, keys: Sequence[str], need: str):
+    """A JSON object that has ``keys``; ValueError naming the file and ``what`` (``need``:
+    the keys as the message says them) otherwise."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            d = json.load(f)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a {what} JSON ({exc})") from None
+    if not isinstance(d, dict) or any(k not in d for k in keys):
+        raise ValueError(f"{path}: not a {what} JSON (no {need})")
+    return d
+
+
 def write_fit_json(path: str | os.PathLike, record: Mapping) -> None:
     """Write one fit (a JSON object: ``variant``, ``params``, ``error``, ``n_evals``,
     ``converged``, the FRFs, ``trial``, ...), strict JSON (no NaN)."""
-    with atomic_write(path) as f:
-        json.dump(record, f, indent=1, allow_nan=False)
-        f.write("\n")
+    _write_json(path, record)
 
 
 def read_fit_json(path: str | os.PathLike) -> dict:
@@ -701,22 +719,13 @@ def read_fit_json(path: str | os.PathLike) -> dict:
     ValueError
         Naming the file if it is not a JSON object with ``params`` and ``error``.
     """
-    try:
-        with open(path, encoding="utf-8") as f:
-            d = json.load(f)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a fit JSON ({exc})") from None
-    if not isinstance(d, dict) or "params" not in d or "error" not in d:
-        raise ValueError(f"{path}: not a fit JSON (no 'params' and 'error')")
-    return d
+    return _read_json_object(path, "fit", ("params", "error"), "'params' and 'error'")
 
 
 def write_population_model(path: str | os.PathLike, model: Mapping) -> None:
     """Write a fitted population model (:meth:`headsway.population.Hierarchical.to_json_dict`
     and the two-stage reference's values), strict JSON (no NaN: a missing cell is null)."""
-    with atomic_write(path) as f:
-        json.dump(model, f, indent=1, allow_nan=False)
-        f.write("\n")
+    _write_json(path, model)
 
 
 def read_population_model(path: str | os.PathLike) -> dict:
@@ -727,14 +736,8 @@ def read_population_model(path: str | os.PathLike) -> dict:
     ValueError
         Naming the file if it is not a JSON object with ``hierarchical`` and ``two_stage``.
     """
-    try:
-        with open(path, encoding="utf-8") as f:
-            d = json.load(f)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a population model JSON ({exc})") from None
-    if not isinstance(d, dict) or "hierarchical" not in d or "two_stage" not in d:
-        raise ValueError(f"{path}: not a population model JSON (no 'hierarchical', 'two_stage')")
-    return d
+    keys = ("hierarchical", "two_stage")
+    return _read_json_object(path, "population model", keys, "'hierarchical', 'two_stage'")
 
 
 def fit_row(record: Mapping) -> dict:

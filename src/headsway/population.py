@@ -43,12 +43,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 
 from .fitting import TrialObjective
-from .model import COMBINATIONS, PARAM_NAMES, Variant
-from .statistics import PopulationSettings, holm
+from .model import COMBINATIONS, Variant
+from .statistics import PopulationSettings, holm, with_combinations
 
 __all__ = [
     "BETWEEN_COLUMNS",
@@ -243,11 +244,9 @@ def quantity_scale(variant: Variant, name: str) -> Scale:
     (:meth:`headsway.model.Variant.zero_step`; a combination's
     :data:`headsway.intervals.BAND_SHIFT`), so that a gain at its bound of 0 has a finite
     place where the trial's likelihood still has a slope."""
-    from .intervals import BAND_SHIFT
+    from .intervals import log_shift
 
-    if name == "delay_s":
-        return Scale(None)
-    return Scale(BAND_SHIFT[name] if name in COMBINATIONS else variant.zero_step(name))
+    return Scale(None) if name == "delay_s" else Scale(log_shift(name, variant))
 
 
 def coordinates(variant: Variant) -> Coordinates:
@@ -980,8 +979,10 @@ class TwoStage:
                 out[:, j] = np.log(self.scale(j).inv(means[:, j]))
         return out
 
+    @cached_property
     def resampled_means(self) -> np.ndarray:
-        """``(resamples, n_conditions, n_quantities)`` condition means of the resamples."""
+        """``(resamples, n_conditions, n_quantities)`` condition means of the resamples
+        (computed once: the values, the contrasts and the cohort comparison read them)."""
         import warnings
 
         with warnings.catch_warnings():
@@ -989,7 +990,7 @@ class TwoStage:
             return np.stack([self.means(b) for b in self.boot])
 
     def condition_rows(self, alpha: float) -> list[dict]:
-        m, bs = self.means(), self.resampled_means()
+        m, bs = self.means(), self.resampled_means
         n = np.sum(np.isfinite(self.values), axis=0)
         rows = []
         for j, q in enumerate(self.names):
@@ -1007,7 +1008,7 @@ class TwoStage:
 
     def contrast_rows(self, alpha: float) -> list[dict]:
         lx = self.log_values(self.means())
-        lb = np.stack([self.log_values(b) for b in self.resampled_means()])
+        lb = np.stack([self.log_values(b) for b in self.resampled_means])
         rows = []
         for cname, w in contrast_weights(self.conditions).items():
             need = w != 0
@@ -1049,8 +1050,8 @@ def two_stage(
     for r in rows:
         s = subjects.index(str(r["subject"]))
         c = conditions.index((r["vision"], float(r["amplitude_deg"])))
-        x = _with_combinations(r)
-        acc[s, c] += [float(sc.fwd(x[q])) for sc, q in zip(scales, names, strict=True)]
+        x = with_combinations([r])[0]
+        acc[s, c] += [float(sc.fwd(float(x[q]))) for sc, q in zip(scales, names, strict=True)]
         cnt[s, c] += 1
     with np.errstate(invalid="ignore", divide="ignore"):
         values = acc / cnt[:, :, None]
@@ -1058,14 +1059,6 @@ def two_stage(
     rng = np.random.default_rng(settings.seed)
     boot = rng.integers(0, len(subjects), size=(settings.resamples, len(subjects)))
     return TwoStage(variant, names, conditions, subjects, values, boot)
-
-
-def _with_combinations(r: Mapping) -> dict[str, float]:
-    x = {k: float(r[k]) for k in PARAM_NAMES if k in r}
-    for name, (a, g) in COMBINATIONS.items():
-        if a in x and g in x:
-            x[name] = x[a] * (1.0 + x[g])
-    return x
 
 
 # ------------------------------------------------------------------ between cohorts
@@ -1089,8 +1082,8 @@ def between_cohort_rows(
         ib = [ref.conditions.index(c) for c in shared]
         if isinstance(est, TwoStage):
             la, lb = est.log_values(est.means()), ref.log_values(ref.means())
-            ba = np.stack([est.log_values(m) for m in est.resampled_means()])
-            bb = np.stack([ref.log_values(m) for m in ref.resampled_means()])
+            ba = np.stack([est.log_values(m) for m in est.resampled_means])
+            bb = np.stack([ref.log_values(m) for m in ref.resampled_means])
             n = min(ba.shape[0], bb.shape[0])
             for q in (q for q in est.names if q in ref.names):
                 a, b = est.names.index(q), ref.names.index(q)

@@ -29,6 +29,7 @@ sys.path.insert(0, str(SRC.parent))
 
 from headsway import config as hcfg  # noqa: E402
 from headsway import provenance  # noqa: E402
+from headsway import model as hmodel  # noqa: E402
 from headsway.cohort import CohortSpec  # noqa: E402
 from headsway.io import (  # noqa: E402
     check_unique_recordings,
@@ -116,8 +117,10 @@ try:
 except hcfg.ConfigError as exc:
     raise WorkflowError(str(exc))
 VARIANTS = SETTINGS.variants
-#: The variant the population figure shows: the paper's (ii) where it is configured.
-REFERENCE_VARIANT = "ii" if "ii" in VARIANTS else next(iter(VARIANTS))
+#: The variant the population figure shows: the paper's where it is configured.
+REFERENCE_VARIANT = (
+    hmodel.REFERENCE_VARIANT if hmodel.REFERENCE_VARIANT in VARIANTS else next(iter(VARIANTS))
+)
 config.setdefault("reference_cohort", next(iter(COHORTS)))
 if config["reference_cohort"] not in COHORTS:
     raise WorkflowError(

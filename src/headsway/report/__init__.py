@@ -1130,7 +1130,10 @@ def _population_block(paths: Mapping[str, str] | None, alpha: float, variant: st
 
     values, contrasts = read_rows(paths["values"]), read_rows(paths["contrasts"])
     return {
-        "population": population_table(values, TWIN_COVERAGE if variant == "ii" else None),
+        # measured on the twin for the paper's variant only
+        "population": population_table(
+            values, TWIN_COVERAGE if variant == REFERENCE_VARIANT else None
+        ),
         "population_contrasts": population_contrasts_table(contrasts, alpha),
         "population_notes": read_comments(paths["contrasts"]),
     }
