@@ -119,7 +119,9 @@ except hcfg.ConfigError as exc:
 VARIANTS = SETTINGS.variants
 #: The variant the population figure shows: the paper's where it is configured.
 REFERENCE_VARIANT = (
-    hmodel.REFERENCE_VARIANT if hmodel.REFERENCE_VARIANT in VARIANTS else next(iter(VARIANTS))
+    hmodel.REFERENCE_VARIANT
+    if hmodel.REFERENCE_VARIANT in VARIANTS
+    else next(iter(VARIANTS))
 )
 config.setdefault("reference_cohort", next(iter(COHORTS)))
 if config["reference_cohort"] not in COHORTS:
