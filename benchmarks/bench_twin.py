@@ -11,7 +11,15 @@
    ``headsway.intervals.BAND``.
 3. The default cohort's coverage of the true values by the intervals with ``BAND``, per
    parameter (target 90-97%).
-4. With ``--laplace`` (variant ii): the alternative the intervals were measured against,
+4. With ``--spread`` (variant ii): the re-calibration of the twin's true between-subject
+   spread (``headsway.cohort.TWIN_SPREAD``).  The calibration cohorts with every subject
+   at its condition's Table 2 mean (``spread: none``): the coefficient of variation
+   ``cv_n`` of the converged fits per condition and parameter is estimation noise
+   alone; the true spread is ``cv_t^2 = (1 + cv_p^2) / (1 + cv_n^2) - 1`` (``cv_p``
+   Table 2's), floored at ``headsway.cohort.SPREAD_FLOOR_CV``.  Then the same cohorts
+   with the twin's spread (``spread: calibrated``): the fitted coefficients of
+   variation against the paper's, and the mean variant-ii error.
+5. With ``--laplace`` (variant ii): the alternative the intervals were measured against,
    a Laplace interval from each fit's own local covariance (the Jacobian of the weighted
    residuals, :class:`headsway.fitting.Identifiability`) on the scale ``log(x + s)``,
    with a multiplier per parameter calibrated on the calibration cohorts (95% quantile
@@ -29,7 +37,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from headsway.cohort import CohortSpec, synthetic_raw_trial
+from headsway.cohort import (
+    ESTIMATION_NOISE_CV,
+    TABLE2,
+    TWIN_SPREAD,
+    CohortSpec,
+    synthetic_raw_trial,
+    true_cv,
+)
 from headsway.config import settings
 from headsway.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
 from headsway.parallel import map_processes
@@ -177,6 +192,51 @@ def laplace_coverage(spec, rows, cfg, mult: dict[str, float]) -> None:
         )
 
 
+def fitted_cv(spec: CohortSpec, cfg) -> tuple[dict, list[float]]:
+    """Coefficient of variation of the converged variant-ii fits per condition and
+    parameter over the calibration cohorts (``spec`` with their seeds), and the fits'
+    errors."""
+    vals: dict[tuple, list[float]] = {}
+    errors = []
+    for seed in CALIBRATION_SEEDS:
+        for r in fits(replace(spec, seed=seed), cfg, ["ii"]):
+            if r["variant"] != "ii" or "error" not in r:
+                continue
+            errors.append(float(r["error"]))
+            if str(r["converged"]).lower() != "true":
+                continue
+            for k in TABLE2[(r["vision"], float(r["amplitude_deg"]))]:
+                vals.setdefault((r["vision"], float(r["amplitude_deg"]), k), []).append(r[k])
+    return {c: float(np.std(x) / np.mean(x)) for c, x in vals.items()}, errors
+
+
+def spread_calibration(spec: CohortSpec, cfg) -> None:
+    t0 = time.perf_counter()
+    noise, _ = fitted_cv(replace(spec, spread="none"), cfg)
+    took = time.perf_counter() - t0
+    print(f"estimation noise alone (spread: none, cohorts {CALIBRATION_SEEDS}, {took:.0f} s):")
+    print("headsway.cohort.ESTIMATION_NOISE_CV = {")
+    for cond in TABLE2:
+        cv_n = {k: round(noise[(*cond, k)], 3) for k in TABLE2[cond]}
+        print(f"    {cond!r}: {{{', '.join(f'{k!r}: {v}' for k, v in cv_n.items())}}},")
+        # the forked workers of the next pass see the new spread
+        ESTIMATION_NOISE_CV[cond].update(cv_n)
+        TWIN_SPREAD[cond].update(
+            {k: true_cv(sd / m, cv_n[k]) for k, (m, sd) in TABLE2[cond].items()}
+        )
+    print("}\ntrue spread (headsway.cohort.TWIN_SPREAD), paper, noise alone:")
+    for cond in TABLE2:
+        print(f"  {cond[0]} {cond[1]:g} deg: " + ", ".join(
+            f"{k} {TWIN_SPREAD[cond][k]:.2f}/{sd / m:.2f}/{ESTIMATION_NOISE_CV[cond][k]:.2f}"
+            for k, (m, sd) in TABLE2[cond].items()))  # fmt: skip
+    got, errors = fitted_cv(replace(spec, spread="calibrated"), cfg)
+    print(f"with the twin's spread (spread: calibrated): mean variant-ii error "
+          f"{np.mean(errors):.3f} (paper 2.1); fitted CV against the paper's:")  # fmt: skip
+    for cond in TABLE2:
+        cells = [f"{k} {got[(*cond, k)]:.2f}/{sd / m:.2f}" for k, (m, sd) in TABLE2[cond].items()]
+        print(f"  {cond[0]} {cond[1]:g} deg: " + ", ".join(cells))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--subjects", type=int, default=None)
@@ -184,6 +244,7 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=1.0, help="marker noise and neck torque x")
     ap.add_argument("--corner-hz", type=float, default=None, help="the neck torque's corner")
     ap.add_argument("--laplace", action="store_true", help="the calibrated Laplace intervals")
+    ap.add_argument("--spread", action="store_true", help="re-calibrate the true spread")
     a = ap.parse_args()
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
@@ -194,6 +255,9 @@ def main() -> None:
         spec = spec.scaled_noise(a.noise)
     if a.corner_hz is not None:
         spec = replace(spec, neck_noise_corner_hz=a.corner_hz)
+    if a.spread:
+        spread_calibration(spec, cfg)
+        return
     t0 = time.perf_counter()
     rows = fits(spec, cfg, list(cfg.variants))
     print(f"default cohort ({spec.n_subjects} subjects, {time.perf_counter() - t0:.0f} s):")

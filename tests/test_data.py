@@ -1,6 +1,8 @@
 """The data stage: generator -> raw file -> ingestion -> angles -> FRF, against the truth."""
 
 import gzip
+import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -161,11 +163,72 @@ def test_differences_shift_the_parameter_means():
     a = [draw_parameters(base, s, "EC", 1.0, 1).K_PP for s in range(200)]
     b = [draw_parameters(stiff, s, "EC", 1.0, 1).K_PP for s in range(200)]
     assert np.mean(b) / np.mean(a) == pytest.approx(2.0, rel=1e-9)
-    # marginal mean and std of the log-normal draws match Table 2 (6.9293, 4.6557)
-    big = CohortSpec(n_subjects=20000, seed=2)
-    x = np.array([draw_parameters(big, s, "EC", 1.0, 1).K_PP for s in range(20000)])
-    assert np.mean(x) == pytest.approx(6.9293, rel=0.03)
-    assert np.std(x) == pytest.approx(4.6557, rel=0.08)
+    # marginal mean and std of the log-normal draws: Table 2's mean (6.9293), and its
+    # std (4.6557) as true spread with ``spread: table2``, the twin's by default
+    from headsway.cohort import TABLE2, TWIN_SPREAD
+
+    for spread, cv in (
+        ("table2", 4.6557 / 6.9293),
+        ("calibrated", TWIN_SPREAD[("EC", 1.0)]["K_PP"]),
+    ):
+        big = CohortSpec(n_subjects=20000, seed=2, spread=spread)
+        x = np.array([draw_parameters(big, s, "EC", 1.0, 1).K_PP for s in range(20000)])
+        assert np.mean(x) == pytest.approx(6.9293, rel=0.03)
+        assert np.std(x) / np.mean(x) == pytest.approx(cv, rel=0.08)
+    flat = CohortSpec(n_subjects=3, seed=2, spread="none")
+    assert {draw_parameters(flat, s, "EO", 0.5, 1).K_PD for s in range(3)} == {
+        TABLE2[("EO", 0.5)]["K_PD"][0]
+    }
+
+
+def test_the_twins_spread_is_table_2s_less_the_estimation_noise():
+    """A fitted value as the truth (log-normal, the twin's spread) times an independent
+    estimation factor (log-normal, the measured noise alone) has Table 2's coefficient of
+    variation wherever the noise leaves room, and the floor holds elsewhere."""
+    from headsway.cohort import (
+        ESTIMATION_NOISE_CV,
+        SPREAD_FLOOR_CV,
+        TABLE2,
+        TWIN_SPREAD,
+        true_cv,
+    )
+
+    rng = np.random.default_rng(0)
+    z = rng.standard_normal((2, 400_000))
+    for c, cells in TABLE2.items():
+        for k, (m, sd) in cells.items():
+            cv_t, cv_n, cv_p = TWIN_SPREAD[c][k], ESTIMATION_NOISE_CV[c][k], sd / m
+            assert cv_t >= SPREAD_FLOOR_CV
+            if cv_t > SPREAD_FLOOR_CV:
+                s_t, s_n = (math.sqrt(math.log1p(v * v)) for v in (cv_t, cv_n))
+                x = np.exp(s_t * z[0] + s_n * z[1])
+                assert np.std(x) / np.mean(x) == pytest.approx(cv_p, rel=0.02), (c, k)
+            else:
+                assert (1 + cv_p**2) / (1 + cv_n**2) - 1 <= SPREAD_FLOOR_CV**2, (c, k)
+    assert true_cv(0.5, 0.0) == pytest.approx(0.5) and true_cv(0.3, 0.9) == SPREAD_FLOOR_CV
+
+
+def test_the_drift_is_1_over_f_of_its_rms_and_adds_to_the_neck_torque():
+    from headsway.synthetic import drift_noise
+
+    fs, n = 50.0, 2**15
+    x = drift_noise(np.random.default_rng(1), n, fs, 0.05, 0.5)
+    assert np.sqrt(np.mean(x * x)) == pytest.approx(0.05, rel=1e-12)
+    # the slope of the averaged periodogram in log-log, well below the corner: -1
+    f = np.fft.rfftfreq(n, 1 / fs)
+    psd = np.zeros(f.size)
+    for seed in range(20):
+        psd += np.abs(np.fft.rfft(drift_noise(np.random.default_rng(seed), n, fs, 1.0, 0.5))) ** 2
+    band = (f > 0.005) & (f < 0.1)
+    slope = np.polyfit(np.log(f[band]), np.log(psd[band]), 1)[0]
+    assert slope == pytest.approx(-1.0, abs=0.1)
+    # a twin with drift: the same trial, its head sway moved, the rest unchanged
+    spec = CohortSpec(n_subjects=1, seed=3)
+    a = synthetic_raw_trial(spec, 0, "EC", 1.0)
+    b = synthetic_raw_trial(replace(spec, drift_nm=0.05), 0, "EC", 1.0)
+    assert a.truth["K_P"] == b.truth["K_P"]
+    np.testing.assert_array_equal(a.true_angles["legs"], b.true_angles["legs"])
+    assert np.std(b.true_angles["head"] - a.true_angles["head"]) > 0.01
 
 
 # ------------------------------------------------------------------ other labs' exports

@@ -176,6 +176,19 @@ def test_p_values_are_never_0_and_intervals_follow_alpha():
         assert r["p"] == narrow[k]["p"]  # the test does not depend on the level
 
 
+def test_a_ratio_with_a_condition_value_at_0_is_nan_and_none_other():
+    effect = np.zeros(len(CO.names))
+    effect[CO.names.index("K_G")] = -5.0  # EO's K_G at its bound of 0
+    trials, _, _ = linear_cohort(4, effect=effect)
+    h = _fit(trials)
+    values = {(r["parameter"], r["vision"]): r["estimate"] for r in pop.condition_rows(h)}
+    assert values[("K_G", "EO")] == 0.0 and values[("K_G", "EC")] > 0
+    for r in pop.contrast_rows(h, 0.05):
+        undefined = r["parameter"] == "K_G" and r["contrast"] != "amplitude within EC"
+        for k in ("ratio", "ci_low", "ci_high", "p", "p_holm"):
+            assert math.isnan(r[k]) == undefined, (r, k)
+
+
 def test_between_cohorts_finds_a_built_in_difference_and_none_without():
     trials_a, _, _ = linear_cohort(21, n_subjects=12, name="A")
     same, _, _ = linear_cohort(22, n_subjects=12, name="B")
@@ -270,7 +283,11 @@ def test_effect_scale_scales_the_condition_differences():
 
 
 def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
-    from headsway.report import population_contrasts_table, population_table
+    from headsway.report import (
+        population_contrasts_table,
+        population_table,
+        unreliable_population_sentence,
+    )
 
     trials, _, _ = linear_cohort(2, n_subjects=8)
     h = _fit(trials)
@@ -283,10 +300,20 @@ def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
     rows = pop.condition_rows(h) + pop.condition_rows(ts)
     tab = population_table(rows, pop.TWIN_COVERAGE)
     assert len(tab.rows) == 8 * 4  # a row per quantity and condition, both methods in it
-    delay = next(r for r in tab.rows if r[0].startswith("delay_s"))
-    assert delay[-1][0] == {"text": "60%", "cls": "bad"}  # below 90% on the twin: marked
-    kpg = next(r for r in tab.rows if r[0].startswith("K_P(1+K_G)"))
-    assert kpg[-1][0] == "100%"
+    for row in tab.rows:  # the twin's coverage, marked below 90%
+        x = pop.TWIN_COVERAGE["hierarchical"][row[0].split(" (")[0]]
+        assert row[-1][0] == ({"text": f"{x:.0%}", "cls": "bad"} if x < 0.9 else f"{x:.0%}")
+    assert any(isinstance(row[-1][0], dict) for row in tab.rows)
+    # the report names every quantity the twin shows it cannot be trusted with
+    say = unreliable_population_sentence(pop.TWIN_COVERAGE, pop.TWIN_WIDTH, pop.UNINFORMATIVE_WIDTH)
+    bad, _, rest = say.partition("Held only by intervals too wide")
+    wide, _, good = rest.partition("Held in at least 90%")
+    for q, x in pop.TWIN_COVERAGE["hierarchical"].items():
+        uninformative = pop.TWIN_WIDTH[q] > pop.UNINFORMATIVE_WIDTH
+        where = bad if x < 0.9 else wide if uninformative else good
+        assert f"{q} ({x:.0%})" in where, q
+    assert "K_G" in wide  # its intervals span a factor of about 80
+    assert unreliable_population_sentence({"hierarchical": {"K_PD": 0.95}}) is None
     con = pop.contrast_rows(h) + pop.contrast_rows(ts)
     con[0] = {**con[0], "ratio": math.nan, "ci_low": math.nan, "ci_high": math.nan}
     ctab = population_contrasts_table(con, 0.05)
@@ -324,3 +351,120 @@ def test_the_model_file_round_trip_gives_the_same_comparison(tmp_path):
     with pytest.raises(ValueError, match="not a population model"):
         (tmp_path / "bad.json").write_text("{}")
         read_population_model(tmp_path / "bad.json")
+
+
+# ------------------------------------------------------------------ on small twin cohorts
+def _twin_fits(spec, subjects=None):
+    """The variant-ii fits of a noiseless twin cohort through the workflow's chain in
+    memory, each with its prepared trial and its truth."""
+    from headsway.config import settings
+    from headsway.parallel import map_processes
+    from headsway.simulation import time_domain_kernel
+
+    cfg = settings({})
+    jobs = [(spec, s, cfg) for s in (subjects or range(spec.n_subjects))]
+    parts = map_processes(_refit, jobs, 2, preload=time_domain_kernel)
+    return [r for p in parts for r in p if "error" in r]
+
+
+def _refit(args):
+    from headsway.recovery import refit_subject
+
+    spec, s, cfg = args
+    return refit_subject(
+        spec,
+        s,
+        0.0,
+        stimulus=cfg.stimulus,
+        variants=cfg.variants,
+        names=["ii"],
+        settings=cfg.fit,
+        anthro=cfg.anthropometrics,
+        ingest_settings=cfg.ingest,
+        frf=cfg.frf,
+        prepared=True,
+    )
+
+
+def _pooled(rows):
+    from headsway.config import settings
+
+    anthro = settings({}).anthropometrics
+    trials = [
+        pop.PopulationTrial(
+            r["subject"],
+            r["vision"],
+            float(r["amplitude_deg"]),
+            r["prepared"].objective(VARIANT, anthro),
+            {k: r[k] for k in ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s", "theta_G_deg")},
+        )
+        for r in rows
+    ]
+    return pop.hierarchical(trials, VARIANT, pop.PopulationSettings())
+
+
+def _true_values(rows):
+    """The cohort's true condition values: the means over its subjects of the true
+    quantities on the estimates' scales."""
+    from headsway.statistics import with_combinations
+
+    acc = {}
+    for r in rows:
+        edge = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
+        t = with_combinations([{k: float(r["truth"][k]) for k in edge}])[0]
+        for q, x in t.items():
+            key = (r["vision"], float(r["amplitude_deg"]), q)
+            acc.setdefault(key, []).append(float(pop.quantity_scale(VARIANT, q).fwd(x)))
+    return {k: float(np.mean(v)) for k, v in acc.items()}
+
+
+@pytest.fixture(scope="module")
+def noiseless_twin():
+    spec = CohortSpec(n_subjects=4, seed=41)
+    rows = _twin_fits(spec)
+    return rows, _pooled(rows)
+
+
+def test_on_a_noiseless_twin_the_condition_values_and_contrasts_are_the_truth(noiseless_twin):
+    rows, h = noiseless_twin
+    assert len(rows) == 16
+    truth = _true_values(rows)
+    for r in pop.condition_rows(h, 0.05):
+        sc = pop.quantity_scale(VARIANT, r["parameter"])
+        t = truth[(r["vision"], r["amplitude_deg"], r["parameter"])]
+        assert float(sc.fwd(r["estimate"])) == pytest.approx(t, abs=0.05), r
+        assert r["ci_low"] <= float(sc.inv(t)) <= r["ci_high"], r
+    # the contrasts are the true ratios of the condition values
+    w = pop.contrast_weights(h.conditions)
+    for r in pop.contrast_rows(h, 0.05):
+        q = r["parameter"]
+        if not math.isfinite(r["ratio"]):
+            continue
+        sc = pop.quantity_scale(VARIANT, q)
+        logs = np.array([math.log(float(sc.inv(truth[(v, a, q)]))) for v, a in h.conditions])
+        want = math.exp(float(w[r["contrast"]] @ logs))
+        assert r["ratio"] == pytest.approx(want, rel=0.06), r
+        assert r["ci_low"] <= want <= r["ci_high"], r
+
+
+def test_between_twin_cohorts_a_built_in_neck_difference_is_found_and_none_without():
+    """Three noiseless twin cohorts, eyes closed: two of one generator (other seeds) and
+    one whose passive neck stiffness K_PP is 2.5 times theirs (``differences``)."""
+    design = {"n_subjects": 5, "visions": ("EC",)}
+    ref = _twin_fits(CohortSpec(seed=51, **design))
+    same = _twin_fits(CohortSpec(seed=52, **design))
+    stiff = _twin_fits(CohortSpec(seed=53, differences={"K_PP": 2.5}, **design))
+    est = {"ref": _pooled(ref), "same": _pooled(same), "patients": _pooled(stiff)}
+    rows = pop.between_cohort_rows(est, "ref", 0.05)
+    hit = next(r for r in rows if r["cohort"] == "patients" and r["parameter"] == "K_PP")
+    assert hit["p_holm"] < 0.05 and hit["ratio"] > 1.5
+    # the true ratio of the cohorts' condition values (means of the true log K_PP + s)
+    t_ref, t_stiff = _true_values(ref), _true_values(stiff)
+    sc = pop.quantity_scale(VARIANT, "K_PP")
+    logs = [
+        math.log(float(sc.inv(t[("EC", a, "K_PP")]))) for t in (t_stiff, t_ref) for a in (0.5, 1.0)
+    ]
+    want = math.exp((logs[0] + logs[1] - logs[2] - logs[3]) / 2)
+    assert hit["ci_low"] <= want <= hit["ci_high"]
+    assert not any(r["p_holm"] < 0.05 for r in rows if r["cohort"] == "same")
+    assert all(r["p"] > 0 for r in rows if math.isfinite(r["p"]))

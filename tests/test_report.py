@@ -299,7 +299,9 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
     assert {r["variant"] for r in tabs["truth_anova"]} == {"truth"}
     assert {r["test"] for r in tabs["truth_anova"]} >= {"vision", "amplitude"}
     # the intervals (calibrated on other seeds of the twin) on this cohort: the recovery
-    # table's coverage; 90-97% for what the audit calls identifiable at this noise
+    # table's coverage; at least 90% for what the audit calls identifiable at this noise,
+    # and not all 76 (a 95% interval holds all of 76 trials with probability 0.95^76 = 2%;
+    # 74 of 76, 97.4%, is within one binomial SE of 95%)
     from headsway.intervals import CI_COLUMNS, trial_intervals
 
     cis = [
@@ -315,7 +317,7 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
     for k, r in own.items():
         assert 0.8 <= r["coverage"] <= 0.99, (k, r["coverage"])
         if r["identifiable"]:
-            assert 0.90 <= r["coverage"] <= 0.97, (k, r["coverage"])
+            assert 0.90 <= r["coverage"] < 1.0, (k, r["coverage"])
 
 
 def _audit(variant, mean_error, aicc, p, d, n_lower, cross_d=float("nan"), nests=""):
@@ -391,7 +393,12 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
     from headsway.tables import cohort_tables
 
     for made, theta, expect in (("iii", 0.3, "better"), ("ii", 0.0, None)):
-        spec = CohortSpec(n_subjects=6, seed=4, head_variant=made, theta_G_deg=theta).as_clean()
+        # the conditions share their neck distribution (effect_scale 0): the out-of-sample
+        # criterion predicts a subject's trial at the other amplitude, a fair test of
+        # the dead zone only where the amplitudes do not change the neck itself
+        spec = CohortSpec(
+            n_subjects=6, seed=4, head_variant=made, theta_G_deg=theta, effect_scale=0.0
+        ).as_clean()
         rows = []
         for s in range(spec.n_subjects):
             rows += refit_subject(

@@ -172,6 +172,7 @@ def test_outputs_of_a_small_run(small_run):
             assert (wd / f"results/figures/{c}/{f}.png").stat().st_size > 10_000
             assert (wd / f"results/figures/{c}/{f}.svg").exists()
     assert len(list((wd / "results/figures/healthy/trials").glob("*.png"))) == 8
+    assert not list((wd / "results/figures/healthy/trials").glob("*.svg"))  # bitmaps only
     assert len(list((wd / "results/figures/lab/trials").glob("*.png"))) == 2  # 2 excluded
     assert (wd / "results/figures/healthy/recovery_ii.png").exists()
     assert not (wd / "results/figures/lab/recovery_ii.png").exists()  # not synthetic
@@ -373,13 +374,13 @@ def test_one_and_two_cores_give_identical_tables(tmp_path):
     )
     # raw 4, sheet, truth, 4 x 4 per-trial stages, 16 fits, 4 fit tables, excluded,
     # recovery 2 + 1, statistics 6 + 1; figures: (fig5, fig6, errors, 4 parameters,
-    # 4 recovery) x 2 formats, trials 4 x 2
+    # 4 recovery) x 2 formats, trials 4 (PNG only)
     # + the interval tables (4) and the statistics tables anova_log, truth_anova,
     # left_out, intervals
     # + the FRF statistics: 4 per cohort, frf_tests and frf_differences, the difference
     # figure x 2 formats
     # + the population values: 4 files x 4 variants, between cohorts, 2 forest plots x 2
-    assert len(tables) == 43 + 10 + 22 + 8 + 4 + 4 + 4 + 2 + 2 + 16 + 1 + 4
+    assert len(tables) == 39 + 10 + 22 + 8 + 4 + 4 + 4 + 2 + 2 + 16 + 1 + 4
     for rel in tables:
         assert (runs[0] / rel).read_bytes() == (runs[1] / rel).read_bytes(), rel
 

@@ -252,3 +252,24 @@ def test_a_real_stage_command_gives_the_same_status_and_log_through_the_server(t
     # the readiness probe is served (an empty request), and the command's job
     served = int(log.rsplit(": ", 1)[1].split()[0])
     assert served == 2, log
+
+
+def test_a_figure_stage_is_preloaded_warm():
+    """The server of a figure stage has imported matplotlib and drawn once: its children
+    fork with the fonts and the backends loaded (what a first figure costs)."""
+    code = (
+        "import sys; from headsway import zygote; zygote._preload(['figure_errors']); "
+        "import matplotlib.font_manager as fm; "
+        "print('matplotlib' in sys.modules, fm.fontManager is not None, "
+        "'matplotlib.backends.backend_agg' in sys.modules, "
+        "'matplotlib.backends.backend_svg' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True"] * 4
+    cold = subprocess.run(
+        [sys.executable, "-c", "import sys; from headsway import zygote; zygote._preload(['frf']);"
+         " print('matplotlib' in sys.modules)"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert cold.stdout.split() == ["False"]  # a stage that draws nothing does not pay it

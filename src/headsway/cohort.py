@@ -4,16 +4,20 @@ A cohort is N subjects x vision (EO, EC) x amplitude (0.5, 1 deg) x trials, all
 deterministic from one seed (each trial has its own seed stream, so the output does not
 depend on the order or the parallelism of generation).  Per trial:
 
-* **neck parameters** drawn from the paper's Table 2 for that condition: log-normal with
-  the printed mean and standard deviation, a share ``subject_share`` of the log-variance
-  common to a subject across conditions (repeated measures); ``differences`` scale the
-  means (a hypothesised patient group: a stiffer neck, a longer delay);
+* **neck parameters** drawn around the paper's Table 2 for that condition: log-normal
+  with the printed mean and a true between-subject spread (``spread``: by default
+  :data:`TWIN_SPREAD`, what remains of Table 2's spread once the estimation noise of a
+  fit at the paper's error level is taken out), a share ``subject_share`` of the
+  log-variance common to a subject across conditions (repeated measures);
+  ``differences`` scale the means (a hypothesised patient group: a stiffer neck, a
+  longer delay);
 * **leg and trunk sway** from the whole-body model (:mod:`headsway.synthetic`), with a
   subject's own sway gains and spontaneous sway;
 * **head sway** from the neck model (variant ``ii`` by default), from rest, with the
   subject's own anthropometrics and an unmodelled neck torque (coloured noise acting
-  through the closed loop): the realistic twin, calibrated so that the fits' mean error
-  is the paper's (README, "The digital twin");
+  through the closed loop, and optionally a slow 1/f sway drift, ``drift_nm``): the
+  realistic twin, calibrated so that the fits' mean error is the paper's (README, "The
+  digital twin");
 * **markers** from each subject's own geometry (segment lengths and marker offsets
   around Table 1) at irregular time stamps, with Gaussian noise of the order of
   ultrasound systems and a few short dropouts;
@@ -46,17 +50,22 @@ from .synthetic import (
     EYES_OPEN,
     body_sway,
     coloured_noise,
+    drift_noise,
     head_sway,
     platform_motion,
 )
 
 __all__ = [
+    "ESTIMATION_NOISE_CV",
+    "SPREAD_FLOOR_CV",
     "TABLE2",
+    "TWIN_SPREAD",
     "CohortSpec",
     "SyntheticRawTrial",
     "draw_parameters",
     "generate_cohort",
     "synthetic_raw_trial",
+    "true_cv",
 ]
 
 
@@ -88,14 +97,27 @@ class CohortSpec:
     effect_scale
         With ``effects: table2``, each condition's mean is Table 2's pooled mean times
         (its Table 2 mean / the pooled mean) to this power, its coefficient of variation
-        Table 2's: 1 is the paper's condition differences, 2 twice them on the log
-        scale, 0 none (for the population estimator's power).
+        kept: 1 is the paper's condition differences, 2 twice them on the log scale, 0
+        none (for the population estimator's power).
+    spread
+        The true between-subject spread (coefficient of variation per parameter and
+        condition): ``"calibrated"`` (:data:`TWIN_SPREAD`, Table 2's spread less the
+        estimation noise of a fit on this twin), ``"table2"`` (Table 2's printed spread
+        as true spread: the estimation noise counted twice, the twin before its
+        re-calibration), ``"none"`` (every subject at the condition's mean: what the
+        fits' spread is from estimation noise alone).
     marker_noise_mm, platform_noise_deg
         Gaussian measurement noise per coordinate and of the platform sensor.
     neck_noise_nm, neck_noise_corner_hz
         Unmodelled head motion: an aperiodic neck torque (first-order low-pass noise of
         this RMS and corner) acting on the head through the closed loop, in quiet stance
         too.
+    drift_nm
+        A slow sway drift: a neck torque of this RMS with a 1/f power spectrum from
+        the record's lowest frequency (1 / its length) to ``drift_corner_hz`` and 1/f^3
+        above, acting like the neck torque noise (0: none, the default).
+    drift_corner_hz
+        Upper end of the drift's 1/f range.
     anthro_cv
         Per-subject spread (coefficient of variation) of head mass, COM height and
         inertia around Table 1; the model of the truth also takes the subject's own
@@ -125,10 +147,13 @@ class CohortSpec:
     theta_G_deg: float = 0.0
     effects: str = "table2"
     effect_scale: float = 1.0
+    spread: str = "calibrated"
     marker_noise_mm: float = 0.1
     platform_noise_deg: float = 0.002
     neck_noise_nm: float = 0.08
     neck_noise_corner_hz: float = 1.0
+    drift_nm: float = 0.0
+    drift_corner_hz: float = 0.5
     anthro_cv: float = 0.1
     platform_corner_hz: float = 5.0
     time_jitter_s: float = 0.002
@@ -167,9 +192,14 @@ class CohortSpec:
             raise ValueError("synthetic time_jitter_s must be below half a raw sample")
         if self.effects not in ("table2", "none"):
             raise ValueError(f"synthetic effects must be 'table2' or 'none', got {self.effects!r}")
+        if self.spread not in SPREADS:
+            raise ValueError(
+                f"synthetic spread must be one of {list(SPREADS)}, got {self.spread!r}"
+            )
         for k in (
             "marker_noise_mm",
             "neck_noise_nm",
+            "drift_nm",
             "anthro_cv",
             "platform_corner_hz",
             "effect_scale",
@@ -177,8 +207,9 @@ class CohortSpec:
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"synthetic {k} must be >= 0, got {v}")
-        if not self.neck_noise_corner_hz > 0:
-            raise ValueError("synthetic neck_noise_corner_hz must be positive")
+        for k in ("neck_noise_corner_hz", "drift_corner_hz"):
+            if not getattr(self, k) > 0:
+                raise ValueError(f"synthetic {k} must be positive, got {getattr(self, k)}")
         if 0 < self.platform_corner_hz < 1.0:
             raise ValueError("synthetic platform_corner_hz must be 0 (ideal) or >= 1 Hz")
 
@@ -264,10 +295,83 @@ def _lognormal(mean: float, std: float) -> tuple[float, float]:
     return math.log(mean) - s2 / 2.0, math.sqrt(s2)
 
 
-def _pooled(parameter: str) -> tuple[float, float]:
-    """Table 2's mean and std of a parameter pooled over its four conditions (the
-    mixture: mean of the means; mean variance plus the variance of the means)."""
-    cells = [TABLE2[c][parameter] for c in TABLE2]
+#: No parameter's true between-subject spread goes below this coefficient of variation:
+#: people differ, even where a fit's estimation noise alone reaches the spread the paper
+#: printed.
+SPREAD_FLOOR_CV = 0.15
+
+#: Coefficient of variation of the converged variant-ii fits of this twin with every
+#: subject at its condition's Table 2 mean (``spread: none``): estimation noise alone,
+#: per condition and parameter, over the six calibration cohorts (seeds 7-12, 456 fits;
+#: ``python benchmarks/bench_twin.py --spread``).
+ESTIMATION_NOISE_CV: dict[tuple[str, float], dict[str, float]] = {
+    ("EC", 0.5): {
+        "K_P": 0.814,
+        "K_D": 1.106,
+        "K_PP": 0.613,
+        "K_PD": 0.596,
+        "K_G": 1.103,
+        "delay_s": 0.916,
+    },
+    ("EC", 1.0): {
+        "K_P": 0.79,
+        "K_D": 0.974,
+        "K_PP": 0.634,
+        "K_PD": 0.503,
+        "K_G": 1.156,
+        "delay_s": 0.751,
+    },
+    ("EO", 0.5): {
+        "K_P": 0.886,
+        "K_D": 1.056,
+        "K_PP": 0.793,
+        "K_PD": 0.738,
+        "K_G": 1.023,
+        "delay_s": 1.039,
+    },
+    ("EO", 1.0): {
+        "K_P": 0.757,
+        "K_D": 0.885,
+        "K_PP": 0.855,
+        "K_PD": 0.753,
+        "K_G": 1.289,
+        "delay_s": 0.931,
+    },
+}
+
+
+def true_cv(paper_cv: float, noise_cv: float) -> float:
+    """``cv_t`` from ``1 + cv_p^2 = (1 + cv_t^2) (1 + cv_n^2)`` (a fitted value as the
+    truth times an independent estimation factor), never below the floor."""
+    return max(math.sqrt(max((1 + paper_cv**2) / (1 + noise_cv**2) - 1.0, 0.0)), SPREAD_FLOOR_CV)
+
+
+#: The twin's true between-subject spread, coefficient of variation per condition and
+#: parameter: what remains of Table 2's once the estimation noise
+#: (:data:`ESTIMATION_NOISE_CV`) is taken out, never below :data:`SPREAD_FLOOR_CV`.
+TWIN_SPREAD: dict[tuple[str, float], dict[str, float]] = {
+    c: {k: true_cv(s / m, ESTIMATION_NOISE_CV[c][k]) for k, (m, s) in TABLE2[c].items()}
+    for c in TABLE2
+}
+
+#: The ``spread`` settings: condition -> parameter -> true coefficient of variation.
+SPREADS: dict[str, dict[tuple[str, float], dict[str, float]]] = {
+    "calibrated": TWIN_SPREAD,
+    "table2": {c: {k: s / m for k, (m, s) in TABLE2[c].items()} for c in TABLE2},
+    "none": {c: dict.fromkeys(TABLE2[c], 0.0) for c in TABLE2},
+}
+
+
+def _cell(spread: str, condition: tuple[str, float], parameter: str) -> tuple[float, float]:
+    """Table 2's mean of a parameter in a condition and the twin's true std there."""
+    m = TABLE2[condition][parameter][0]
+    return m, m * SPREADS[spread][condition][parameter]
+
+
+def _pooled(parameter: str, spread: str = "table2") -> tuple[float, float]:
+    """Table 2's mean of a parameter pooled over its four conditions and the std of the
+    mixture of the conditions (mean variance plus the variance of the means)."""
+    cells = [_cell(spread, c, parameter) for c in TABLE2]
     m = sum(mu for mu, _ in cells) / len(cells)
     var = sum(s * s for _, s in cells) / len(cells) + sum((mu - m) ** 2 for mu, _ in cells) / len(
         cells
@@ -286,12 +390,16 @@ def draw_parameters(
     rho = spec.subject_share
     vals = {}
     for i, k in enumerate(FITTED_PARAMS):
-        m, s = TABLE2[(vision, amp)][k] if spec.effects == "table2" else _pooled(k)
+        m, s = (
+            _cell(spec.spread, (vision, amp), k)
+            if spec.effects == "table2"
+            else _pooled(k, spec.spread)
+        )
         if spec.effects == "table2" and spec.effect_scale != 1.0:
             pm = _pooled(k)[0]
             m, s = pm * (m / pm) ** spec.effect_scale, s / m * pm * (m / pm) ** spec.effect_scale
         f = spec.differences.get(k, 1.0)
-        mu, sg = _lognormal(m * f, s * f)
+        mu, sg = _lognormal(m * f, s * f) if s > 0 else (math.log(m * f), 0.0)
         z = math.sqrt(rho) * zs[i] + math.sqrt(1 - rho) * ze[i] if attempt == 0 else ze[i]
         vals[k] = math.exp(mu + sg * z)
     vals["delay_s"] = min(vals["delay_s"], 0.29)
@@ -434,14 +542,21 @@ def synthetic_raw_trial(
     legs, trunk = body_sway(
         stim_fn, fs, n, body, r_body, amp, st.step_velocity_deg_s(), anthro=anthro
     )
+
+    def stream(own: int, shared: int) -> np.random.Generator:
+        # a noise source's own seed stream: the trial's, or that of a noise realisation
+        key = [subject, spec.visions.index(vision), round(amp * 1000), trial]
+        return np.random.default_rng(
+            [spec.seed, own, *key] if noise_seed is None else [spec.seed, shared, noise_seed]
+        )
+
     torque = None
     if noise and spec.neck_noise_nm > 0:
-        r_neck = np.random.default_rng(
-            [spec.seed, 7, subject, spec.visions.index(vision), round(amp * 1000), trial]
-            if noise_seed is None
-            else [spec.seed, 9, noise_seed]
-        )
+        r_neck = stream(7, 9)
         torque = coloured_noise(r_neck, n, fs, spec.neck_noise_nm, spec.neck_noise_corner_hz)
+    if noise and spec.drift_nm > 0:
+        drift = drift_noise(stream(10, 11), n, fs, spec.drift_nm, spec.drift_corner_hz)
+        torque = drift if torque is None else torque + drift
     head = head_sway(
         stim_fn,
         fs,

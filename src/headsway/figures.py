@@ -73,12 +73,34 @@ def _figure(w_in: float, h_in: float, constrained: bool = True):
     return Figure(figsize=(w_in, h_in), layout="constrained" if constrained else None)
 
 
-def save(fig, stem: str | os.PathLike, dpi: int = 110) -> list[Path]:
-    """Write ``stem.png`` and ``stem.svg`` (atomically; no time stamps)."""
+_METADATA = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+
+
+def warm() -> None:
+    """Import what the figures draw with and draw once, into memory: the fonts, the
+    text layout and the backends load on a process's first figure (about 1 s).  The
+    workflow's stage server calls it, so that its figure jobs fork warm."""
+    import io
+
+    fig = _figure(2.0, 1.5)
+    ax = fig.subplots()
+    ax.plot([1.0, 2.0], [1.0, 2.0], "o-", label="x")
+    _log(ax, "x")
+    ax.set_title("warm-up 1°")
+    ax.legend()
+    for ext in ("png", "svg"):
+        fig.savefig(io.BytesIO(), format=ext, dpi=80, metadata=_METADATA[ext])
+
+
+def save(
+    fig, stem: str | os.PathLike, dpi: int = 110, formats: tuple[str, ...] = ("png", "svg")
+) -> list[Path]:
+    """Write ``stem.png`` and ``stem.svg`` (``formats``; atomically, no time stamps)."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
-    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+    for ext in formats:
+        meta = _METADATA[ext]
         if out:  # the layout of the first format holds for the second: do not redo it
             fig.set_layout_engine("none")
         path = stem.with_name(stem.name + "." + ext)

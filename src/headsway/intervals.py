@@ -46,47 +46,48 @@ BAND_SHIFT: dict[str, float] = {"K_P(1+K_G)": 1.0, "K_D(1+K_G)": 0.2}
 #: 95% quantile of ``|log(x_hat + s) - log(x + s)| / E`` per variant and parameter on the
 #: calibration cohorts (``python benchmarks/bench_twin.py --calibrate``: the default
 #: cohort's settings with the seeds :data:`CALIBRATION_SEEDS`, every fit of every variant:
-#: 456 fits per variant and parameter; the weighted fits with the bounded polish, K_G <= 10).
+#: 456 fits per variant and parameter; the weighted fits with the bounded polish, K_G <= 10;
+#: the re-calibrated twin, its true spread ``cohort.TWIN_SPREAD``).
 #: The truth is made by variant ii; another variant's band measures its error against
 #: that truth, misspecification included.
 BAND: dict[str, dict[str, float]] = {
     "i": {
-        "K_PP": 1.261,
-        "K_PD": 1.242,
-        "delay_s": 1.126,
-        "K_P(1+K_G)": 0.3896,
-        "K_D(1+K_G)": 0.8195,
+        "K_PP": 1.254,
+        "K_PD": 1.143,
+        "delay_s": 1.111,
+        "K_P(1+K_G)": 0.3502,
+        "K_D(1+K_G)": 0.8798,
     },
     "ii": {
-        "K_P": 1.093,
-        "K_D": 1.326,
-        "K_PP": 0.998,
-        "K_PD": 1.37,
-        "K_G": 2.101,
-        "delay_s": 1.221,
-        "K_P(1+K_G)": 0.5016,
-        "K_D(1+K_G)": 0.9177,
+        "K_P": 0.9026,
+        "K_D": 1.073,
+        "K_PP": 0.8826,
+        "K_PD": 1.32,
+        "K_G": 1.911,
+        "delay_s": 1.264,
+        "K_P(1+K_G)": 0.3789,
+        "K_D(1+K_G)": 1.139,
     },
     "iii": {
-        "K_P": 1.107,
-        "K_D": 1.382,
-        "K_PP": 1.009,
-        "K_PD": 1.442,
-        "K_G": 2.113,
-        "delay_s": 1.353,
-        "theta_G_deg": 2.42,
-        "K_P(1+K_G)": 1.047,
-        "K_D(1+K_G)": 1.408,
+        "K_P": 0.9428,
+        "K_D": 1.122,
+        "K_PP": 0.9144,
+        "K_PD": 1.303,
+        "K_G": 1.936,
+        "delay_s": 1.263,
+        "theta_G_deg": 2.665,
+        "K_P(1+K_G)": 1.083,
+        "K_D(1+K_G)": 1.442,
     },
     "ii_ht": {
-        "K_P": 1.125,
-        "K_D": 1.235,
-        "K_PP": 2.007,
-        "K_PD": 1.514,
-        "K_G": 1.96,
-        "delay_s": 1.081,
-        "K_P(1+K_G)": 0.5745,
-        "K_D(1+K_G)": 0.9802,
+        "K_P": 0.8787,
+        "K_D": 1.079,
+        "K_PP": 1.77,
+        "K_PD": 1.36,
+        "K_G": 1.649,
+        "delay_s": 1.21,
+        "K_P(1+K_G)": 0.5436,
+        "K_D(1+K_G)": 0.8841,
     },
 }
 

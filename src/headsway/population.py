@@ -58,7 +58,9 @@ __all__ = [
     "POPULATION_COLUMNS",
     "SUBJECT_COLUMNS",
     "TWIN_COVERAGE",
+    "TWIN_WIDTH",
     "UNDEFINED_RATIO",
+    "UNINFORMATIVE_WIDTH",
     "Coordinates",
     "Hierarchical",
     "PopulationSettings",
@@ -105,31 +107,48 @@ BETWEEN_COLUMNS = ("variant", "cohort", *CONTRAST_COLUMNS)
 
 #: Coverage of the true condition values by the 95% intervals on the realistic twin, per
 #: method and quantity of variant ii: ``python benchmarks/bench_population.py --seeds 20``
-#: (seeds 300-319, the default cohort's settings otherwise, 80 condition cells each).
+#: (seeds 300-319, the default cohort's settings otherwise, its true spread the
+#: calibrated one, 80 condition cells each).
 #: Where it is below 0.9 the estimate is biased on the twin or its interval too narrow;
 #: the report shows it beside every population value.
 TWIN_COVERAGE: dict[str, dict[str, float]] = {
     "hierarchical": {
-        "K_P": 0.81,
-        "K_D": 0.90,
-        "K_PP": 0.91,
-        "K_PD": 0.93,
-        "K_G": 0.91,
-        "delay_s": 0.60,
-        "K_P(1+K_G)": 1.00,
-        "K_D(1+K_G)": 0.81,
+        "K_P": 0.85,
+        "K_D": 0.86,
+        "K_PP": 0.74,
+        "K_PD": 0.86,
+        "K_G": 0.96,
+        "delay_s": 0.70,
+        "K_P(1+K_G)": 0.95,
+        "K_D(1+K_G)": 0.93,
     },
     "two-stage": {
-        "K_P": 0.74,
-        "K_D": 0.90,
-        "K_PP": 0.94,
-        "K_PD": 0.89,
-        "K_G": 0.90,
-        "delay_s": 0.68,
-        "K_P(1+K_G)": 0.96,
-        "K_D(1+K_G)": 0.97,
+        "K_P": 0.65,
+        "K_D": 0.74,
+        "K_PP": 0.78,
+        "K_PD": 0.91,
+        "K_G": 0.94,
+        "delay_s": 0.76,
+        "K_P(1+K_G)": 0.91,
+        "K_D(1+K_G)": 0.85,
     },
 }
+
+#: Median width of the hierarchical 95% intervals on the twin (same runs), on each
+#: quantity's scale (log units of ``x + s``, seconds for the delay): an interval that
+#: spans more than a factor of 10 (:data:`UNINFORMATIVE_WIDTH`) holds the truth because
+#: it holds almost anything.
+TWIN_WIDTH: dict[str, float] = {
+    "K_P": 1.62,
+    "K_D": 1.68,
+    "K_PP": 0.77,
+    "K_PD": 0.63,
+    "K_G": 4.43,
+    "delay_s": 0.056,
+    "K_P(1+K_G)": 0.33,
+    "K_D(1+K_G)": 0.47,
+}
+UNINFORMATIVE_WIDTH = math.log(10.0)
 
 #: The within-subject contrasts, in table order.
 CONTRASTS = (
@@ -815,7 +834,7 @@ def _condition_row(q, vis, amp, u, lo, hi, n, method, scale: Scale) -> dict:
 def _exp(x: float) -> float:
     """``exp`` that says infinity where a float cannot hold it (an interval of a cohort
     too small to bound it)."""
-    return math.exp(x) if x < 709.0 else math.inf
+    return math.inf if x >= 709.0 else math.exp(x)  # NaN stays NaN
 
 
 def _contrast_row(q, name, d, lo, hi, p, method) -> dict:

@@ -61,6 +61,11 @@ def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
     return None
 
 
+def _paths(paths: str | Sequence[str]) -> list[str]:
+    """A list of paths from a command line's ``NAME=PATH`` words (one word: a string)."""
+    return [paths] if isinstance(paths, str) else list(paths)
+
+
 # ------------------------------------------------------------------ per trial
 def simulate_cohort(
     synthetic: Mapping,
@@ -470,7 +475,7 @@ def population(
     anthro = build(Anthropometrics, anthropometrics, "anthropometrics")
     alpha = build(StatisticsSettings, statistics, "statistics").alpha
     ps = build(PopulationSettings, settings, "population")
-    paths = [angles] if isinstance(angles, str) else list(angles)
+    paths = _paths(angles)
     by_id = {Path(p).name.removesuffix(".tsv.gz"): p for p in paths}
     rows = read_fit_table(fits_tsv)
     if not rows:
@@ -660,7 +665,7 @@ def frf_between(
 
 # ------------------------------------------------------------------ figures
 def figure_prts(
-    angles_paths: Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping
+    angles_paths: str | Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping
 ) -> None:
     """Rule ``figure_prts``: the Fig. 5 analogue from the first trial that was not
     excluded."""
@@ -671,7 +676,7 @@ def figure_prts(
     from .stimulus import PRTSStimulus
 
     st = build(PRTSStimulus, stimulus, "stimulus")
-    for p in angles_paths:
+    for p in _paths(angles_paths):
         if read_exclusion(p) is None:
             tab = read_angles_table(p)
             break
@@ -696,7 +701,7 @@ def figure_prts(
 
 def figure_frf(
     cohort: str,
-    frfs: Sequence[str],
+    frfs: str | Sequence[str],
     out_stem: str,
     bands: str | None = None,
     differences: str | None = None,
@@ -710,7 +715,7 @@ def figure_frf(
     from .io import read_frf_table, read_table
 
     trials = []
-    for p in frfs:
+    for p in _paths(frfs):
         if read_exclusion(p) is not None:
             continue
         meta, segs = read_frf_table(p)
@@ -871,7 +876,9 @@ def _trial_figure(args) -> None:
         head = read_frf_table(frf_path)[1]["head"]
         ci, sd = head["gain_ci95"], head["noise_sd"]
     title = f"Trial {name}: data and fitted FRFs"
-    save(trial_fit_figure(f, H_data, H_models, errors, title, ci, sd, chi2_dof), stem, dpi=80)
+    # a diagnostic per trial: a bitmap is enough (an SVG of each would cost a third more)
+    fig = trial_fit_figure(f, H_data, H_models, errors, title, ci, sd, chi2_dof)
+    save(fig, stem, dpi=80, formats=("png",))
 
 
 def figures_trials(
@@ -880,8 +887,8 @@ def figures_trials(
     out_dir: str,
     threads: int = 1,
 ) -> None:
-    """Rule ``figures_trials``: one figure per fitted trial (``{out_dir}/{trial}.png``
-    and ``.svg``), the data FRF against every variant's fit.  ``trials``: trial ->
+    """Rule ``figures_trials``: one figure per fitted trial (``{out_dir}/{trial}.png``),
+    the data FRF against every variant's fit.  ``trials``: trial ->
     variant -> fit JSON."""
     from .parallel import map_processes
 

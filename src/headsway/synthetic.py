@@ -42,6 +42,7 @@ __all__ = [
     "SyntheticTrial",
     "body_sway",
     "coloured_noise",
+    "drift_noise",
     "head_sway",
     "platform_motion",
     "synthetic_trial",
@@ -149,6 +150,23 @@ def coloured_noise(
         acc = a * acc + b * w[k]
         x[k] = acc
     return x
+
+
+def drift_noise(
+    rng: np.random.Generator, n: int, fs_hz: float, rms: float, corner_hz: float
+) -> np.ndarray:
+    """Slow 1/f drift of RMS ``rms`` at ``n`` samples: Gaussian noise whose power spectral
+    density is ``1/f`` from the record's lowest frequency ``fs / n`` to ``corner_hz`` and
+    ``f_c^2 / f^3`` above (a first-order roll-off on the 1/f), no mean (synthesised in
+    the frequency domain: random complex amplitudes on the record's DFT grid)."""
+    if rms == 0:
+        return np.zeros(n)
+    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    psd = np.zeros_like(f)
+    psd[1:] = 1.0 / f[1:] / (1.0 + (f[1:] / corner_hz) ** 2)
+    spec = np.sqrt(psd) * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size))
+    x = np.fft.irfft(spec, n)
+    return x * (rms / np.sqrt(np.mean(x * x)))
 
 
 def platform_motion(

@@ -260,6 +260,9 @@ def _preload(stages) -> list[str]:
     if f"{__package__}.simulation" in sys.modules:
         # numba loads a compiled function on its first call, not at import
         sys.modules[f"{__package__}.simulation"].time_domain_kernel()
+    if f"{__package__}.figures" in sys.modules:
+        # matplotlib loads its fonts and backends on the first figure, not at import
+        sys.modules[f"{__package__}.figures"].warm()
     return sorted(names)
 
 

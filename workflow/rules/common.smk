@@ -457,11 +457,17 @@ def population_angles(wildcards):
     ]
 
 
-def angles_words(wildcards):
-    """``angles=PATH`` words of :func:`population_angles` (a param of wildcards only)."""
+def path_words(name, paths_of):
+    """A param (of wildcards only) of ``NAME=PATH`` words, one per path of
+    ``paths_of(wildcards)``: a list of inputs that grows with the cohort, as words of the
+    command line rather than inside the JSON argument (one argument has at most 128 kB).
+    """
     import shlex
 
-    return " ".join(f"angles={shlex.quote(p)}" for p in population_angles(wildcards))
+    return lambda w: " ".join(f"{name}={shlex.quote(p)}" for p in paths_of(w))
+
+
+angles_words = path_words("angles", population_angles)
 
 
 def fit_inputs(wildcards):
@@ -538,6 +544,17 @@ def statistics_inputs(wildcards):
 
 def cohort_fit_tables(wildcards):
     return {v: f"results/fits/{wildcards.cohort}/{v}.tsv" for v in VARIANTS}
+
+
+def prts_angles(wildcards):
+    """The reference cohort's angles tables (Fig. 5: its trials' PRTS alignment)."""
+    ref = config["reference_cohort"]
+    return [f"results/trials/{ref}/angles/{t}.tsv.gz" for t in trials_of(ref)]
+
+
+def stem_of(png):
+    """A figure's path without ``.png``: the stages write ``stem.png`` and ``stem.svg``."""
+    return png[: -len(".png")]
 
 
 def frfs_of(wildcards):

@@ -1,13 +1,14 @@
 # Figures (PNG for the report, SVG vector): Fig. 5 and Fig. 6 analogues, parameter
-# distributions, paired errors, true against fitted, and one figure per trial.
+# distributions, paired errors, true against fitted, population values, and one figure
+# per trial (PNG).  The summary figures are stage jobs: they fork from the run's stage
+# server, which has imported matplotlib and drawn once (the fonts loaded), where a
+# script job pays that and Snakemake's preamble (about 2 s each); the per-trial figures
+# stay a script, their arguments (every trial's files) too long for a command line.
 
 
 rule figure_prts:
     input:
-        lambda w: [
-            f"results/trials/{config['reference_cohort']}/angles/{t}.tsv.gz"
-            for t in trials_of(config["reference_cohort"])
-        ],
+        prts_angles,
     output:
         png=report(
             "results/figures/fig5_prts.png",
@@ -23,11 +24,13 @@ rule figure_prts:
     conda:
         "../../envs/headsway.yaml"
     params:
-        stimulus=PLAIN["stimulus"],
-        frf=PLAIN["frf"],
-        code=code_of("figure_prts"),
-    script:
-        "../scripts/figure_prts.py"
+        args=stage_args(stimulus=PLAIN["stimulus"], frf=PLAIN["frf"]),
+        angles=path_words("angles_paths", prts_angles),
+        stem=lambda w, output: stem_of(output.png),
+        code=stage_code("figure_prts"),
+    shell:
+        "headsway stage figure_prts {params.args:q} {params.angles}"
+        " out_stem={params.stem:q} 2> {log}"
 
 
 rule figure_frf:
@@ -57,9 +60,15 @@ rule figure_frf:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=code_of("figure_frf"),
-    script:
-        "../scripts/figure_frf.py"
+        args=lambda w: stage_args(cohort=w.cohort),
+        frfs=path_words("frfs", frfs_of),
+        stem=lambda w, output: stem_of(output.png),
+        diff_stem=lambda w, output: stem_of(output.diff_png),
+        code=stage_code("figure_frf"),
+    shell:
+        "headsway stage figure_frf {params.args:q} {params.frfs} bands={input.bands:q}"
+        " differences={input.differences:q} out_stem={params.stem:q}"
+        " out_differences={params.diff_stem:q} 2> {log}"
 
 
 rule figure_frf_between:
@@ -80,13 +89,15 @@ rule figure_frf_between:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=code_of("figure_frf_between"),
-    script:
-        "../scripts/figure_frf_between.py"
+        stem=lambda w, output: stem_of(output.png),
+        code=stage_code("figure_frf_between"),
+    shell:
+        "headsway stage figure_frf_between {{}} differences={input:q}"
+        " out_stem={params.stem:q} 2> {log}"
 
 
-# One job per cohort draws every variant's figure: seaborn's import (scipy.stats) costs
-# more than drawing all of them (README, Performance).
+# One job per cohort draws every variant's figure (a job's start costs about what a figure
+# does).
 rule figure_parameters:
     input:
         unpack(cohort_fit_tables),
@@ -111,10 +122,15 @@ rule figure_parameters:
     conda:
         "../../envs/headsway.yaml"
     params:
-        variants=PLAIN["variants"],
-        code=code_of("figure_parameters"),
-    script:
-        "../scripts/figure_parameters.py"
+        args=lambda w, output: stage_args(
+            cohort=w.cohort,
+            fits=cohort_fit_tables(w),
+            out_stems={v: stem_of(output[f"png_{v}"]) for v in VARIANTS},
+            variants=PLAIN["variants"],
+        ),
+        code=stage_code("figure_parameters"),
+    shell:
+        "headsway stage figure_parameters {params.args:q} 2> {log}"
 
 
 rule figure_errors:
@@ -135,9 +151,11 @@ rule figure_errors:
     conda:
         "../../envs/headsway.yaml"
     params:
-        code=code_of("figure_errors"),
-    script:
-        "../scripts/figure_errors.py"
+        args=lambda w: stage_args(cohort=w.cohort, fits=cohort_fit_tables(w)),
+        stem=lambda w, output: stem_of(output.png),
+        code=stage_code("figure_errors"),
+    shell:
+        "headsway stage figure_errors {params.args:q} out_stem={params.stem:q} 2> {log}"
 
 
 rule figure_population:
@@ -166,11 +184,16 @@ rule figure_population:
     conda:
         "../../envs/headsway.yaml"
     params:
-        variant=REFERENCE_VARIANT,
-        alpha=SETTINGS.statistics.alpha,
-        code=code_of("figure_population"),
-    script:
-        "../scripts/figure_population.py"
+        args=lambda w: stage_args(
+            cohort=w.cohort, variant=REFERENCE_VARIANT, alpha=SETTINGS.statistics.alpha
+        ),
+        stem=lambda w, output: stem_of(output.png),
+        contrasts_stem=lambda w, output: stem_of(output.contrasts_png),
+        code=stage_code("figure_population"),
+    shell:
+        "headsway stage figure_population {params.args:q} values={input.values:q}"
+        " contrasts={input.contrasts:q} out_stem={params.stem:q}"
+        " out_contrasts_stem={params.contrasts_stem:q} 2> {log}"
 
 
 rule figure_recovery:
@@ -198,10 +221,16 @@ rule figure_recovery:
     conda:
         "../../envs/headsway.yaml"
     params:
-        variants=PLAIN["variants"],
-        code=code_of("figure_recovery"),
-    script:
-        "../scripts/figure_recovery.py"
+        args=lambda w, output: stage_args(
+            cohort=w.cohort,
+            fits=cohort_fit_tables(w),
+            out_stems={v: stem_of(output[f"png_{v}"]) for v in VARIANTS},
+            variants=PLAIN["variants"],
+        ),
+        code=stage_code("figure_recovery"),
+    shell:
+        "headsway stage figure_recovery {params.args:q} truth={input.truth:q}"
+        " refits={input.refits:q} 2> {log}"
 
 
 rule figures_trials:

@@ -34,9 +34,12 @@ properties:
             theta_G_deg: {type: number, minimum: 0}
             effects: {enum: [table2, none]}
             effect_scale: {type: number, minimum: 0, description: "the Table 2 condition differences to this power (log scale; 1 the paper's)"}
+            spread: {enum: [calibrated, table2, none], description: "true between-subject spread: Table 2's less the estimation noise (calibrated), Table 2's, or none"}
             marker_noise_mm: {type: number, minimum: 0}
             neck_noise_nm: {type: number, minimum: 0}
             neck_noise_corner_hz: {type: number, exclusiveMinimum: 0}
+            drift_nm: {type: number, minimum: 0, description: "RMS of a slow 1/f neck-torque drift (0: none)"}
+            drift_corner_hz: {type: number, exclusiveMinimum: 0}
             anthro_cv: {type: number, minimum: 0}
             platform_corner_hz: {type: number, minimum: 0}
             platform_noise_deg: {type: number, minimum: 0}

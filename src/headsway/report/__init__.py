@@ -926,7 +926,7 @@ def what_the_data_say(
 def methods(config: Mapping) -> dict:
     """The numbers the methods text states, from the run's settings (config sections as
     plain data; a missing section is its settings class's defaults)."""
-    from ..cohort import CohortSpec
+    from ..cohort import SPREAD_FLOOR_CV, CohortSpec
     from ..config import build
     from ..fitting import FitSettings
     from ..frf import FRFSettings
@@ -953,6 +953,7 @@ def methods(config: Mapping) -> dict:
         "n_polish": fit.n_polish,
         "n_residuals": 2 * len(st.band_groups),
         "twin": CohortSpec(),  # the realistic twin's defaults
+        "spread_floor_cv": SPREAD_FLOOR_CV,
         "synthetic": any(
             (c or {}).get("synthetic") is not None for c in (config.get("cohorts") or {}).values()
         ),
@@ -1126,7 +1127,7 @@ def _population_block(paths: Mapping[str, str] | None, alpha: float, variant: st
     """A variant's population values and contrasts for the template (none without)."""
     if not paths:
         return {"population": None}
-    from ..population import TWIN_COVERAGE
+    from ..population import TWIN_COVERAGE, TWIN_WIDTH, UNINFORMATIVE_WIDTH
 
     values, contrasts = read_rows(paths["values"]), read_rows(paths["contrasts"])
     return {
@@ -1136,7 +1137,44 @@ def _population_block(paths: Mapping[str, str] | None, alpha: float, variant: st
         ),
         "population_contrasts": population_contrasts_table(contrasts, alpha),
         "population_notes": read_comments(paths["contrasts"]),
+        "population_unreliable": unreliable_population_sentence(
+            TWIN_COVERAGE, TWIN_WIDTH, UNINFORMATIVE_WIDTH
+        )
+        if variant == REFERENCE_VARIANT
+        else None,
     }
+
+
+def unreliable_population_sentence(
+    coverage: Mapping[str, Mapping[str, float]],
+    widths: Mapping[str, float] | None = None,
+    uninformative: float = math.inf,
+) -> str | None:
+    """What the twin shows the hierarchical estimator cannot be trusted with: the
+    quantities whose intervals held fewer than 90% of the twin's true condition values
+    (``coverage``: :data:`headsway.population.TWIN_COVERAGE`), those held only by
+    intervals wider than ``uninformative`` on their scale (``widths``:
+    :data:`headsway.population.TWIN_WIDTH`), and those held."""
+    h = coverage.get("hierarchical", {})
+    w = widths or {}
+    bad = [f"{q} ({x:.0%})" for q, x in h.items() if x < 0.9]
+    wide = [f"{q} ({x:.0%})" for q, x in h.items() if x >= 0.9 and w.get(q, 0) > uninformative]
+    good = [f"{q} ({x:.0%})" for q, x in h.items() if x >= 0.9 and w.get(q, 0) <= uninformative]
+    if not bad and not wide:
+        return None
+    text = ""
+    if bad:
+        text += (
+            "Not estimated reliably at the population level (on 20 cohorts of the synthetic "
+            "twin the hierarchical intervals held the true condition value in fewer than 90% "
+            f"of cells): {', '.join(bad)}; their values here are not the population's. "
+        )
+    if wide:
+        text += (
+            f"Held only by intervals too wide to inform (spanning more than a factor of "
+            f"{math.exp(uninformative):.0f} on the twin): {', '.join(wide)}. "
+        )
+    return text + f"Held in at least 90%: {', '.join(good) if good else 'none'}."
 
 
 def _frf_section(
