@@ -49,6 +49,7 @@ from headsway.population import (
     contrast_weights,
     hierarchical,
     quantity_scale,
+    true_condition_values,
     two_stage,
 )
 from headsway.recovery import refit_subject
@@ -82,22 +83,6 @@ def _one(args):
     )
 
 
-def true_values(rows, variant) -> dict[tuple[str, float, str], float]:
-    """The cohort's true condition values on each quantity's scale ``log(x + s)``
-    (:func:`headsway.population.quantity_scale`): the means over its subjects of the
-    true parameters and combinations on that scale."""
-    acc = defaultdict(list)
-    for r in rows:
-        t = r["truth"]
-        e = {k: float(t[k]) for k in ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")}
-        e["K_P(1+K_G)"] = e["K_P"] * (1 + e["K_G"])
-        e["K_D(1+K_G)"] = e["K_D"] * (1 + e["K_G"])
-        for k, x in e.items():
-            key = (r["vision"], float(r["amplitude_deg"]), k)
-            acc[key].append(float(quantity_scale(variant, k).fwd(x)))
-    return {k: float(np.mean(v)) for k, v in acc.items()}
-
-
 def run_seed(spec, cfg, variant, alpha, pop_settings):
     jobs = [(spec, s, cfg) for s in range(spec.n_subjects)]
     rows = [
@@ -124,7 +109,9 @@ def run_seed(spec, cfg, variant, alpha, pop_settings):
     cond = condition_rows(h, alpha) + condition_rows(ts, alpha)
     con = contrast_rows(h, alpha) + contrast_rows(ts, alpha)
     anova = cohort_tables({"ii": fits}, {"ii": variant}, statistics_settings=cfg.statistics)
-    truth = true_values(rows, variant)
+    truth = true_condition_values(
+        [(r["vision"], r["amplitude_deg"], r["truth"]) for r in rows], variant
+    )
     return {
         "conditions": [
             {**r, "truth": truth.get((r["vision"], float(r["amplitude_deg"]), r["parameter"]))}

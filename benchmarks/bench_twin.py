@@ -43,7 +43,7 @@ from headsway.cohort import (
     TWIN_SPREAD,
     CohortSpec,
     synthetic_raw_trial,
-    true_cv,
+    twin_spread,
 )
 from headsway.config import settings
 from headsway.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
@@ -219,11 +219,9 @@ def spread_calibration(spec: CohortSpec, cfg) -> None:
     for cond in TABLE2:
         cv_n = {k: round(noise[(*cond, k)], 3) for k in TABLE2[cond]}
         print(f"    {cond!r}: {{{', '.join(f'{k!r}: {v}' for k, v in cv_n.items())}}},")
-        # the forked workers of the next pass see the new spread
         ESTIMATION_NOISE_CV[cond].update(cv_n)
-        TWIN_SPREAD[cond].update(
-            {k: true_cv(sd / m, cv_n[k]) for k, (m, sd) in TABLE2[cond].items()}
-        )
+    # the forked workers of the next pass see the new spread
+    TWIN_SPREAD.update(twin_spread(ESTIMATION_NOISE_CV))
     print("}\ntrue spread (headsway.cohort.TWIN_SPREAD), paper, noise alone:")
     for cond in TABLE2:
         print(f"  {cond[0]} {cond[1]:g} deg: " + ", ".join(

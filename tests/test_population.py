@@ -406,16 +406,9 @@ def _pooled(rows):
 def _true_values(rows):
     """The cohort's true condition values: the means over its subjects of the true
     quantities on the estimates' scales."""
-    from headsway.statistics import with_combinations
-
-    acc = {}
-    for r in rows:
-        edge = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
-        t = with_combinations([{k: float(r["truth"][k]) for k in edge}])[0]
-        for q, x in t.items():
-            key = (r["vision"], float(r["amplitude_deg"]), q)
-            acc.setdefault(key, []).append(float(pop.quantity_scale(VARIANT, q).fwd(x)))
-    return {k: float(np.mean(v)) for k, v in acc.items()}
+    return pop.true_condition_values(
+        [(r["vision"], r["amplitude_deg"], r["truth"]) for r in rows], VARIANT
+    )
 
 
 @pytest.fixture(scope="module")

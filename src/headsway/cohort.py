@@ -66,6 +66,7 @@ __all__ = [
     "generate_cohort",
     "synthetic_raw_trial",
     "true_cv",
+    "twin_spread",
 ]
 
 
@@ -346,13 +347,20 @@ def true_cv(paper_cv: float, noise_cv: float) -> float:
     return max(math.sqrt(max((1 + paper_cv**2) / (1 + noise_cv**2) - 1.0, 0.0)), SPREAD_FLOOR_CV)
 
 
+def twin_spread(
+    noise_cv: Mapping[tuple[str, float], Mapping[str, float]],
+) -> dict[tuple[str, float], dict[str, float]]:
+    """The true spread per condition and parameter that leaves, with the estimation
+    noise ``noise_cv``, Table 2's (:func:`true_cv` of each cell)."""
+    return {
+        c: {k: true_cv(s / m, noise_cv[c][k]) for k, (m, s) in TABLE2[c].items()} for c in TABLE2
+    }
+
+
 #: The twin's true between-subject spread, coefficient of variation per condition and
 #: parameter: what remains of Table 2's once the estimation noise
 #: (:data:`ESTIMATION_NOISE_CV`) is taken out, never below :data:`SPREAD_FLOOR_CV`.
-TWIN_SPREAD: dict[tuple[str, float], dict[str, float]] = {
-    c: {k: true_cv(s / m, ESTIMATION_NOISE_CV[c][k]) for k, (m, s) in TABLE2[c].items()}
-    for c in TABLE2
-}
+TWIN_SPREAD: dict[tuple[str, float], dict[str, float]] = twin_spread(ESTIMATION_NOISE_CV)
 
 #: The ``spread`` settings: condition -> parameter -> true coefficient of variation.
 SPREADS: dict[str, dict[tuple[str, float], dict[str, float]]] = {
@@ -368,7 +376,7 @@ def _cell(spread: str, condition: tuple[str, float], parameter: str) -> tuple[fl
     return m, m * SPREADS[spread][condition][parameter]
 
 
-def _pooled(parameter: str, spread: str = "table2") -> tuple[float, float]:
+def _pooled(parameter: str, spread: str) -> tuple[float, float]:
     """Table 2's mean of a parameter pooled over its four conditions and the std of the
     mixture of the conditions (mean variance plus the variance of the means)."""
     cells = [_cell(spread, c, parameter) for c in TABLE2]
@@ -396,7 +404,7 @@ def draw_parameters(
             else _pooled(k, spec.spread)
         )
         if spec.effects == "table2" and spec.effect_scale != 1.0:
-            pm = _pooled(k)[0]
+            pm = _pooled(k, spec.spread)[0]  # (the means do not depend on the spread)
             m, s = pm * (m / pm) ** spec.effect_scale, s / m * pm * (m / pm) ** spec.effect_scale
         f = spec.differences.get(k, 1.0)
         mu, sg = _lognormal(m * f, s * f) if s > 0 else (math.log(m * f), 0.0)

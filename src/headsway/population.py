@@ -55,6 +55,7 @@ __all__ = [
     "BETWEEN_COLUMNS",
     "CONTRASTS",
     "CONTRAST_COLUMNS",
+    "COVERAGE_TARGET",
     "POPULATION_COLUMNS",
     "SUBJECT_COLUMNS",
     "TWIN_COVERAGE",
@@ -72,6 +73,7 @@ __all__ = [
     "coordinates",
     "hierarchical",
     "subject_rows",
+    "true_condition_values",
     "two_stage",
 ]
 
@@ -133,6 +135,10 @@ TWIN_COVERAGE: dict[str, dict[str, float]] = {
         "K_D(1+K_G)": 0.85,
     },
 }
+
+#: The share of the twin's true condition values a quantity's 95% intervals must hold
+#: for its population values to be read as the population's (the report marks the rest).
+COVERAGE_TARGET = 0.9
 
 #: Median width of the hierarchical 95% intervals on the twin (same runs), on each
 #: quantity's scale (log units of ``x + s``, seconds for the delay): an interval that
@@ -1078,6 +1084,26 @@ def two_stage(
     rng = np.random.default_rng(settings.seed)
     boot = rng.integers(0, len(subjects), size=(settings.resamples, len(subjects)))
     return TwoStage(variant, names, conditions, subjects, values, boot)
+
+
+def true_condition_values(
+    truths: Sequence[tuple[str, float, Mapping]], variant: Variant
+) -> dict[tuple[str, float, str], float]:
+    """A cohort's true condition values (what the estimates estimate): per condition and
+    quantity the mean of its trials' true values on the quantity's scale
+    (:func:`quantity_scale`).  ``truths``: ``(vision, amplitude_deg, edge parameters)``
+    per trial, as a generator's truth table has them."""
+    acc: dict[tuple[str, float, str], list[float]] = {}
+    for vision, amp, edge in truths:
+        x = with_combinations([{k: float(edge[k]) for k in _EDGE}])[0]
+        for q, v in x.items():
+            acc.setdefault((vision, float(amp), q), []).append(
+                float(quantity_scale(variant, q).fwd(float(v)))
+            )
+    return {k: float(np.mean(v)) for k, v in acc.items()}
+
+
+_EDGE = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
 
 
 # ------------------------------------------------------------------ between cohorts

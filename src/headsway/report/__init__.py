@@ -398,14 +398,17 @@ def population_table(rows: Sequence[Mapping], coverage: Mapping | None = None) -
     """A cohort's population values of one variant: each quantity and condition, the
     hierarchical estimate beside the two-stage reference, with their intervals; with
     ``coverage`` (method -> quantity -> share, :data:`headsway.population.TWIN_COVERAGE`)
-    the share of the twin's true values the intervals held, below 0.9 marked."""
+    the share of the twin's true values the intervals held, below
+    :data:`headsway.population.COVERAGE_TARGET` marked."""
+    from ..population import COVERAGE_TARGET
+
     by = {(r["parameter"], r["vision"], r["amplitude_deg"], r["method"]): r for r in rows}
 
     def cov(method: str, q: str):
         x = (coverage or {}).get(method, {}).get(q)
         if x is None:
             return "-"
-        return {"text": f"{x:.0%}", "cls": "bad"} if x < 0.9 else f"{x:.0%}"
+        return {"text": f"{x:.0%}", "cls": "bad"} if x < COVERAGE_TARGET else f"{x:.0%}"
 
     keys = list(dict.fromkeys((r["parameter"], r["vision"], r["amplitude_deg"]) for r in rows))
     out = []
@@ -1155,11 +1158,14 @@ def unreliable_population_sentence(
     (``coverage``: :data:`headsway.population.TWIN_COVERAGE`), those held only by
     intervals wider than ``uninformative`` on their scale (``widths``:
     :data:`headsway.population.TWIN_WIDTH`), and those held."""
+    from ..population import COVERAGE_TARGET
+
     h = coverage.get("hierarchical", {})
     w = widths or {}
-    bad = [f"{q} ({x:.0%})" for q, x in h.items() if x < 0.9]
-    wide = [f"{q} ({x:.0%})" for q, x in h.items() if x >= 0.9 and w.get(q, 0) > uninformative]
-    good = [f"{q} ({x:.0%})" for q, x in h.items() if x >= 0.9 and w.get(q, 0) <= uninformative]
+    held = {q: x >= COVERAGE_TARGET for q, x in h.items()}
+    bad = [f"{q} ({x:.0%})" for q, x in h.items() if not held[q]]
+    wide = [f"{q} ({x:.0%})" for q, x in h.items() if held[q] and w.get(q, 0) > uninformative]
+    good = [f"{q} ({x:.0%})" for q, x in h.items() if held[q] and w.get(q, 0) <= uninformative]
     if not bad and not wide:
         return None
     text = ""
