@@ -330,10 +330,11 @@ def test_the_reports_words_follow_the_test_rows():
     assert kinds == {"frf_none", "frf_significant", "frf_not_significant"}
     scores = tabs["trial_scores"]
     s = trial_score_sentence(scores, "h", 0.05)
-    n_out = sum(1 for r in scores if r.get("in_band") is False)
+    n_out = sum(1 for r in scores if r.get("typical") is False)
     assert s.values["n_outside"] == n_out and s.text.startswith(f"{n_out} of {len(scores)}")
-    # 18 other subjects: 1/19 > 0.05, no trial of the reference itself can be outside
-    assert s.values["n_cannot_be_outside"] == len(scores) and "too few subjects" in s.text
+    # 18 other subjects: 1/19 > 0.05, the conformal p cannot reach alpha: the log-t tail
+    assert s.values["n_tail"] == len(scores) and "fewer than 19 subjects" in s.text
+    assert "log-t tail" in s.text
 
 
 def test_a_cohort_without_a_condition_gets_messages_not_a_crash():
@@ -348,3 +349,103 @@ def test_a_cohort_without_a_condition_gets_messages_not_a_crash():
     assert vision and all("0 subject(s)" in r["status"] for r in vision)
     tests, _ = between_frf_tables({"lab": tr, "x": tr}, "lab", st, 0.05)
     assert any("0 subject(s)" in r.get("status", "") for r in tests)
+
+
+# ------------------------------------------------------------------ trial scores that can flag
+def test_the_log_t_tail_is_calibrated_where_the_conformal_p_cannot_reach_alpha():
+    """18 reference units (a cohort's trial against its 18 other subjects): the conformal
+    p is at least 1/19 > 0.05 and flags nothing; the log-t tail flags about alpha of the
+    typical curves."""
+    from headsway.frfstats import typicality_method
+
+    pop = Population()
+    _, t = pir_grid(FREQ)
+    rng = np.random.default_rng(21)
+    assert typicality_method(18, 0.05) == "log-t tail"
+    assert typicality_method(19, 0.05) == "conformal"
+    reps, flagged, conformal_min = 1500, 0, 1.0
+    for _ in range(reps):
+        X = pir(pop.draw(rng, 18), FREQ, t)
+        x = pir(pop.draw(rng, 1), FREQ, t)[0]
+        b = prediction_band(X, 0.05)
+        m, sd = X.mean(axis=0), X.std(axis=0, ddof=1)
+        conformal_min = min(conformal_min, typicality(x, m, sd, b.null[:, 0])[1])
+        flagged += typicality(x, m, sd, b.null[:, 0], "log-t tail")[1] <= 0.05
+    assert conformal_min == pytest.approx(1 / 19)
+    assert 0.03 <= flagged / reps <= 0.08, flagged / reps  # 0.054 measured over 3000
+
+
+def _twin_records(spec, subjects, vision="EC", amp=1.0):
+    """Per-segment FRF records of twin trials through the workflow's chain (raw markers,
+    ingestion, angles, FRFs as the ``frf`` rule computes them)."""
+    from headsway.angles import trial_angles
+    from headsway.cohort import synthetic_raw_trial
+    from headsway.frf import FRFPlan, FRFSettings
+    from headsway.ingest import IngestSettings, ingest
+    from headsway.raw import RawTrial
+
+    stim = PRTSStimulus()
+    out = []
+    for s in subjects:
+        rt = synthetic_raw_trial(spec, s, vision, amp, 1, noise=True, stimulus=stim)
+        raw = RawTrial(rt.t_raw_s, rt.platform_deg, rt.markers_mm, rt.command_deg,
+                       dict(rt.meta), "twin")  # fmt: skip
+        uni, _ = ingest(raw, IngestSettings())
+        ang = trial_angles(uni, stim, amp)
+        c = ang.columns
+        plan = FRFPlan.onset(c["stimulus_deg"], uni.fs_hz,
+                             ang.alignment.onset_s - float(c["time_s"][0]),
+                             stim.with_amplitude(amp), FRFSettings().discard_cycles)  # fmt: skip
+        body = (c["legs_deg"], c["trunk_deg"])
+        sig = {"legs": (c["legs_deg"], ()), "trunk": (c["trunk_deg"], ()),
+               "head": (c["head_deg"], body),
+               "head_trunk": (c["head_deg"] - c["trunk_deg"], body)}  # fmt: skip
+        frfs = {k: plan.frf(v, reg) for k, (v, reg) in sig.items()}
+        subj = rt.truth["subject"]
+        out.append(dict(trial=f"{spec.seed}-{subj}", subject=f"{spec.seed}-{subj}",
+                        vision=vision, amplitude_deg=amp, freq_hz=frfs["head"].freq_hz,
+                        H={k: f.H for k, f in frfs.items()}))  # fmt: skip
+    return out
+
+
+@pytest.fixture(scope="module")
+def twin_reference():
+    """The default twin's 19 subjects at EC 1 deg, as the reference cohort."""
+    from headsway.cohort import CohortSpec
+
+    spec = CohortSpec()
+    return assemble(_twin_records(spec, range(spec.n_subjects)), SEGS)
+
+
+def test_the_reference_cohorts_own_trials_get_a_typicality_that_can_reach_alpha(twin_reference):
+    """Each of the reference's own trials against its 18 others: the log-t tail, about
+    alpha of them atypical, and the column is not bounded below by 1/19."""
+    st = FRFStatisticsSettings(resamples=199)
+    own = cohort_frf_tables(twin_reference, "h", twin_reference, "h", st, 0.05)["trial_scores"]
+    assert all(r["method"] == "log-t tail" and r["n_reference"] == 18 for r in own)
+    assert sum(not r["typical"] for r in own) <= 3  # 19 typical trials at alpha = 0.05
+    assert min(r["typicality"] for r in own) < 1 / 19
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="#22: the score's statistic (the max standardised PIR deviation over legs, "
+    "trunk, head and head-to-trunk) is set by the body segments and, in the linear PIR "
+    "domain, a head-to-trunk gain cut to a third stays inside the subjects' spread; the "
+    "head-to-trunk log gain shows it at z = -3 to -8 (README, trial scores)",
+)
+def test_a_stiff_neck_is_flagged_against_a_reference_cohort_of_the_default_size(twin_reference):
+    """A trial of a generator whose passive neck is four times as stiff (K_PP, K_PD)
+    against the 19-subject reference is atypical (conformal p = 1/20); a trial of another
+    cohort of the default generator is not."""
+    from headsway.cohort import CohortSpec
+
+    stiff = CohortSpec(seed=77, differences={"K_PP": 4.0, "K_PD": 4.0})
+    other = assemble(_twin_records(stiff, [0]) + _twin_records(CohortSpec(seed=77), [1]), SEGS)
+    st = FRFStatisticsSettings(resamples=199)
+    scores = cohort_frf_tables(other, "x", twin_reference, "h", st, 0.05)["trial_scores"]
+    by = {r["trial"]: r for r in scores}
+    s, o = by["77-S01"], by["77-S02"]
+    assert s["method"] == o["method"] == "conformal" and s["n_reference"] == 19
+    assert o["typical"] is True
+    assert s["typical"] is False and s["typicality"] == pytest.approx(1 / 20)

@@ -46,6 +46,7 @@ import numpy as np
 
 __all__ = [
     "COMPARISONS",
+    "TYPICALITY_METHODS",
     "Band",
     "FRFStatisticsSettings",
     "GroupTooSmall",
@@ -61,6 +62,7 @@ __all__ = [
     "pir_grid",
     "prediction_band",
     "typicality",
+    "typicality_method",
     "unpaired_test",
 ]
 
@@ -390,21 +392,58 @@ def prediction_band(X: np.ndarray, alpha: float, min_units: int = 3, blocks: int
     return Band(m, m - half, m + half, np.asarray(c, float), n, 0, s)
 
 
+#: How a trial's typicality p is computed (:func:`typicality`).
+TYPICALITY_METHODS = ("conformal", "log-t tail")
+
+
+def typicality_method(n_reference: int, alpha: float) -> str:
+    """The typicality method for a reference of ``n_reference`` units at level ``alpha``:
+    ``"conformal"`` where its smallest p, ``1 / (n + 1)``, reaches ``alpha`` (at least
+    ``1 / alpha - 1`` units: 19 at 0.05), else ``"log-t tail"``, which can."""
+    return "conformal" if 1.0 / (n_reference + 1.0) <= alpha else "log-t tail"
+
+
 def typicality(
-    x: np.ndarray, centre: np.ndarray, sd: np.ndarray, null: np.ndarray
+    x: np.ndarray,
+    centre: np.ndarray,
+    sd: np.ndarray,
+    null: np.ndarray,
+    method: str = "conformal",
 ) -> tuple[float, float]:
     """How typical one curve is of a reference group (Lippi's single-trial evaluation).
 
     Returns ``(s, p)``: ``s = max_t |x - m| / sd`` against the reference's mean and
-    spread, and ``p = (1 + #{s_i >= s}) / (n + 1)`` against the reference units'
-    leave-one-out statistics ``s_i`` (``Band.null`` of :func:`prediction_band`, one
-    block): the conformal p value.  The curve lies outside the reference's ``1 - alpha``
-    prediction band exactly when ``p <= alpha``; ``1 - p`` is the level of the smallest
-    such band that holds it.
+    spread, and ``p`` against the reference units' leave-one-out statistics ``s_i``
+    (``Band.null`` of :func:`prediction_band`, one block):
+
+    * ``"conformal"``: ``p = (1 + #{s_i >= s}) / (n + 1)``.  The curve lies outside the
+      reference's ``1 - alpha`` prediction band exactly when ``p <= alpha``; ``1 - p`` is
+      the level of the smallest such band that holds it.  No assumption on the curves'
+      distribution, but ``p >= 1 / (n + 1)``: fewer than ``1 / alpha - 1`` units can
+      flag nothing.
+    * ``"log-t tail"``: ``log s_i`` taken as a normal sample (mean ``l``, sd ``w``) and
+      ``p = 1 - T_{n-1}((log s - l) / (w sqrt(1 + 1/n)))``, Student's predictive tail
+      for one new draw.  It can fall below ``1 / (n + 1)``; the share of typical curves
+      it calls atypical at 0.05 is measured 0.044-0.065 with 18 units, 0.038-0.058 with
+      10 and 0.020-0.032 with 6 (three populations of curves, ``tests/test_frfstats.py``).
     """
+    if method not in TYPICALITY_METHODS:
+        raise ValueError(f"typicality method must be one of {TYPICALITY_METHODS}, got {method!r}")
     s = float(_ratio(np.abs(np.asarray(x, float) - centre), sd).max())
-    p = (1.0 + np.count_nonzero(null >= s)) / (null.size + 1.0)
-    return s, float(p)
+    null = np.asarray(null, dtype=float)
+    if method == "conformal":
+        return s, float((1.0 + np.count_nonzero(null >= s)) / (null.size + 1.0))
+    from scipy.special import stdtr
+
+    n = null.size
+    if n < 3 or not np.all(null > 0) or s <= 0:
+        raise ValueError(f"log-t tail: needs at least 3 positive reference statistics, got {n}")
+    lg = np.log(null)
+    w = float(lg.std(ddof=1))
+    if w == 0.0:  # identical reference statistics: no spread to put a tail on
+        return typicality(x, centre, sd, null, "conformal")
+    z = (math.log(s) - float(lg.mean())) / (w * math.sqrt(1.0 + 1.0 / n))
+    return s, max(float(stdtr(n - 1, -z)), 1e-300)
 
 
 def _log_gain_phase(Z: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

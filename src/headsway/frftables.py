@@ -41,6 +41,7 @@ from .frfstats import (
     pir_grid,
     prediction_band,
     typicality,
+    typicality_method,
     unpaired_test,
 )
 from .model import CONDITIONS
@@ -122,7 +123,8 @@ SCORE_COLUMNS: tuple[str, ...] = (
     "n_reference",
     "statistic",
     "typicality",
-    "in_band",
+    "method",
+    "typical",
     "status",
 )
 
@@ -548,14 +550,17 @@ def _scores(
             continue
         band = prediction_band(X, alpha, st.min_subjects)
         x = _pir_vectors(tr, tr.H[i : i + 1])[0][0]
-        s, p = typicality(x, X.mean(axis=0), X.std(axis=0, ddof=1), band.null[:, 0])
+        # a reference too small for the conformal p to reach alpha gets the parametric tail
+        method = typicality_method(X.shape[0], alpha)
+        s, p = typicality(x, X.mean(axis=0), X.std(axis=0, ddof=1), band.null[:, 0], method)
         rows.append(
             {
                 **out,
                 "n_reference": X.shape[0],
                 "statistic": s,
                 "typicality": p,
-                "in_band": p > alpha,
+                "method": method,
+                "typical": p > alpha,
                 "status": note,
             }
         )

@@ -525,35 +525,37 @@ def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
 
 
 def trial_score_sentence(rows: Sequence[Mapping], cohort: str, alpha: float) -> Sentence:
-    """How many of a cohort's trials lie outside the reference cohort's prediction band
-    (typicality at most ``alpha``), and how many could not be scored."""
+    """How many of a cohort's trials are atypical of the reference cohort (typicality at
+    most ``alpha``), by which method, and how many could not be scored."""
     scored = [r for r in rows if math.isfinite(_num(r.get("typicality")))]
-    out = [r for r in scored if not _true(r.get("in_band"))]
+    out = [r for r in scored if not _true(r.get("typical"))]
     unscored = len(rows) - len(scored)
     ref = rows[0]["reference"] if rows else ""
     own = cohort == ref
+    tail = [r for r in scored if r.get("method") == "log-t tail"]
     vals = {
         "n_scored": len(scored),
         "n_outside": len(out),
         "n_unscored": unscored,
+        "n_tail": len(tail),
         "reference": ref,
     }
     if not scored:
         why = rows[0].get("status", "") if rows else "no trials"
         return Sentence("frf_scores", f"No trial could be scored against {ref}: {why}.", vals)
-    # with n reference subjects the smallest typicality is 1 / (n + 1): below 1/alpha - 1
-    # of them no trial can be called atypical at alpha
-    blind = [r for r in scored if 1.0 / (_num(r.get("n_reference")) + 1.0) > alpha]
-    vals["n_cannot_be_outside"] = len(blind)
+    # the conformal p of n reference subjects is at least 1/(n + 1): the smallest
+    # reference that can flag a trial by it has 1/alpha - 1 subjects
+    n_min = math.ceil(1.0 / alpha - 1.0 - 1e-9)
     text = (
-        f"{len(out)} of {len(scored)} trials lie outside the {1 - alpha:.0%} prediction band "
-        f"of the reference cohort {ref}"
-        + (" (each against the other subjects)" if own else "")
+        f"{len(out)} of {len(scored)} trials are atypical of the reference cohort {ref} "
+        f"(typicality p ≤ α = {alpha:g}"
+        + (", each trial against the other subjects" if own else "")
+        + ")"
         + (
-            f"; for {len(blind)} of them the reference has too few subjects for any trial to "
-            f"lie outside (the smallest typicality with n reference subjects is 1/(n + 1), "
-            f"above α = {alpha})"
-            if blind
+            f"; for {len(tail)} of them the reference has fewer than {n_min} subjects, too "
+            "few for the distribution-free (conformal) p to reach α, and p comes from a "
+            "log-t tail fitted to the reference's own leave-one-out statistics"
+            if tail
             else ""
         )
         + (f"; {unscored} trial(s) not scored (listed in trial_scores.tsv)" if unscored else "")
