@@ -449,3 +449,14 @@ def test_a_stiff_neck_is_flagged_against_a_reference_cohort_of_the_default_size(
     assert s["method"] == o["method"] == "conformal" and s["n_reference"] == 19
     assert o["typical"] is True
     assert s["typical"] is False and s["typicality"] == pytest.approx(1 / 20)
+
+
+def test_the_log_t_tail_of_degenerate_references_is_a_number_not_a_crash():
+    x, m, sd = np.ones(5), np.ones(5), np.ones(5)
+    assert typicality(x, m, sd, np.array([1.0, 2.0, 3.0]), "log-t tail") == (0.0, 1.0)
+    s, p = typicality(x + 3, m, sd, np.full(4, 2.0), "log-t tail")  # no spread: conformal
+    assert (s, p) == (3.0, 1 / 5)
+    with pytest.raises(ValueError, match="at least 3"):
+        typicality(x, m, sd, np.array([1.0, 2.0]), "log-t tail")
+    with pytest.raises(ValueError, match="method"):
+        typicality(x, m, sd, np.array([1.0, 2.0, 3.0]), "bootstrap")

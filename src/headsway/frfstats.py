@@ -436,12 +436,15 @@ def typicality(
     from scipy.special import stdtr
 
     n = null.size
-    if n < 3 or not np.all(null > 0) or s <= 0:
-        raise ValueError(f"log-t tail: needs at least 3 positive reference statistics, got {n}")
+    if n < 3:
+        raise ValueError(f"log-t tail: needs at least 3 reference statistics, got {n}")
+    if s <= 0.0:  # the reference's mean itself
+        return s, 1.0
+    if not np.all(null > 0) or float(np.log(null).std(ddof=1)) == 0.0:
+        # a statistic of 0 or none spread: no log-normal tail to put on them
+        return typicality(x, centre, sd, null, "conformal")
     lg = np.log(null)
     w = float(lg.std(ddof=1))
-    if w == 0.0:  # identical reference statistics: no spread to put a tail on
-        return typicality(x, centre, sd, null, "conformal")
     z = (math.log(s) - float(lg.mean())) / (w * math.sqrt(1.0 + 1.0 / n))
     return s, max(float(stdtr(n - 1, -z)), 1e-300)
 
