@@ -98,11 +98,91 @@ def _cohort_rows(n=6, seed=0):
     return rows
 
 
+#: Labels of axes without a unit: counts and numbers of their own.
+DIMENSIONLESS = ("coherence", "ratio (dimensionless)")
+
+
+def _numeric_ticks(labels) -> bool:
+    text = [t.get_text().replace("\u2212", "-") for t in labels if t.get_text()]
+    if not text:
+        return False
+    try:
+        [float(x) for x in text]
+    except ValueError:
+        return False  # a categorical axis (conditions, quantities): its ticks say it
+    return True
+
+
+def _unlabelled_axes(fig) -> list[str]:
+    """Axes with numeric ticks but no label with a unit (``[unit]``) on that axis, on
+    themselves or on a visible axes of the same row (y) or column (x) of their grid."""
+    fig.canvas.draw()
+    bad = []
+    axes = [a for a in fig.axes if a.get_visible() and a.axison]
+
+    def ok(label: str) -> bool:
+        return ("[" in label and "]" in label) or label in DIMENSIONLESS
+
+    for ax in axes:
+        spec = ax.get_subplotspec()
+        for which in ("x", "y"):
+            ticks = ax.get_xticklabels() if which == "x" else ax.get_yticklabels()
+            if not _numeric_ticks(ticks):
+                continue
+            labels = [ax.get_xlabel() if which == "x" else ax.get_ylabel()]
+            if spec is not None:
+                for other in axes:
+                    o = other.get_subplotspec()
+                    if o is None or o.get_gridspec() is not spec.get_gridspec():
+                        continue
+                    if which == "x":
+                        same = o.colspan == spec.colspan
+                    else:
+                        same = o.rowspan == spec.rowspan
+                    if same:
+                        labels.append(other.get_xlabel() if which == "x" else other.get_ylabel())
+            if not any(ok(lb) for lb in labels):
+                bad.append(f"{ax.get_title()!r} {which}: {labels[0]!r}")
+    return bad
+
+
+def _difference_rows():
+    rows = []
+    for c in ("EO - EC in EC 0.5 deg", "1 - 0.5 deg in EC"):
+        for seg in ("legs", "head"):
+            for i, t in enumerate(np.linspace(0, 1, 5)):
+                rows.append(dict(comparison=c, segment=seg, t_s=t, difference=0.1 * i,
+                                 lower=0.1 * i - 0.2, upper=0.1 * i + 0.2,
+                                 significant=i > 3, status=""))  # fmt: skip
+    return rows
+
+
+def _population_rows():
+    rows = []
+    for q in ("K_PP", "delay_s"):
+        for vis, amp in (("EC", 0.5), ("EO", 1.0)):
+            for m in ("hierarchical", "two-stage"):
+                v = 5.0 if q == "K_PP" else 0.05
+                rows.append(dict(parameter=q, vision=vis, amplitude_deg=amp, estimate=v,
+                                 ci_low=v / 2, ci_high=v * 2, n_subjects=6, method=m))  # fmt: skip
+    return rows
+
+
+def _contrast_rows():
+    return [dict(parameter=q, contrast=c, ratio=1.2, ci_low=0.8, ci_high=1.8, p=0.2,
+                 p_holm=0.4, method=m)
+            for q in ("K_PP", "delay_s") for c in ("vision", "amplitude")
+            for m in ("hierarchical", "two-stage")]  # fmt: skip
+
+
 def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
     from headsway.figures import (
         cohort_frf_figure,
+        difference_band_figure,
         paired_error_figure,
         parameter_figure,
+        population_contrast_figure,
+        population_figure,
         prts_figure,
         recovery_figure,
         save,
@@ -147,6 +227,9 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
         "errors": paired_error_figure(
             {"i": {k: 0.2 for k in keys}, "ii": {k: 0.1 for k in keys}}, "Cohort test"
         ),
+        "differences": difference_band_figure(_difference_rows()),
+        "population": population_figure(_population_rows()),
+        "contrasts": population_contrast_figure(_contrast_rows()),
         "recovery": recovery_figure(
             {
                 "own": (
@@ -165,10 +248,7 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
             assert p.read_bytes() == q.read_bytes(), p.name  # no dates, fixed SVG ids
         assert {p.suffix for p in paths} == {".png", ".svg"}
         assert _overlaps(fig) == [], name
-        # every axis has a label with a unit, or is a shared axis of a labelled row/column
-        for ax in fig.axes:
-            if ax.get_visible() and ax.get_ylabel():
-                assert "[" in ax.get_ylabel() or ax.get_ylabel() in ("coherence", "fitted")
+        assert _unlabelled_axes(fig) == [], name
 
 
 def test_tables_and_report_survive_degenerate_input(tmp_path):
@@ -439,3 +519,44 @@ def test_every_fitted_parameter_gets_an_interval_a_users_variant_a_borrowed_one(
                    fixed={"K_PD": 2.0, "K_G": 0.9, "theta_G_deg": 0.0})  # fmt: skip
     rows = trial_intervals(rec, mine)
     assert all("ci_low" in r and "band of variant ii" in r["method"] for r in rows)
+
+
+def test_a_long_table_comes_folded_with_its_row_count():
+    from headsway.report import LONG_TABLE_ROWS, Table, _environment
+
+    m = _environment().get_template("macros.html.j2").module
+    long = Table(["a"], [[str(i)] for i in range(LONG_TABLE_ROWS + 1)])
+    short = Table(["a"], [[str(i)] for i in range(LONG_TABLE_ROWS)])
+    html = str(m.table(long))
+    assert html.startswith("<details") and html.endswith("</details>")
+    assert f"<summary>{LONG_TABLE_ROWS + 1} rows" in html
+    assert "<details" not in str(m.table(short))
+    assert "<details" not in str(m.table(long, folded=True))  # its caller folded it
+
+
+def test_fig5_puts_the_harmonics_on_the_band_averages_phase_branch():
+    """A noisy trial's harmonics unwrapped on their own ran whole turns away from the
+    band averages (+600 deg against -250 deg); now every one lies within half a turn of
+    the band curve, which starts within (-180, 180]."""
+    from headsway.figures import _unwrap_deg, prts_figure
+    from headsway.frf import FRFPlan
+
+    st = lab_stimulus()
+    rt = synthetic_raw_trial(CohortSpec(), 0, "EC", 0.5, stimulus=st)
+    fs, onset = rt.fs_hz, rt.truth["onset_s"]
+    head = rt.true_angles["head"]
+    head = head + 0.05 * np.random.default_rng(3).standard_normal(head.size)
+    s = st.with_amplitude(0.5)
+    plan = FRFPlan.onset(s.as_function(onset)(np.arange(head.size) / fs), fs, onset, s)
+    res = plan.frf(head)
+    alone = _unwrap_deg(res.harmonic_H)
+    band = _unwrap_deg(res.H)
+    ref = np.interp(np.log(res.harmonic_freq_hz), np.log(res.freq_hz), band)
+    assert np.max(np.abs(alone - ref)) > 180.0  # the case: unwrapped alone, off the branch
+    fig = prts_figure(st, 0.5, res)
+    harm, bands = fig.axes[2].get_lines()[:2]
+    fh, ph = harm.get_data()
+    fb, pb = bands.get_data()
+    np.testing.assert_allclose(pb, band)
+    assert -180.0 < pb[0] <= 180.0
+    assert np.max(np.abs(ph - np.interp(np.log(fh), np.log(fb), pb))) <= 180.0

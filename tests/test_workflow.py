@@ -237,6 +237,48 @@ def test_outputs_of_a_small_run(small_run):
         assert float(b.split("\t")[12]) <= float(a.split("\t")[12]) * (1 + 1e-9)
 
 
+def _unfolded_long_tables(html: str, limit: int) -> list[int]:
+    """Row counts of the tables of more than ``limit`` body rows outside any ``<details>``."""
+    from html.parser import HTMLParser
+
+    class P(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.details, self.stack, self.bad = 0, [], []
+
+        def handle_starttag(self, tag, attrs):
+            if tag == "details":
+                self.details += 1
+            elif tag == "table":
+                self.stack.append([0, self.details > 0])
+            elif tag == "tr" and self.stack:
+                self.stack[-1][0] += 1
+
+        def handle_endtag(self, tag):
+            if tag == "details":
+                self.details -= 1
+            elif tag == "table" and self.stack:
+                rows, inside = self.stack.pop()
+                if rows - 1 > limit and not inside:  # (less the header row)
+                    self.bad.append(rows - 1)
+
+    p = P()
+    p.feed(html)
+    return p.bad
+
+
+def test_no_long_table_of_the_report_is_unfolded(small_run):
+    from headsway.report import LONG_TABLE_ROWS
+
+    wd, _, _ = small_run
+    html = (wd / "results/report.html").read_text()
+    assert html.count("<table") > 10
+    assert _unfolded_long_tables(html, LONG_TABLE_ROWS) == []
+    # the check itself: a long table outside a <details> is found
+    rows = "".join(f"<tr><td>{i}</td></tr>" for i in range(LONG_TABLE_ROWS + 1))
+    assert _unfolded_long_tables(f"<table><tr><th>h</th></tr>{rows}</table>", 30) == [31]
+
+
 def test_snakemake_report_has_the_figures_with_captions(small_run):
     wd, _, _ = small_run
     out = wd / "results/snakemake-report.html"

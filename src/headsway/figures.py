@@ -115,6 +115,19 @@ def _unwrap_deg(H: np.ndarray) -> np.ndarray:
     return np.degrees(np.unwrap(np.angle(H)))
 
 
+def _phase_branches(
+    f_band: np.ndarray, H_band: np.ndarray, f_harmonic: np.ndarray, H_harmonic: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Band phases (deg) unwrapped along frequency, and each harmonic's phase on the band
+    curve's branch: the multiple of 360 deg nearest the band phase interpolated (in log
+    frequency) at the harmonic.  Unwrapping the noisy harmonics on their own can run
+    whole turns away from the band averages they make up."""
+    band = _unwrap_deg(H_band)
+    ref = np.interp(np.log(f_harmonic), np.log(f_band), band)
+    ph = np.degrees(np.angle(H_harmonic))
+    return band, ph + 360.0 * np.round((ref - ph) / 360.0)
+
+
 def _log(ax, which: str = "x", subs: tuple[float, ...] = (1.0, 2.0, 5.0)) -> None:
     """A log axis with plain ``%g`` labels (the default scientific labels go through
     mathtext, which costs most of a figure's drawing time); ``subs=(1.0,)``: decades
@@ -202,8 +215,9 @@ def prts_figure(stimulus, amplitude_deg: float, frf_result, title: str = ""):
     _log(axs[1], "y")
     axs[1].set_title("(b) head-in-space FRF of one trial: gain (bands shaded alternately)")
     axs[1].legend(loc="lower left", frameon=False)
-    axs[2].plot(fh, _unwrap_deg(hh), "o", ms=3, color=OKABE_ITO[5])
-    axs[2].plot(fb, _unwrap_deg(frf_result.H), "-o", ms=4, color=OKABE_ITO[0])
+    band_deg, harmonic_deg = _phase_branches(fb, frf_result.H, fh, hh)
+    axs[2].plot(fh, harmonic_deg, "o", ms=3, color=OKABE_ITO[5])
+    axs[2].plot(fb, band_deg, "-o", ms=4, color=OKABE_ITO[0])
     axs[2].set_title("(c) phase")
     axs[2].set_xlabel("frequency [Hz]")
     if title:
@@ -300,7 +314,7 @@ def difference_band_figure(rows: Sequence[Mapping], title: str = ""):
                     (sel[0].get("status") if sel else "") or "no data",
                     ha="center",
                     va="center",
-                    fontsize=6,
+                    fontsize=8,
                     wrap=True,
                     transform=ax.transAxes,
                 )
@@ -317,8 +331,8 @@ def difference_band_figure(rows: Sequence[Mapping], title: str = ""):
                     ax.plot(t[sig], np.zeros(sig.sum()), "|", color=OKABE_ITO[1], ms=6)
             if i == 0:
                 ax.set_title(s, fontsize=8)
-            if j == 0:
-                ax.set_ylabel(c, fontsize=6)
+            if j == 0:  # the comparison names its row; the quantity and unit its axis
+                ax.set_ylabel(f"{c}\nΔPIR [deg/deg]", fontsize=8)
             if i == len(comps) - 1:
                 ax.set_xlabel("t [s]")
     if title:
@@ -496,9 +510,10 @@ def recovery_figure(
             lo, hi = min(lo, t.min(), f.min()), max(hi, t.max(), f.max())
         if math.isfinite(lo):
             a.plot([lo, hi], [lo, hi], "-", color="#000000", lw=0.7)
-        a.set_xlabel(f"true {p}")
-        a.set_ylabel("fitted")
-        a.set_title(f"{p} [{UNITS.get(p, '')}]")
+        unit = UNITS.get(p, "") or "-"
+        a.set_xlabel(f"true [{unit}]")
+        a.set_ylabel(f"fitted [{unit}]")
+        a.set_title(p)
     if n:
         axs[0].legend(frameon=False, fontsize=7, loc="upper left")
     for a in axs[n:]:
@@ -563,7 +578,8 @@ def population_figure(rows: Sequence[Mapping], title: str = ""):
             ax.set_xlim(min(xs) / 1.3, max(xs) * 1.3)
         ax.set_yticks(range(len(conds)), [f"{v} {a:g}°" for v, a in conds])
         ax.set_ylim(len(conds) - 0.5, -0.5)
-        ax.set_title(f"{q} ({UNITS.get(q, '')})")
+        ax.set_title(q)
+        ax.set_xlabel(f"{q} [{UNITS.get(q, '') or '-'}]")
         ax.grid(True, axis="x", alpha=0.25, lw=0.5)
     fig.suptitle(
         title + "\nfilled: hierarchical, open: two-stage; lines: 95% intervals (a gain's cut at"
@@ -603,7 +619,7 @@ def population_contrast_figure(rows: Sequence[Mapping], title: str = "", alpha: 
         ax.set_yticks(range(len(qs)), qs)
         ax.set_ylim(len(qs) - 0.5, -0.5)
         ax.set_title(con)
-        ax.set_xlabel("ratio")
+        ax.set_xlabel("ratio (dimensionless)")
     fig.suptitle(
         title + "\nfilled: hierarchical, open: two-stage; black: Holm p < alpha; intervals cut"
         " at 0.01 and 100"

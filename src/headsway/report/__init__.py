@@ -966,6 +966,10 @@ def methods(config: Mapping) -> dict:
 
 
 # ------------------------------------------------------------------ presentation
+#: A table of more rows than this comes folded (a ``<details>`` with its row count).
+LONG_TABLE_ROWS = 30
+
+
 def _img(path: str | Path) -> str:
     return "data:image/png;base64," + base64.b64encode(Path(path).read_bytes()).decode("ascii")
 
@@ -981,6 +985,7 @@ def _environment():
         lstrip_blocks=True,
     )
     env.filters["img"] = _img
+    env.globals["long_table_rows"] = LONG_TABLE_ROWS
     return env
 
 
