@@ -61,8 +61,11 @@ __all__ = [
     "pir",
     "pir_grid",
     "prediction_band",
+    "profile_null",
+    "profile_statistic",
     "typicality",
     "typicality_method",
+    "typicality_p",
     "unpaired_test",
 ]
 
@@ -427,26 +430,112 @@ def typicality(
       it calls atypical at 0.05 is measured 0.044-0.065 with 18 units, 0.038-0.058 with
       10 and 0.020-0.032 with 6 (three populations of curves, ``tests/test_frfstats.py``).
     """
+    s = float(_ratio(np.abs(np.asarray(x, float) - centre), sd).max())
+    return s, typicality_p(s, null, method)
+
+
+def typicality_p(s: float, null: np.ndarray, method: str = "conformal") -> float:
+    """The typicality p of a statistic ``s`` against the reference units'
+    leave-one-out statistics ``null`` (:func:`typicality`'s two methods)."""
     if method not in TYPICALITY_METHODS:
         raise ValueError(f"typicality method must be one of {TYPICALITY_METHODS}, got {method!r}")
-    s = float(_ratio(np.abs(np.asarray(x, float) - centre), sd).max())
     null = np.asarray(null, dtype=float)
     if method == "conformal":
-        return s, float((1.0 + np.count_nonzero(null >= s)) / (null.size + 1.0))
+        return float((1.0 + np.count_nonzero(null >= s)) / (null.size + 1.0))
     from scipy.special import stdtr
 
     n = null.size
     if n < 3:
         raise ValueError(f"log-t tail: needs at least 3 reference statistics, got {n}")
     if s <= 0.0:  # the reference's mean itself
-        return s, 1.0
+        return 1.0
     if not np.all(null > 0) or float(np.log(null).std(ddof=1)) == 0.0:
         # a statistic of 0 or none spread: no log-normal tail to put on them
-        return typicality(x, centre, sd, null, "conformal")
+        return typicality_p(s, null, "conformal")
     lg = np.log(null)
     w = float(lg.std(ddof=1))
     z = (math.log(s) - float(lg.mean())) / (w * math.sqrt(1.0 + 1.0 / n))
-    return s, max(float(stdtr(n - 1, -z)), 1e-300)
+    return max(float(stdtr(n - 1, -z)), 1e-300)
+
+
+# ------------------------------------------------------------------ FRF profile scores
+def _profile_basis(freq_hz: np.ndarray) -> np.ndarray:
+    """Least-squares projector ``(2, bands)`` onto a level and a tilt over log frequency
+    (``1`` and ``x``, ``x`` the log frequency scaled to [-1, 1])."""
+    x = np.log(np.asarray(freq_hz, dtype=float))
+    span = x.max() - x.min()
+    x = 2.0 * (x - x.min()) / span - 1.0 if span > 0 else np.zeros_like(x)
+    return np.linalg.pinv(np.vstack([np.ones_like(x), x]).T)
+
+
+def _gain_phase_curves(Z: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``(units, 2 * segments, bands)``: the log gain of each segment, then its phase
+    relative to ``ref``'s (unit phasors, ``(segments, bands)``), wrapped to (-pi, pi]."""
+    g = np.log(np.abs(Z))
+    ph = np.angle(Z * np.conj(ref))
+    return np.concatenate([g, ph], axis=1)
+
+
+def _circular_centre(Z: np.ndarray) -> np.ndarray:
+    u = np.mean(Z / np.abs(Z), axis=0)
+    return u / np.where(np.abs(u) > 0, np.abs(u), 1.0)
+
+
+def _profile_coefficients(V: np.ndarray, R: np.ndarray, proj: np.ndarray) -> np.ndarray:
+    """Level and tilt of each curve of ``V`` standardised against reference curves ``R``
+    (per band: ``(v - mean_R) / sd_R``), flattened ``(units, curves * 2)``."""
+    m, sd = R.mean(axis=0), R.std(axis=0, ddof=1)
+    z = _ratio(V - m, sd)
+    z = np.where(np.isfinite(z), z, 0.0)  # a band without spread tells nothing
+    return np.einsum("kb,ucb->uck", proj, z).reshape(V.shape[0], -1)
+
+
+def profile_statistic(Z: np.ndarray, reference: np.ndarray, freq_hz: np.ndarray) -> np.ndarray:
+    """How far FRFs lie from a reference group's, by the shape of their deviation.
+
+    For each unit of ``Z`` (``(units, segments, bands)`` complex) and each segment's log
+    gain and phase (relative to the reference's circular mean phase): the deviation from
+    the reference's mean in each band, in units of the reference's spread there (``z_b``),
+    summarised by its level and its tilt over log frequency (least squares); each of
+    these coefficients standardised by the spread of the reference units' own
+    coefficients; the statistic is their largest absolute value.  A neck stiffer in
+    every band shifts the level of the head-to-trunk gain; a noisy band moves a
+    coefficient by a share of its own noise only.
+
+    Returns
+    -------
+    ndarray
+        ``(units,)`` statistics.
+    """
+    reference = np.asarray(reference, dtype=complex)
+    Z = np.asarray(Z, dtype=complex)
+    if reference.shape[0] < 3:
+        raise GroupTooSmall(
+            f"profile statistic: {reference.shape[0]} reference units, at least 3 needed"
+        )
+    proj = _profile_basis(freq_hz)
+    c = _circular_centre(reference)
+    R = _gain_phase_curves(reference, c)
+    own = _profile_coefficients(R, R, proj)
+    cm, cs = own.mean(axis=0), own.std(axis=0, ddof=1)
+    d = _ratio(np.abs(_profile_coefficients(_gain_phase_curves(Z, c), R, proj) - cm), cs)
+    return np.where(np.isfinite(d), d, 0.0).max(axis=1) if d.size else np.zeros(Z.shape[0])
+
+
+def profile_null(reference: np.ndarray, freq_hz: np.ndarray) -> np.ndarray:
+    """Each reference unit's :func:`profile_statistic` against the others (``(units,)``):
+    the draws of what a new unit's statistic is, for :func:`typicality`."""
+    reference = np.asarray(reference, dtype=complex)
+    n = reference.shape[0]
+    if n < 4:
+        raise GroupTooSmall(f"profile null: {n} reference units, at least 4 needed")
+    keep = np.ones(n, dtype=bool)
+    out = np.empty(n)
+    for i in range(n):
+        keep[i] = False
+        out[i] = profile_statistic(reference[i : i + 1], reference[keep], freq_hz)[0]
+        keep[i] = True
+    return out
 
 
 def _log_gain_phase(Z: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

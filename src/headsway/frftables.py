@@ -11,7 +11,8 @@ trials' band FRFs).
   conditions, within subjects; across cohorts), each in the PIR and, for the paired and
   unpaired ones, the FRF domain; Holm's correction across all of them;
 * ``trial_scores`` (per cohort) -- each trial's typicality against the reference cohort
-  in its condition.
+  in its condition, by the head and by the body segments apart (:data:`SCORE_ROLES`,
+  :func:`headsway.frfstats.profile_statistic`).
 
 A subject's trials in one condition are averaged (in the complex domain) before any
 statistic: subjects are the units.  A group too small, an excluded trial, a non-finite
@@ -40,8 +41,10 @@ from .frfstats import (
     pir,
     pir_grid,
     prediction_band,
-    typicality,
+    profile_null,
+    profile_statistic,
     typicality_method,
+    typicality_p,
     unpaired_test,
 )
 from .model import CONDITIONS
@@ -52,6 +55,7 @@ __all__ = [
     "COLUMNS",
     "DIFFERENCE_COLUMNS",
     "SCORE_COLUMNS",
+    "SCORE_ROLES",
     "TEST_COLUMNS",
     "Trials",
     "assemble",
@@ -119,6 +123,7 @@ SCORE_COLUMNS: tuple[str, ...] = (
     "subject",
     "vision",
     "amplitude_deg",
+    "role",
     "reference",
     "n_reference",
     "statistic",
@@ -503,6 +508,14 @@ def _permanova_within(tr: Trials, cohort: str, st: FRFStatisticsSettings) -> dic
 
 
 # ------------------------------------------------------------------ trial scores
+#: The segments of each role a trial is scored by: the head (the model's output, the
+#: controlled segment) apart from the body segments that drive it (the model's inputs).
+SCORE_ROLES: dict[str, tuple[str, ...]] = {
+    "head": ("head", "head_trunk"),
+    "body": ("legs", "trunk"),
+}
+
+
 def _scores(
     tr: Trials,
     ref: Trials,
@@ -511,59 +524,50 @@ def _scores(
     st: FRFStatisticsSettings,
     alpha: float,
 ) -> list[dict]:
+    """Each trial's typicality per role (:data:`SCORE_ROLES`) against the reference
+    cohort's subjects in its condition (:func:`headsway.frfstats.profile_statistic`; a
+    reference trial against the other subjects)."""
+    roles = {
+        role: [tr.segments.index(g) for g in segs if g in tr.segments]
+        for role, segs in SCORE_ROLES.items()
+    }
+    roles = {k: v for k, v in roles.items() if v}
+    need = max(st.min_subjects, 4)  # a leave-one-out null of at least 3 units each
     rows = []
     for ident, reason in tr.problems:
-        rows.append({**ident, "reference": ref_name, "status": reason})
-    cache: dict = {}
+        rows += [{**ident, "role": role, "reference": ref_name, "status": reason} for role in roles]
+    same_grid = tr.freq_hz.shape == ref.freq_hz.shape and np.allclose(tr.freq_hz, ref.freq_hz)
+    nulls: dict = {}
     for i, r in enumerate(tr.rows):
-        out = {**r, "reference": ref_name}
         key = (r["vision"], float(r["amplitude_deg"]))
-        if key not in cache:
-            subs, H = ref.group(*key)
-            cache[key] = (subs, _pir_vectors(ref, H)[0] if subs else None)
-        subs, X = cache[key]
-        if own and r["subject"] in subs:
-            keep = [j for j, s in enumerate(subs) if s != r["subject"]]
-            X = X[keep]
-            note = f"against the other {len(keep)} subjects of {ref_name}"
-        else:
-            note = ""
-        if X is None or X.shape[0] < st.min_subjects:
-            n = 0 if X is None else X.shape[0]
-            rows.append(
-                {
-                    **out,
-                    "n_reference": n,
-                    "status": f"reference {ref_name}, {_cond_label(*key)}: {n} subject(s), "
-                    f"at least {st.min_subjects} needed",
-                }
-            )
-            continue
-        if tr.freq_hz.shape != ref.freq_hz.shape or not np.allclose(tr.freq_hz, ref.freq_hz):
-            rows.append(
-                {
-                    **out,
-                    "n_reference": X.shape[0],
-                    "status": f"frequency grid differs from the reference {ref_name}'s",
-                }
-            )
-            continue
-        band = prediction_band(X, alpha, st.min_subjects)
-        x = _pir_vectors(tr, tr.H[i : i + 1])[0][0]
-        # a reference too small for the conformal p to reach alpha gets the parametric tail
-        method = typicality_method(X.shape[0], alpha)
-        s, p = typicality(x, X.mean(axis=0), X.std(axis=0, ddof=1), band.null[:, 0], method)
-        rows.append(
-            {
-                **out,
-                "n_reference": X.shape[0],
-                "statistic": s,
-                "typicality": p,
-                "method": method,
-                "typical": p > alpha,
-                "status": note,
-            }
+        subs, H = ref.group(*key)
+        left = [j for j, x in enumerate(subs) if not (own and x == r["subject"])]
+        note = (
+            f"against the other {len(left)} subjects of {ref_name}"
+            if own and len(left) < len(subs)
+            else ""
         )
+        for role, idx in roles.items():
+            out = {**r, "role": role, "reference": ref_name, "n_reference": len(left)}
+            if len(left) < need:
+                rows.append({**out, "status": f"reference {ref_name}, {_cond_label(*key)}: "
+                             f"{len(left)} subject(s), at least {need} needed"})  # fmt: skip
+                continue
+            if not same_grid:
+                rows.append(
+                    {**out, "status": f"frequency grid differs from the reference {ref_name}'s"}
+                )
+                continue
+            R = H[left][:, idx]
+            nk = (key, role, tuple(left))
+            if nk not in nulls:
+                nulls[nk] = profile_null(R, ref.freq_hz)
+            s = float(profile_statistic(tr.H[i : i + 1, idx], R, ref.freq_hz)[0])
+            # a reference too small for the conformal p to reach alpha gets the log-t tail
+            method = typicality_method(len(left), alpha)
+            p = typicality_p(s, nulls[nk], method)
+            rows.append({**out, "statistic": s, "typicality": p, "method": method,
+                         "typical": p > alpha, "status": note})  # fmt: skip
     return rows
 
 

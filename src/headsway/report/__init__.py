@@ -524,41 +524,51 @@ def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
     )
 
 
+#: How the report names a trial score's role (:data:`headsway.frftables.SCORE_ROLES`).
+ROLE_WORDS = {
+    "head": "head (head in space and on the trunk, the controlled output)",
+    "body": "body segments (legs and trunk, the model's inputs)",
+}
+
+
 def trial_score_sentence(rows: Sequence[Mapping], cohort: str, alpha: float) -> Sentence:
     """How many of a cohort's trials are atypical of the reference cohort (typicality at
-    most ``alpha``), by which method, and how many could not be scored."""
-    scored = [r for r in rows if math.isfinite(_num(r.get("typicality")))]
-    out = [r for r in scored if not _true(r.get("typical"))]
-    unscored = len(rows) - len(scored)
+    most ``alpha``), for the head and the body segments apart, by which method, and how
+    many could not be scored."""
     ref = rows[0]["reference"] if rows else ""
     own = cohort == ref
-    tail = [r for r in scored if r.get("method") == "log-t tail"]
-    vals = {
-        "n_scored": len(scored),
-        "n_outside": len(out),
-        "n_unscored": unscored,
-        "n_tail": len(tail),
-        "reference": ref,
-    }
-    if not scored:
-        why = rows[0].get("status", "") if rows else "no trials"
-        return Sentence("frf_scores", f"No trial could be scored against {ref}: {why}.", vals)
-    # the conformal p of n reference subjects is at least 1/(n + 1): the smallest
-    # reference that can flag a trial by it has 1/alpha - 1 subjects
+    vals: dict = {"reference": ref}
+    parts = []
     n_min = math.ceil(1.0 / alpha - 1.0 - 1e-9)
+    any_tail = False
+    for role in dict.fromkeys(r.get("role", "") for r in rows):
+        rr = [r for r in rows if r.get("role", "") == role]
+        scored = [r for r in rr if math.isfinite(_num(r.get("typicality")))]
+        out = [r for r in scored if not _true(r.get("typical"))]
+        tail = [r for r in scored if r.get("method") == "log-t tail"]
+        any_tail = any_tail or bool(tail)
+        vals[role] = {"n_scored": len(scored), "n_outside": len(out),
+                      "n_unscored": len(rr) - len(scored), "n_tail": len(tail)}  # fmt: skip
+        who = ROLE_WORDS.get(role, role)
+        if not scored:
+            why = rr[0].get("status", "") if rr else "no trials"
+            parts.append(f"by the {who}, no trial could be scored: {why}")
+            continue
+        unscored = len(rr) - len(scored)
+        more = f" ({unscored} not scored, listed in trial_scores.tsv)" if unscored else ""
+        parts.append(f"by the {who}, {len(out)} of {len(scored)} trials are atypical{more}")
     text = (
-        f"{len(out)} of {len(scored)} trials are atypical of the reference cohort {ref} "
-        f"(typicality p ≤ α = {alpha:g}"
+        f"Against the reference cohort {ref} (typicality p ≤ α = {alpha:g}"
         + (", each trial against the other subjects" if own else "")
-        + ")"
+        + "): "
+        + "; ".join(parts)
         + (
-            f"; for {len(tail)} of them the reference has fewer than {n_min} subjects, too "
-            "few for the distribution-free (conformal) p to reach α, and p comes from a "
-            "log-t tail fitted to the reference's own leave-one-out statistics"
-            if tail
+            f". Where the reference has fewer than {n_min} subjects the distribution-free "
+            "(conformal) p cannot reach α, and p comes from a log-t tail fitted to the "
+            "reference's own leave-one-out statistics"
+            if any_tail
             else ""
         )
-        + (f"; {unscored} trial(s) not scored (listed in trial_scores.tsv)" if unscored else "")
         + "."
     )
     return Sentence("frf_scores", text, vals)
