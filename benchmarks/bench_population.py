@@ -72,13 +72,8 @@ def _one(args):
         spec,
         s,
         1.0,
-        stimulus=cfg.stimulus,
-        variants=cfg.variants,
         names=["ii"],
-        settings=cfg.fit,
-        anthro=cfg.anthropometrics,
-        ingest_settings=cfg.ingest,
-        frf=cfg.frf,
+        **cfg.refit_settings(),
         prepared=True,
     )
 

@@ -375,13 +375,8 @@ def _refit(args):
         spec,
         s,
         0.0,
-        stimulus=cfg.stimulus,
-        variants=cfg.variants,
         names=["ii"],
-        settings=cfg.fit,
-        anthro=cfg.anthropometrics,
-        ingest_settings=cfg.ingest,
-        frf=cfg.frf,
+        **cfg.refit_settings(),
         prepared=True,
     )
 

@@ -224,6 +224,18 @@ class Settings:
             return {k: section("variants", v) for k, v in self.variants.items()}
         return section(name, getattr(self, name))
 
+    def refit_settings(self) -> dict:
+        """The keyword arguments of :func:`headsway.recovery.refit_subject` that come
+        from the settings (the chain a synthetic trial is made and fitted with)."""
+        return {
+            "stimulus": self.stimulus,
+            "variants": self.variants,
+            "settings": self.fit,
+            "anthro": self.anthropometrics,
+            "ingest_settings": self.ingest,
+            "frf": self.frf,
+        }
+
     def check(self) -> None:
         """The workflow's cross-section checks: the recovery audit's variants and the
         hierarchically pooled ones must exist."""

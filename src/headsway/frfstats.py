@@ -449,11 +449,10 @@ def typicality_p(s: float, null: np.ndarray, method: str = "conformal") -> float
         raise ValueError(f"log-t tail: needs at least 3 reference statistics, got {n}")
     if s <= 0.0:  # the reference's mean itself
         return 1.0
-    if not np.all(null > 0) or float(np.log(null).std(ddof=1)) == 0.0:
-        # a statistic of 0 or none spread: no log-normal tail to put on them
+    lg = np.log(null) if np.all(null > 0) else None
+    w = float(lg.std(ddof=1)) if lg is not None else 0.0
+    if w == 0.0:  # a statistic of 0 or none spread: no log-normal tail to put on them
         return typicality_p(s, null, "conformal")
-    lg = np.log(null)
-    w = float(lg.std(ddof=1))
     z = (math.log(s) - float(lg.mean())) / (w * math.sqrt(1.0 + 1.0 / n))
     return max(float(stdtr(n - 1, -z)), 1e-300)
 
@@ -469,16 +468,16 @@ def _profile_basis(freq_hz: np.ndarray) -> np.ndarray:
 
 
 def _gain_phase_curves(Z: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``(units, 2 * segments, bands)``: the log gain of each segment, then its phase
-    relative to ``ref``'s (unit phasors, ``(segments, bands)``), wrapped to (-pi, pi]."""
-    g = np.log(np.abs(Z))
-    ph = np.angle(Z * np.conj(ref))
-    return np.concatenate([g, ph], axis=1)
+    """``(units, 2 * segments, bands)``: :func:`_log_gain_phase` of each segment, the
+    log gains first."""
+    return np.concatenate(_log_gain_phase(Z, ref), axis=1)
 
 
 def _circular_centre(Z: np.ndarray) -> np.ndarray:
+    """The units' circular mean phase as unit phasors (1 where they cancel)."""
     u = np.mean(Z / np.abs(Z), axis=0)
-    return u / np.where(np.abs(u) > 0, np.abs(u), 1.0)
+    a = np.abs(u)
+    return np.where(a > 0, u / np.where(a > 0, a, 1.0), 1.0)
 
 
 def _profile_coefficients(V: np.ndarray, R: np.ndarray, proj: np.ndarray) -> np.ndarray:
