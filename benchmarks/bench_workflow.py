@@ -60,7 +60,8 @@ main()
 
 def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, dict, int, float]:
     """Wall time, per-rule job times, number of jobs and Snakemake's own CPU seconds of
-    a clean run on a copy of the repository (its jobs import the copy's package)."""
+    a clean run on a copy of the repository (its jobs import the copy's package); prints
+    the report's first-screen facts (:func:`headsway.report.summary.first_screen`)."""
     wd = Path(tempfile.mkdtemp(prefix=f"hs-bench-{n_subjects}-"))
     _copy(wd)
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
@@ -85,6 +86,20 @@ def run(n_subjects: int, cores: int, keep: str | None = None) -> tuple[float, di
         lines = f.read_text().splitlines()
         per_rule[rule].append(float(lines[1].split("\t")[0]))
     n_jobs = sum(len(v) for v in per_rule.values())
+    from headsway.report.summary import MAX_FINDINGS, first_screen
+
+    fs = first_screen((wd / "results/report.html").read_text())
+    ok = (
+        fs.figure_before_sections
+        and fs.text_before_figure < 2500
+        and all(1 <= n <= MAX_FINDINGS for n in fs.findings)
+    )
+    print(
+        f"report's first screen: figure {fs.figure_id!r} before the sections "
+        f"{fs.figure_before_sections}, after {fs.text_before_figure} characters of text "
+        f"(< 2500), key findings {list(fs.findings)} (<= {MAX_FINDINGS}): "
+        + ("met" if ok else "NOT MET")
+    )
     if keep:
         shutil.rmtree(keep, ignore_errors=True)
         shutil.copytree(wd / "results", keep)

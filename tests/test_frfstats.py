@@ -245,12 +245,13 @@ def test_settings_refuse_nonsense(bad):
 
 
 # ------------------------------------------------------------------ tables
-def _records(pop, rng, n, prefix="S", shift=1.0):
+def _records(pop, rng, n, prefix="S", shift=1.0, eo_segments=SEGS):
+    """Trials of ``n`` subjects, EO gains 30% above EC in ``eo_segments``."""
     out = []
     for s in range(n):
         base = pop.draw(rng, 1)[0]
         for vis, amp in CONDITIONS:
-            H = {g: base * shift * (1.3 if vis == "EO" else 1.0)
+            H = {g: base * shift * (1.3 if vis == "EO" and g in eo_segments else 1.0)
                  * np.exp(0.05 * rng.standard_normal(FREQ.size)) for g in SEGS}  # fmt: skip
             out.append(dict(trial=f"{prefix}{s}{vis}{amp}", subject=f"{prefix}{s:02d}",
                             vision=vis, amplitude_deg=amp, freq_hz=FREQ, H=H))  # fmt: skip
@@ -302,13 +303,38 @@ def test_between_cohorts_finds_a_built_in_difference_and_holm_covers_every_test(
     assert {r["comparison"] for r in diffs} >= {"p - h in EC 0.5 deg"}
 
 
+def test_each_role_is_tested_apart_so_the_body_cannot_make_a_head_finding():
+    """EO differs from EC in the legs and trunk only: every test of the body role finds
+    it after Holm's correction, no test of the head role does, and each row names its role
+    and its segments."""
+    pop = Population()
+    rng = np.random.default_rng(14)
+    tr = assemble(_records(pop, rng, 12, eo_segments=("legs", "trunk")), SEGS)
+    st = FRFStatisticsSettings(resamples=999)  # 18 tests under Holm
+    tabs = cohort_frf_tables(tr, "h", tr, "h", st, 0.05)
+    final = final_tests(tabs["frf_cohort_tests"], 0.05)
+    assert not any(r["significant"] for r in final if r["role"] == "head")
+    vision = [r for r in final if r["comparison"].startswith("EO - EC")]
+    assert {(r["role"], r["segments"]) for r in vision} == {
+        ("head", "head head_trunk"),
+        ("body", "legs trunk"),
+    }
+    assert all(r["significant"] for r in vision if r["role"] == "body")
+    perm = [r for r in tabs["frf_cohort_tests"] if r["design"] == "permanova"]
+    assert {r["role"] for r in perm} == {"head", "body"}
+    diffs = tabs["frf_differences"]
+    assert {(r["role"], r["segment"]) for r in diffs} == {
+        ("head", "head"), ("head", "head_trunk"), ("body", "legs"), ("body", "trunk")
+    }  # fmt: skip
+
+
 # ------------------------------------------------------------------ the report's words
 def test_the_reports_words_follow_the_test_rows():
     from headsway.report import _peq, frf_test_sentence, trial_score_sentence
 
     pop = Population()
     rng = np.random.default_rng(14)
-    st = FRFStatisticsSettings(resamples=199)
+    st = FRFStatisticsSettings(resamples=499)  # 18 tests under Holm: p down to 1/500
     tr = assemble(_records(pop, rng, 19), SEGS)
     small = assemble(_records(pop, rng, 2, "T"), SEGS)
     tabs = cohort_frf_tables(tr, "h", tr, "h", st, 0.05)

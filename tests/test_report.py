@@ -146,6 +146,24 @@ def _unlabelled_axes(fig) -> list[str]:
     return bad
 
 
+#: The smallest type on the page [pt], and the least share of its natural size a
+#: figure is shown at (the browser test measures each image's: at the report's width
+#: every figure is shown whole).
+MIN_PT, MIN_SHOWN = 8.0, 0.96
+
+
+def _small_text(fig, dpi: float = 110.0) -> list[str]:
+    """Texts of a figure (saved at ``dpi``, shown at ``MIN_SHOWN`` of its natural size on
+    a 96 px/in page) smaller than ``MIN_PT``."""
+    fig.canvas.draw()
+    scale = dpi / 96.0 * MIN_SHOWN
+    return [
+        f"{t.get_text()!r} at {t.get_fontsize() * scale:.1f} pt"
+        for t in fig.findobj(lambda a: hasattr(a, "get_fontsize") and hasattr(a, "get_text"))
+        if t.get_visible() and t.get_text().strip() and t.get_fontsize() * scale < MIN_PT
+    ]
+
+
 def _difference_rows():
     rows = []
     for c in ("EO - EC in EC 0.5 deg", "1 - 0.5 deg in EC"):
@@ -223,7 +241,9 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
             "Trial S01_EC_0.5_1",
             res.gain_bound,
         ),
-        "params": parameter_figure(rows, list(SIX), "Cohort test, variant ii", ("K_G",)),
+        "params": parameter_figure(
+            rows, list(SIX), "Cohort test, variant ii", ("K_G",), _cohort_rows(1, seed=3)
+        ),
         "errors": paired_error_figure(
             {"i": {k: 0.2 for k in keys}, "ii": {k: 0.1 for k in keys}}, "Cohort test"
         ),
@@ -249,6 +269,32 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
         assert {p.suffix for p in paths} == {".png", ".svg"}
         assert _overlaps(fig) == [], name
         assert _unlabelled_axes(fig) == [], name
+        assert _small_text(fig) == [], name
+
+
+def test_parameter_plots_box_the_used_fits_and_mark_bounds_and_left_out_ones():
+    """The boxes are of the fits Table 2 uses; a fit with the panel's parameter on a
+    bound is an open point (kept); a left-out fit a cross in no box."""
+    from headsway.figures import parameter_figure
+
+    rows = _cohort_rows(6)
+    for r in rows[:5]:
+        r["at_bound"] = "K_G"  # 5 fits with K_G = 0, of which 2 in EC 0.5
+        r["K_G"] = 0.0
+    gone = [dict(r, K_G=1e3, K_PP=1e3) for r in _cohort_rows(1, seed=4)[:3]]
+    fig = parameter_figure(rows, ["K_G", "K_PP"], "t", (), gone)
+    fig.canvas.draw()
+    for ax, q in zip(fig.axes[:2], ("K_G", "K_PP"), strict=True):
+        pts = [c for c in ax.collections if len(c.get_offsets())]
+        open_ = sum(len(c.get_offsets()) for c in pts if len(c.get_facecolors()) == 0)
+        crosses = [c for c in pts if c.get_paths()[0].vertices.shape[0] == 4]  # "x": 2 lines
+        assert open_ == (5 if q == "K_G" else 0), q
+        assert sum(len(c.get_offsets()) for c in crosses) == 3, q
+        # no box reaches the left-out values
+        tops = [ln.get_ydata().max() for ln in ax.lines if len(ln.get_ydata())]
+        assert max(tops) < 1e3 and max(r[q] for r in rows) >= max(tops) - 1e-9, q
+    legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
+    assert "24 used" in legend and "5 fits" in legend and "not converged (3)" in legend
 
 
 def test_tables_and_report_survive_degenerate_input(tmp_path):

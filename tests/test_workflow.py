@@ -238,25 +238,26 @@ def test_outputs_of_a_small_run(small_run):
 
 
 def _unfolded_long_tables(html: str, limit: int) -> list[int]:
-    """Row counts of the tables of more than ``limit`` body rows outside any ``<details>``."""
+    """Row counts of the tables of more than ``limit`` body rows outside any collapsed
+    ``<details>`` (one without ``open``: the report's sections come open)."""
     from html.parser import HTMLParser
 
     class P(HTMLParser):
         def __init__(self):
             super().__init__()
-            self.details, self.stack, self.bad = 0, [], []
+            self.details, self.stack, self.bad = [], [], []
 
         def handle_starttag(self, tag, attrs):
             if tag == "details":
-                self.details += 1
+                self.details.append("open" not in dict(attrs))
             elif tag == "table":
-                self.stack.append([0, self.details > 0])
+                self.stack.append([0, any(self.details)])
             elif tag == "tr" and self.stack:
                 self.stack[-1][0] += 1
 
         def handle_endtag(self, tag):
             if tag == "details":
-                self.details -= 1
+                self.details.pop()
             elif tag == "table" and self.stack:
                 rows, inside = self.stack.pop()
                 if rows - 1 > limit and not inside:  # (less the header row)
@@ -276,7 +277,43 @@ def test_no_long_table_of_the_report_is_unfolded(small_run):
     assert _unfolded_long_tables(html, LONG_TABLE_ROWS) == []
     # the check itself: a long table outside a <details> is found
     rows = "".join(f"<tr><td>{i}</td></tr>" for i in range(LONG_TABLE_ROWS + 1))
-    assert _unfolded_long_tables(f"<table><tr><th>h</th></tr>{rows}</table>", 30) == [31]
+    long = f"<table><tr><th>h</th></tr>{rows}</table>"
+    assert _unfolded_long_tables(long, 30) == [31]
+    assert _unfolded_long_tables(f"<details open>{long}</details>", 30) == [31]
+    assert _unfolded_long_tables(f"<details open><details>{long}</details></details>", 30) == []
+
+
+def test_the_reports_first_screen_answers(small_run):
+    """The headline figure before any section after the summary and before 2,500
+    characters of text; per cohort at most six key findings, each exactly the sentence
+    made from the run's own tables (:mod:`headsway.report.summary`, whose tests hold each
+    kind of sentence against its rows), head before body."""
+    import html as _html
+    import re
+
+    from headsway.io import read_rows
+    from headsway.report import _key_findings
+    from headsway.report.summary import MAX_FINDINGS, first_screen
+
+    wd, _, _ = small_run
+    page = (wd / "results/report.html").read_text()
+    fs = first_screen(page)
+    assert fs.figure_before_sections and fs.figure_id == "headline-healthy"
+    assert fs.text_before_figure < 2500
+    assert len(fs.findings) == 2 and all(1 <= n <= MAX_FINDINGS for n in fs.findings)
+    shown = [
+        [_html.unescape(li) for li in re.findall(r"<li>(.*?)</li>", ul, re.S)]
+        for ul in re.findall(r'<ul class="key">(.*?)</ul>', page, re.S)
+    ]
+    tests = read_rows(wd / "results/statistics/frf_tests.tsv")
+    for c, said in zip(("healthy", "lab"), shown, strict=True):
+        st = {p.stem: read_rows(p) for p in (wd / "results/statistics" / c).glob("*.tsv")}
+        pop = {"contrasts": str(wd / f"results/population/{c}/ii.contrasts.tsv")}
+        made = _key_findings(c, st, tests, pop, 0.05)
+        assert said == [s.text for s in made], c
+        kinds = [s.kind for s in made]
+        assert kinds[:2] == ["key_head", "key_body"], kinds
+    assert "synthetic" in page[: page.index('id="headline-healthy"')]
 
 
 def test_snakemake_report_has_the_figures_with_captions(small_run):
@@ -517,9 +554,17 @@ window.addEventListener('load', () => {
   const bad = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.alt);
   const secs = [...document.querySelectorAll('section[id]')].map(s => s.id);
   const h3 = [...document.querySelectorAll('h3')].map(h => h.textContent);
+  const head = document.querySelector('figure[id^="headline"] img');
+  const box = head ? head.getBoundingClientRect() : null;
+  const headline = box ? {top: box.top + window.scrollY, bottom: box.bottom + window.scrollY,
+                          id: head.parentElement.id} : null;
+  // every figure opened, at the share of its natural size the page shows it
+  document.querySelectorAll('details').forEach(d => { d.open = true; });
+  const shown = imgs.map(i => [i.alt, i.getBoundingClientRect().width / i.naturalWidth]);
   const pre = document.createElement('pre');
   pre.id = 'hs-probe';
-  pre.textContent = JSON.stringify({n: imgs.length, bad, secs, h3,
+  pre.textContent = JSON.stringify({n: imgs.length, bad, secs, h3, headline, shown,
+                                    inner: window.innerWidth,
                                     width: document.documentElement.scrollWidth});
   document.body.appendChild(pre);
 });
@@ -550,8 +595,10 @@ def _chrome_args(tmp: Path) -> list[str]:
 
 
 def test_report_renders_in_headless_chromium(small_run, tmp_path):
-    """The report opens without a server: every image loads, every section is there; a
-    screenshot of its first screen is kept in tests/artifacts/."""
+    """The report opens without a server at 1,400 px: every image loads, every section
+    is there, the headline figure lies within the first 1,000 px, no figure is shrunk
+    below 96% of its natural size; a screenshot of the first screen (1,400 x 1,000) is
+    kept in tests/artifacts/."""
     import json
 
     chrome = _chromium()
@@ -564,6 +611,7 @@ def test_report_renders_in_headless_chromium(small_run, tmp_path):
             chrome,
             *_chrome_args(tmp_path),
             "--virtual-time-budget=10000",
+            "--window-size=1400,1000",
             "--dump-dom",
             probe.as_uri(),
         ],
@@ -593,7 +641,12 @@ def test_report_renders_in_headless_chromium(small_run, tmp_path):
         "Every trial's fit",
     ):
         assert h in res["h3"], h
-    assert res["width"] <= 1300  # nothing wider than the window
+    assert res["inner"] == 1400 and res["width"] <= 1400  # nothing wider than the window
+    # the headline figure on the first screen, 1,000 px high
+    assert res["headline"]["id"] == "headline-healthy" and res["headline"]["bottom"] <= 1000
+    # every figure shown at >= 96% of its natural size: its type as set (test_report)
+    small = [(alt, round(k, 2)) for alt, k in res["shown"] if k < 0.96]
+    assert small == [], small
     art = Path(os.environ.get("HEADSWAY_ARTIFACTS", REPO / "tests/artifacts"))
     art.mkdir(parents=True, exist_ok=True)
     shot = art / "report-first-screen.png"
@@ -602,7 +655,7 @@ def test_report_renders_in_headless_chromium(small_run, tmp_path):
         [
             chrome,
             *_chrome_args(tmp_path),
-            "--window-size=1280,900",
+            "--window-size=1400,1000",
             "--hide-scrollbars",
             f"--screenshot={shot}",
             report.as_uri(),

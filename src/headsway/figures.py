@@ -239,7 +239,8 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = "", bands: Mapping
         ``(vision, amplitude_deg)`` -> ``{"gain": (lower, upper), "phase_deg": (lower,
         upper)}``: the simultaneous confidence bands of the mean (shaded).
     """
-    fig = _figure(7.2, 7.0)
+    # the report's headline figure, beside the key findings on its first screen
+    fig = _figure(5.6, 5.6)
     axs = fig.subplots(3, 2, sharex=True, sharey="row")
     visions = ("EC", "EO")
     f_all = None
@@ -253,14 +254,18 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = "", bands: Mapping
             f_all = f
             H = np.array([t["H"] for t in sel])
             C = np.array([t["coherence"] for t in sel])
-            for h, c in zip(H, C, strict=True):
-                axs[0, j].plot(f, np.abs(h), color=col, alpha=0.3, lw=0.6)
-                axs[1, j].plot(f, _unwrap_deg(h), color=col, alpha=0.3, lw=0.6)
-                axs[2, j].plot(f, c, color=col, alpha=0.3, lw=0.6)
             m = H.mean(axis=0)
+            m_deg = _unwrap_deg(m)
+            for h, c in zip(H, C, strict=True):
+                # each trial on the mean's branch: unwrapped alone, a noisy trial runs turns away
+                ph = np.degrees(np.angle(h))
+                ph += 360.0 * np.round((m_deg - ph) / 360.0)
+                axs[0, j].plot(f, np.abs(h), color=col, alpha=0.3, lw=0.6)
+                axs[1, j].plot(f, ph, color=col, alpha=0.3, lw=0.6)
+                axs[2, j].plot(f, c, color=col, alpha=0.3, lw=0.6)
             lab = f"{amp:g} deg (n = {len(sel)})"
             axs[0, j].plot(f, np.abs(m), "-o", color=col, ms=3.5, lw=1.6, label=lab)
-            axs[1, j].plot(f, _unwrap_deg(m), "-o", color=col, ms=3.5, lw=1.6)
+            axs[1, j].plot(f, m_deg, "-o", color=col, ms=3.5, lw=1.6)
             axs[2, j].plot(f, C.mean(axis=0), "-o", color=col, ms=3.5, lw=1.6)
             b = (bands or {}).get((vis, amp))
             if b:
@@ -354,9 +359,10 @@ def trial_fit_figure(
     """One trial: data FRF (with its 95% gain bound, and the band values' standard
     deviation from the record's own noise as error bars) against each variant's fit
     (its error and chi-square per degree of freedom in the legend)."""
-    # fixed margins: one of these per trial, and constrained layout costs half the drawing
-    fig = _figure(6.4, 4.6, constrained=False)
-    fig.subplots_adjust(left=0.11, right=0.98, top=0.92, bottom=0.1, hspace=0.1)
+    # fixed margins: one of these per trial, and constrained layout costs half the drawing;
+    # 4.7 in: two side by side at the report's width show it at its natural size
+    fig = _figure(4.7, 4.8, constrained=False)
+    fig.subplots_adjust(left=0.14, right=0.98, top=0.93, bottom=0.27, hspace=0.1)
     axs = fig.subplots(2, 1, sharex=True)
     f = np.asarray(freq_hz)
     Hd = np.asarray(H_data)
@@ -381,9 +387,9 @@ def trial_fit_figure(
     styles = ("-", "--", "-.", ":")
     for i, (v, Hm) in enumerate(H_models.items()):
         col = OKABE_ITO[i % 6]
-        lab = f"{v} (error {errors.get(v, math.nan):.3f}"
+        lab = f"{v}: error {errors.get(v, math.nan):.3f}"
         c2 = (chi2_dof or {}).get(v)
-        lab += f", chi2/dof {c2:.2f})" if c2 is not None and math.isfinite(c2) else ")"
+        lab += f", chi2/dof {c2:.2f}" if c2 is not None and math.isfinite(c2) else ""
         axs[0].plot(f, np.abs(Hm), styles[i % 4], color=col, lw=1.3, label=lab)
         axs[1].plot(f, _unwrap_deg(np.asarray(Hm)), styles[i % 4], color=col, lw=1.3)
     for a in axs:
@@ -392,52 +398,89 @@ def trial_fit_figure(
     axs[0].set_ylabel("gain [deg/deg]")
     axs[1].set_ylabel("phase [deg]")
     axs[1].set_xlabel("frequency [Hz]")
-    axs[0].legend(loc="lower left", frameon=False, ncol=2)
+    # below the panels: inside, it hides the data it explains
+    h, lab = axs[0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="lower center", ncol=2, frameon=False, columnspacing=1.2,
+               handlelength=1.8, bbox_to_anchor=(0.55, 0.0))  # fmt: skip
     fig.suptitle(title)
     return fig
 
 
 # ------------------------------------------------------------------ distributions
 def parameter_figure(
-    rows: Sequence[Mapping], parameters: Sequence[str], title: str, not_identifiable=()
+    rows: Sequence[Mapping],
+    parameters: Sequence[str],
+    title: str,
+    not_identifiable=(),
+    left_out: Sequence[Mapping] = (),
 ):
-    """Box plus points per condition for every parameter (one panel each)."""
+    """Box plus points per condition for every parameter (one panel each).
+
+    ``rows`` are the fits the statistics use (Table 2's), the boxes theirs; a fit with
+    the panel's parameter on a bound (its ``at_bound``) is an open point, kept as in the
+    tables; ``left_out`` fits (not converged) are grey crosses beside the box, in no box.
+    """
     import pandas as pd
 
     n = len(parameters)
     ncol = min(4, n)
     nrow = math.ceil(n / ncol)
-    fig = _figure(1.9 * ncol + 0.6, 2.2 * nrow + 0.5)
+    fig = _figure(1.9 * ncol + 0.6, 2.2 * nrow + 0.8)
     axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
     order = [f"{v} {a:g}" for v, a in CONDITIONS]
-    df = pd.DataFrame(
-        {
-            "condition": [f"{r['vision']} {float(r['amplitude_deg']):g}" for r in rows],
-            "amplitude": [float(r["amplitude_deg"]) for r in rows],
-            **{p: [float(r[p]) for r in rows] for p in parameters},
-        }
-    )
+
+    def frame(rs):
+        return pd.DataFrame(
+            {
+                "condition": [f"{r['vision']} {float(r['amplitude_deg']):g}" for r in rs],
+                "at_bound": [str(r.get("at_bound") or "").split() for r in rs],
+                **{p: [float(r[p]) for r in rs] for p in parameters},
+            },
+            columns=["condition", "at_bound", *parameters],
+        )
+
     colours = [AMP_COLOURS[float(c.split()[1])] for c in order]
-    _parameter_panels(axs, df, parameters, order, colours, not_identifiable)
+    _parameter_panels(axs, frame(rows), frame(left_out), parameters, order, colours,
+                      not_identifiable)  # fmt: skip
     for a in axs[n:]:
         a.set_visible(False)
+    _parameter_legend(fig, rows, left_out, parameters)
     fig.suptitle(title)
     return fig
 
 
-def _parameter_panels(axs, df, parameters, order, colours, not_identifiable) -> None:
-    """A box (quartiles, whiskers to 1.5 IQR, no fliers) and the trials as jittered
-    points, per condition; the jitter is seeded per panel, so a figure is the same in
-    every run."""
+def _parameter_legend(fig, rows, left_out, parameters) -> None:
+    """What the marks mean, with their counts, below the panels."""
+    from matplotlib.lines import Line2D
+
+    n_bound = sum(1 for r in rows if set(str(r.get("at_bound") or "").split()) & set(parameters))
+    grey = "#555555"
+    handles = [
+        Line2D([], [], ls="", marker="o", ms=4, color=grey, label=f"fit ({len(rows)} used)"),
+        Line2D([], [], ls="", marker="o", ms=4, mfc="none", color=grey,
+               label=f"at a bound, kept ({n_bound} fits)"),
+        Line2D([], [], ls="", marker="x", ms=4, color=grey,
+               label=f"left out: not converged ({len(left_out)})"),
+    ]  # fmt: skip
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
+
+
+def _parameter_panels(axs, df, gone, parameters, order, colours, not_identifiable) -> None:
+    """A box (quartiles, whiskers to 1.5 IQR, no fliers) of the used fits and their
+    points per condition (open where the parameter is on a bound), the left-out fits as
+    crosses to the box's right; the jitter is seeded per panel, so a figure is the same
+    in every run."""
     cond = df["condition"].to_numpy()
+    gone_cond = gone["condition"].to_numpy()
     x = np.arange(len(order))
     for a, p in zip(axs, parameters, strict=False):
         y = df[p].to_numpy(dtype=float)
-        groups = [y[(cond == c) & np.isfinite(y)] for c in order]
-        shown = [i for i, g in enumerate(groups) if g.size]
+        bound = np.array([p in b for b in df["at_bound"]], dtype=bool)
+        groups = [(cond == c) & np.isfinite(y) for c in order]
+        shown = [i for i, g in enumerate(groups) if g.any()]
         if shown:
             box = a.boxplot(
-                [groups[i] for i in shown],
+                [y[groups[i]] for i in shown],
                 positions=x[shown],
                 widths=0.6,
                 showfliers=False,
@@ -451,14 +494,20 @@ def _parameter_panels(axs, df, parameters, order, colours, not_identifiable) -> 
                 patch.set_facecolor(colours[i])
                 patch.set_alpha(0.35)
         rng = np.random.default_rng(0)
+        yg = gone[p].to_numpy(dtype=float)
         for i, g in enumerate(groups):
-            jitter = rng.uniform(-0.18, 0.18, g.size)
-            a.scatter(x[i] + jitter, g, s=7, color=colours[i], alpha=0.85, lw=0)
+            jitter = rng.uniform(-0.18, 0.18, int(g.sum()))
+            xi, yi, bi = x[i] + jitter, y[g], bound[g]
+            a.scatter(xi[~bi], yi[~bi], s=7, color=colours[i], alpha=0.85, lw=0)
+            a.scatter(xi[bi], yi[bi], s=9, facecolors="none", edgecolors=colours[i], lw=0.7)
+            k = (gone_cond == order[i]) & np.isfinite(yg)
+            a.scatter(np.full(int(k.sum()), x[i] + 0.38), yg[k], s=12, marker="x",
+                      color="#555555", lw=0.8)  # fmt: skip
         a.set_xticks(x, order)
-        a.set_xlim(-0.6, len(order) - 0.4)
+        a.set_xlim(-0.6, len(order) - 0.3)
         a.set_xlabel("")
         a.set_ylabel(f"{p} [{UNITS.get(p, '')}]")
-        a.tick_params(axis="x", labelrotation=30, labelsize=7)
+        a.tick_params(axis="x", labelrotation=30, labelsize=8)
         if p in not_identifiable:
             a.set_title("not identifiable here", color=OKABE_ITO[1], fontsize=8)
 
@@ -515,7 +564,7 @@ def recovery_figure(
         a.set_ylabel(f"fitted [{unit}]")
         a.set_title(p)
     if n:
-        axs[0].legend(frameon=False, fontsize=7, loc="upper left")
+        axs[0].legend(frameon=False, fontsize=8, loc="upper left")
     for a in axs[n:]:
         a.set_visible(False)
     fig.suptitle(title)

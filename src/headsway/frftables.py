@@ -11,7 +11,7 @@ trials' band FRFs).
   conditions, within subjects; across cohorts), each in the PIR and, for the paired and
   unpaired ones, the FRF domain; Holm's correction across all of them;
 * ``trial_scores`` (per cohort) -- each trial's typicality against the reference cohort
-  in its condition, by the head and by the body segments apart (:data:`SCORE_ROLES`,
+  in its condition, by the head and by the body segments apart (:data:`ROLES`,
   :func:`headsway.frfstats.profile_statistic`).
 
 A subject's trials in one condition are averaged (in the complex domain) before any
@@ -54,14 +54,15 @@ __all__ = [
     "COHORT_TEST_COLUMNS",
     "COLUMNS",
     "DIFFERENCE_COLUMNS",
+    "ROLES",
     "SCORE_COLUMNS",
-    "SCORE_ROLES",
     "TEST_COLUMNS",
     "Trials",
     "assemble",
     "between_frf_tables",
     "cohort_frf_tables",
     "final_tests",
+    "role_segments",
 ]
 
 BAND_COLUMNS: tuple[str, ...] = (
@@ -85,6 +86,7 @@ DIFFERENCE_COLUMNS: tuple[str, ...] = (
     "cohort",
     "reference",
     "design",
+    "role",
     "segment",
     "t_s",
     "difference",
@@ -99,6 +101,7 @@ COHORT_TEST_COLUMNS: tuple[str, ...] = (
     "cohort",
     "reference",
     "design",
+    "role",
     "domain",
     "segments",
     "n_subjects",
@@ -113,10 +116,10 @@ COHORT_TEST_COLUMNS: tuple[str, ...] = (
 #: ``results/statistics/frf_tests.tsv``: the cohorts' tests and the between-cohort ones,
 #: with Holm's correction across all of them.
 TEST_COLUMNS: tuple[str, ...] = (
-    *COHORT_TEST_COLUMNS[:9],
+    *COHORT_TEST_COLUMNS[:10],
     "p_holm",
     "significant",
-    *COHORT_TEST_COLUMNS[9:],
+    *COHORT_TEST_COLUMNS[10:],
 )
 SCORE_COLUMNS: tuple[str, ...] = (
     "trial",
@@ -141,6 +144,26 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     "frf_tests": TEST_COLUMNS,
     "trial_scores": SCORE_COLUMNS,
 }
+
+
+#: The segments of each role, by which every test and score is made apart: the head (the
+#: model's output, the controlled segment) and the body segments that drive it (the
+#: model's inputs), so that a finding about the head never rests on the body's
+#: significance.  A segment of no role is tested in the role ``other``.
+ROLES: dict[str, tuple[str, ...]] = {
+    "head": ("head", "head_trunk"),
+    "body": ("legs", "trunk"),
+}
+
+
+def role_segments(segments: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """The roles (:data:`ROLES`) of ``segments``, each with its segments present, in the
+    order of ``segments``; segments of no role as ``other``; roles without a segment
+    left out."""
+    known = {g for segs in ROLES.values() for g in segs}
+    out = {role: tuple(g for g in segments if g in segs) for role, segs in ROLES.items()}
+    out["other"] = tuple(g for g in segments if g not in known)
+    return {k: v for k, v in out.items() if v}
 
 
 def _cond_label(vision: str, amp: float) -> str:
@@ -182,6 +205,11 @@ class Trials:
         if not subs:
             return [], np.zeros((0, len(self.segments), self.freq_hz.size), complex)
         return subs, np.array([self.H[by[s]].mean(axis=0) for s in subs])
+
+    def select(self, segments: Sequence[str]) -> Trials:
+        """The same trials with only ``segments`` (in that order)."""
+        idx = [self.segments.index(g) for g in segments]
+        return Trials(self.freq_hz, tuple(segments), self.rows, self.H[:, idx], self.problems)
 
 
 def assemble(records: Sequence[Mapping], segments: Sequence[str]) -> Trials:
@@ -365,7 +393,8 @@ def _test_rows(
     for domain, data in (("pir", pir_data), ("frf", frf_data)):
         row = {**base, "domain": domain, "segments": " ".join(tr.segments), "seed": st.seed}
         try:
-            res = run(data, generator(st.seed, base["cohort"], base["comparison"], domain))
+            rng = generator(st.seed, base["cohort"], base["comparison"], base["role"], domain)
+            res = run(data, rng)
         except GroupTooSmall as exc:
             out.append({**row, "status": str(exc)})
             continue
@@ -418,6 +447,9 @@ def _difference_rows(tr: Trials, base: Mapping, band, sig: np.ndarray | None, st
 
 
 def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
+    """The paired tests (vision at each amplitude, amplitude in each vision) and the
+    PERMANOVA across conditions, each per role (:func:`role_segments`), with the paired
+    comparisons' difference bands."""
     tests, diffs = [], []
     plans = []
     amps = sorted({a for _, a in CONDITIONS})
@@ -428,48 +460,58 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
         plans += [
             (f"{amps[1]:g} - {amps[0]:g} deg in {v}", (v, amps[1]), (v, amps[0])) for v in visions
         ]
+    roles = role_segments(tr.segments)
     for label, a, b in plans:
-        base = {"comparison": label, "cohort": cohort, "reference": "", "design": "paired"}
-        _, D = _paired_groups(tr, a, b)
-        nseg = len(tr.segments)
-        Xd = _pir_vectors(tr, D)[0] if D.size else np.zeros((0, 1))
-        rows = _test_rows(
-            tr,
-            base,
-            st,
-            alpha,
-            lambda data, rng: paired_test(data, st.resamples, rng, st.min_subjects),
-            Xd,
-            _flat(D),
-        )
-        tests += rows
-        try:
-            band = confidence_band(
-                Xd,
+        for role, segs in roles.items():
+            sub = tr.select(segs)
+            base = {
+                "comparison": label,
+                "cohort": cohort,
+                "reference": "",
+                "design": "paired",
+                "role": role,
+            }
+            _, D = _paired_groups(sub, a, b)
+            Xd = _pir_vectors(sub, D)[0] if D.size else np.zeros((0, 1))
+            tests += _test_rows(
+                sub,
+                base,
+                st,
                 alpha,
-                st.resamples,
-                generator(st.seed, cohort, label, "difference"),
-                st.min_subjects,
-                blocks=nseg,
+                lambda data, rng: paired_test(data, st.resamples, rng, st.min_subjects),
+                Xd,
+                _flat(D),
             )
-            res = paired_test(
-                Xd, st.resamples, generator(st.seed, cohort, label, "pir"), st.min_subjects
-            )
-            diffs += _difference_rows(tr, base, band, res.significant(alpha), "")
-        except GroupTooSmall as exc:
-            diffs += _difference_rows(tr, base, None, None, str(exc))
+            try:
+                band = confidence_band(
+                    Xd,
+                    alpha,
+                    st.resamples,
+                    generator(st.seed, cohort, label, role, "difference"),
+                    st.min_subjects,
+                    blocks=len(segs),
+                )
+                res = paired_test(
+                    Xd, st.resamples, generator(st.seed, cohort, label, role, "pir"),
+                    st.min_subjects,
+                )  # fmt: skip
+                diffs += _difference_rows(sub, base, band, res.significant(alpha), "")
+            except GroupTooSmall as exc:
+                diffs += _difference_rows(sub, base, None, None, str(exc))
     if "conditions" in st.comparisons:
-        tests.append(_permanova_within(tr, cohort, st))
+        tests += [_permanova_within(tr.select(segs), cohort, role, st)
+                  for role, segs in roles.items()]  # fmt: skip
     return tests, diffs
 
 
-def _permanova_within(tr: Trials, cohort: str, st: FRFStatisticsSettings) -> dict:
+def _permanova_within(tr: Trials, cohort: str, role: str, st: FRFStatisticsSettings) -> dict:
     label = "conditions (" + ", ".join(_cond_label(v, a) for v, a in CONDITIONS) + ")"
     base = {
         "comparison": label,
         "cohort": cohort,
         "reference": "",
         "design": "permanova",
+        "role": role,
         "domain": "pir",
         "segments": " ".join(tr.segments),
         "seed": st.seed,
@@ -491,7 +533,7 @@ def _permanova_within(tr: Trials, cohort: str, st: FRFStatisticsSettings) -> dic
         X,
         labels,
         st.resamples,
-        generator(st.seed, cohort, label, "pir"),
+        generator(st.seed, cohort, label, role, "pir"),
         strata=strata,
         min_units=st.min_subjects,
     )
@@ -508,12 +550,6 @@ def _permanova_within(tr: Trials, cohort: str, st: FRFStatisticsSettings) -> dic
 
 
 # ------------------------------------------------------------------ trial scores
-#: The segments of each role a trial is scored by: the head (the model's output, the
-#: controlled segment) apart from the body segments that drive it (the model's inputs).
-SCORE_ROLES: dict[str, tuple[str, ...]] = {
-    "head": ("head", "head_trunk"),
-    "body": ("legs", "trunk"),
-}
 
 
 def _scores(
@@ -524,14 +560,13 @@ def _scores(
     st: FRFStatisticsSettings,
     alpha: float,
 ) -> list[dict]:
-    """Each trial's typicality per role (:data:`SCORE_ROLES`) against the reference
+    """Each trial's typicality per role (:data:`ROLES`) against the reference
     cohort's subjects in its condition (:func:`headsway.frfstats.profile_statistic`; a
     reference trial against the other subjects)."""
     roles = {
-        role: [tr.segments.index(g) for g in segs if g in tr.segments]
-        for role, segs in SCORE_ROLES.items()
+        role: [tr.segments.index(g) for g in segs]
+        for role, segs in role_segments(tr.segments).items()
     }
-    roles = {k: v for k, v in roles.items() if v}
     need = max(st.min_subjects, 4)  # a leave-one-out null of at least 3 units each
     rows = []
     for ident, reason in tr.problems:
@@ -596,6 +631,93 @@ def cohort_frf_tables(
     }
 
 
+def _unpaired(
+    tr: Trials,
+    ref: Trials,
+    condition: tuple[str, float],
+    base: Mapping,
+    settings: FRFStatisticsSettings,
+    alpha: float,
+    tests: list[dict],
+) -> list[dict]:
+    """One between-cohort comparison of one role in one condition: its test rows (added
+    to ``tests``) and its difference band's rows (returned)."""
+    vis, amp = condition
+    _, H1 = tr.group(vis, amp)
+    _, H2 = ref.group(vis, amp)
+    X1 = _pir_vectors(tr, H1)[0] if H1.size else np.zeros((0, 1))
+    X2 = _pir_vectors(ref, H2)[0] if H2.size else np.zeros((0, 1))
+
+    def run(data, rng):
+        return unpaired_test(*data, settings.resamples, rng, settings.min_subjects)
+
+    tests += _test_rows(tr, base, settings, alpha, run, (X1, X2), (_flat(H1), _flat(H2)))
+    name, label, role = base["cohort"], base["comparison"], base["role"]
+    try:
+        band = difference_band_unpaired(
+            X1,
+            X2,
+            alpha,
+            settings.resamples,
+            generator(settings.seed, name, label, role, "difference"),
+            settings.min_subjects,
+            blocks=len(tr.segments),
+        )
+        res = run((X1, X2), generator(settings.seed, name, label, role, "pir"))
+        return _difference_rows(tr, base, band, res.significant(alpha), "")
+    except GroupTooSmall as exc:
+        return _difference_rows(tr, base, None, None, str(exc))
+
+
+def _permanova_between(
+    cohorts: Mapping[str, Trials],
+    names: Sequence[str],
+    condition: tuple[str, float],
+    label: str,
+    role: str,
+    segs: Sequence[str],
+    reference: str,
+    settings: FRFStatisticsSettings,
+) -> dict:
+    """The PERMANOVA across all cohorts of one role in one condition."""
+    ref = cohorts[reference]
+    base = {
+        "comparison": label,
+        "cohort": "",
+        "reference": reference,
+        "design": "permanova",
+        "role": role,
+        "domain": "pir",
+        "segments": " ".join(segs),
+        "seed": settings.seed,
+    }
+    if any(cohorts[c].freq_hz.shape != ref.freq_hz.shape for c in names):
+        return {**base, "status": "the cohorts' frequency grids differ"}
+    lack = [c for c in names if not set(segs) <= set(cohorts[c].segments)]
+    if lack:
+        return {**base, "status": f"cohort(s) {lack}: lack segment(s) of {reference}"}
+    groups = [cohorts[c].select(segs).group(*condition)[1] for c in names]
+    small = [c for c, g in zip(names, groups, strict=True) if g.shape[0] < settings.min_subjects]
+    if small:
+        return {**base, "status": f"cohort(s) {small}: fewer than {settings.min_subjects} subjects"}
+    sub = ref.select(segs)
+    X = np.vstack([_pir_vectors(sub, g)[0] for g in groups])
+    labels = np.concatenate([np.full(g.shape[0], k) for k, g in enumerate(groups)])
+    F, p, _, _ = permanova(
+        X, labels, settings.resamples, generator(settings.seed, "", label, role, "pir")
+    )
+    return {
+        **base,
+        "n_subjects": X.shape[0],
+        "statistic": F,
+        "p": p,
+        "n_resamples": settings.resamples + 1,
+        "exact": False,
+        "significant_bands": "",
+        "status": "",
+    }
+
+
 def between_frf_tables(
     cohorts: Mapping[str, Trials],
     reference: str,
@@ -610,97 +732,41 @@ def between_frf_tables(
     if "cohorts" not in settings.comparisons or len(cohorts) < 2:
         return tests, diffs
     ref = cohorts[reference]
+    roles = role_segments(ref.segments)
     for name, tr in cohorts.items():
         if name == reference:
             continue
         for vis, amp in CONDITIONS:
             label = f"{name} - {reference} in {_cond_label(vis, amp)}"
-            base = {
-                "comparison": label,
-                "cohort": name,
-                "reference": reference,
-                "design": "unpaired",
-            }
-            if tr.freq_hz.shape != ref.freq_hz.shape or not np.allclose(tr.freq_hz, ref.freq_hz):
-                msg = f"frequency grids of {name} and {reference} differ"
-                tests += [{**base, "domain": d, "status": msg} for d in ("pir", "frf")]
-                continue
-            _, H1 = tr.group(vis, amp)
-            _, H2 = ref.group(vis, amp)
-            X1 = _pir_vectors(tr, H1)[0] if H1.size else np.zeros((0, 1))
-            X2 = _pir_vectors(ref, H2)[0] if H2.size else np.zeros((0, 1))
-
-            def run(data, rng):
-                return unpaired_test(*data, settings.resamples, rng, settings.min_subjects)
-
-            tests += _test_rows(
-                tr,
-                base,
-                settings,
-                alpha,
-                run,
-                (X1, X2),
-                (_flat(H1), _flat(H2)),
-            )
-            try:
-                band = difference_band_unpaired(
-                    X1,
-                    X2,
-                    alpha,
-                    settings.resamples,
-                    generator(settings.seed, name, label, "difference"),
-                    settings.min_subjects,
-                    blocks=len(tr.segments),
+            for role, segs in roles.items():
+                base = {
+                    "comparison": label,
+                    "cohort": name,
+                    "reference": reference,
+                    "design": "unpaired",
+                    "role": role,
+                }
+                same = tr.freq_hz.shape == ref.freq_hz.shape and np.allclose(
+                    tr.freq_hz, ref.freq_hz
                 )
-                res = run((X1, X2), generator(settings.seed, name, label, "pir"))
-                diffs += _difference_rows(tr, base, band, res.significant(alpha), "")
-            except GroupTooSmall as exc:
-                diffs += _difference_rows(tr, base, None, None, str(exc))
+                if not same or not set(segs) <= set(tr.segments):
+                    msg = (
+                        f"frequency grids of {name} and {reference} differ"
+                        if not same
+                        else f"{name} lacks segment(s) of {reference}"
+                    )
+                    tests += [{**base, "domain": d, "status": msg} for d in ("pir", "frf")]
+                    continue
+                diffs += _unpaired(
+                    tr.select(segs), ref.select(segs), (vis, amp), base, settings, alpha, tests
+                )
     if len(cohorts) >= 3:
         names = list(cohorts)
         for vis, amp in CONDITIONS:
             label = f"cohorts ({', '.join(names)}) in {_cond_label(vis, amp)}"
-            base = {
-                "comparison": label,
-                "cohort": "",
-                "reference": reference,
-                "design": "permanova",
-                "domain": "pir",
-                "segments": " ".join(ref.segments),
-                "seed": settings.seed,
-            }
-            groups = [cohorts[c].group(vis, amp)[1] for c in names]
-            if any(cohorts[c].freq_hz.shape != ref.freq_hz.shape for c in names):
-                tests.append({**base, "status": "the cohorts' frequency grids differ"})
-                continue
-            small = [
-                c for c, g in zip(names, groups, strict=True) if g.shape[0] < settings.min_subjects
-            ]
-            if small:
-                tests.append(
-                    {
-                        **base,
-                        "status": f"cohort(s) {small}: fewer than {settings.min_subjects} subjects",
-                    }
-                )
-                continue
-            X = np.vstack([_pir_vectors(ref, g)[0] for g in groups])
-            labels = np.concatenate([np.full(g.shape[0], k) for k, g in enumerate(groups)])
-            F, p, _, _ = permanova(
-                X, labels, settings.resamples, generator(settings.seed, "", label, "pir")
-            )
-            tests.append(
-                {
-                    **base,
-                    "n_subjects": X.shape[0],
-                    "statistic": F,
-                    "p": p,
-                    "n_resamples": settings.resamples + 1,
-                    "exact": False,
-                    "significant_bands": "",
-                    "status": "",
-                }
-            )
+            for role, segs in roles.items():
+                tests.append(_permanova_between(cohorts, names, (vis, amp), label, role, segs,
+                                                reference, settings))  # fmt: skip
     return tests, diffs
 
 

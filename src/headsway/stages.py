@@ -759,25 +759,34 @@ def figure_frf_between(differences: str, out_stem: str) -> None:
 
 
 def figure_parameters(
-    cohort: str, fits: Mapping[str, str], out_stems: Mapping[str, str], *, variants: Mapping
+    cohort: str,
+    fits: Mapping[str, str],
+    out_stems: Mapping[str, str],
+    *,
+    variants: Mapping,
+    include_unconverged: bool,
 ) -> None:
     """Rule ``figure_parameters``: parameter distributions per condition of every variant
     (``fits``, ``out_stems`` and ``variants`` keyed by variant) and the identifiable
     combinations; a structurally degenerate variant shows its raw K_P, K_D, K_G
-    (marked) beside them."""
+    (marked) beside them.  The boxes are of the fits Table 2 uses
+    (:func:`headsway.tables.usable_fits`, all with ``include_unconverged``), the others
+    marked as left out."""
     from .config import variants as build_variants
     from .figures import parameter_figure, save
     from .io import read_fit_table
     from .statistics import with_combinations
+    from .tables import usable_fits
 
     vs = build_variants(variants)
     for variant, path in fits.items():
         rows = read_fit_table(path)
+        used, gone = (rows, []) if include_unconverged else usable_fits(rows, vs[variant], vs)
         reported, bad = vs[variant].reported_parameters()
         shown = list(dict.fromkeys([*bad, *reported]))
-        data = with_combinations(rows)
         title = f"Cohort {cohort}, variant {variant}: parameters per condition"
-        save(parameter_figure(data, shown, title, bad), out_stems[variant])
+        fig = parameter_figure(with_combinations(used), shown, title, bad, with_combinations(gone))
+        save(fig, out_stems[variant])
 
 
 def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
@@ -878,7 +887,7 @@ def _trial_figure(args) -> None:
     title = f"Trial {name}: data and fitted FRFs"
     # a diagnostic per trial: a bitmap is enough (an SVG of each would cost a third more)
     fig = trial_fit_figure(f, H_data, H_models, errors, title, ci, sd, chi2_dof)
-    save(fig, stem, dpi=80, formats=("png",))
+    save(fig, stem, formats=("png",))
 
 
 def figures_trials(

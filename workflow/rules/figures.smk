@@ -127,6 +127,7 @@ rule figure_parameters:
             fits=cohort_fit_tables(w),
             out_stems={v: stem_of(output[f"png_{v}"]) for v in VARIANTS},
             variants=PLAIN["variants"],
+            include_unconverged=PLAIN["statistics"]["include_unconverged"],
         ),
         code=stage_code("figure_parameters"),
     shell:

@@ -472,6 +472,14 @@ def _pir_points(bands: str) -> int:
     return sum(part.count("-") for part in bands.split(";")) if bands else 0
 
 
+#: How the report names a segment role (:data:`headsway.frftables.ROLES`).
+ROLE_WORDS = {
+    "head": "head (head in space and on the trunk, the controlled output)",
+    "body": "body segments (legs and trunk, the model's inputs)",
+    "other": "other segments",
+}
+
+
 def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
     """One FRF test in words, from its ``frf_tests`` row: significant (Holm p at most
     ``alpha``) or not, where (the FRF domain's bands), or why no test was possible."""
@@ -484,12 +492,15 @@ def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
     head = f"{r['comparison']}"
     if r.get("cohort") and r["design"] != "unpaired":
         head = f"{r['cohort']}: {head}"
+    if r.get("role"):
+        head += f", {ROLE_WORDS.get(r['role'], r['role'])}"
     vals = {
         k: r.get(k, "")
         for k in (
             "comparison",
             "cohort",
             "design",
+            "role",
             "domain",
             "p",
             "p_holm",
@@ -522,13 +533,6 @@ def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
         f"at α = {alpha}).",
         vals,
     )
-
-
-#: How the report names a trial score's role (:data:`headsway.frftables.SCORE_ROLES`).
-ROLE_WORDS = {
-    "head": "head (head in space and on the trunk, the controlled output)",
-    "body": "body segments (legs and trunk, the model's inputs)",
-}
 
 
 def trial_score_sentence(rows: Sequence[Mapping], cohort: str, alpha: float) -> Sentence:
@@ -585,6 +589,7 @@ def frf_tests_table(rows: Sequence[Mapping], alpha: float) -> Table:
         body.append(
             [
                 r["comparison"],
+                r.get("role", ""),
                 r["design"],
                 r["domain"],
                 r.get("n_subjects", ""),
@@ -597,6 +602,7 @@ def frf_tests_table(rows: Sequence[Mapping], alpha: float) -> Table:
         )
     head = [
         "comparison",
+        "role",
         "design",
         "domain",
         "subjects",
@@ -1091,6 +1097,7 @@ def _cohort_section(
             }
         )
     rs = build(RecoverySettings, config.get("recovery"), "recovery")
+    key = _key_findings(name, st, frf_tests, (population or {}).get(REFERENCE_VARIANT), alpha)
     pngs = sorted(Path(trial_dir).glob("*.png")) if trial_dir and Path(trial_dir).is_dir() else []
     ex = data["excluded"]
     left = st.get("left_out", [])
@@ -1121,6 +1128,7 @@ def _cohort_section(
         "n_subjects": len(subjects),
         "n_excluded": len(ex),
         "say": say,
+        "key": key,
         "fig6": figures.get("fig6_head_frf"),
         "variants": variants,
         "audit": audit_table(st.get("audit", [])),
@@ -1141,6 +1149,38 @@ def _cohort_section(
         "trial_pngs": [str(p) for p in pngs],
         **_frf_section(name, st, frf_tests, figures, alpha),
     }
+
+
+def _key_findings(
+    name: str,
+    st: Mapping,
+    frf_tests: Sequence[Mapping],
+    population: Mapping[str, str] | None,
+    alpha: float,
+) -> list[Sentence]:
+    """The cohort's first-screen findings (:func:`headsway.report.summary.key_findings`)."""
+    from ..population import COVERAGE_TARGET, TWIN_COVERAGE
+    from .summary import key_findings
+
+    order = {role: k for k, role in enumerate(ROLE_WORDS)}
+    tests = sorted(
+        (r for r in frf_tests if r.get("cohort") == name),
+        key=lambda r: order.get(r.get("role", ""), len(order)),
+    )
+    return key_findings(
+        frf_tests=tests,
+        contrasts=read_rows(population["contrasts"]) if population else [],
+        coverage=TWIN_COVERAGE["hierarchical"],
+        coverage_target=COVERAGE_TARGET,
+        audit=st.get("audit", []),
+        recovery=st.get("recovery", []),
+        anova=st.get("anova", []),
+        truth_anova=st.get("truth_anova", []),
+        trial_scores=st.get("trial_scores", []),
+        cohort=name,
+        variant=REFERENCE_VARIANT,
+        alpha=alpha,
+    )
 
 
 def _population_block(paths: Mapping[str, str] | None, alpha: float, variant: str) -> dict:
@@ -1205,7 +1245,11 @@ def _frf_section(
 ) -> dict:
     """The model-free FRF statistics of a cohort: its tests in words and as a table,
     its trials' typicality, the reasons for missing bands, the difference figure."""
-    own = [r for r in frf_tests if r.get("cohort") == name and r["design"] != "unpaired"]
+    order = {role: k for k, role in enumerate(ROLE_WORDS)}
+    own = sorted(
+        (r for r in frf_tests if r.get("cohort") == name and r["design"] != "unpaired"),
+        key=lambda r: order.get(r.get("role", ""), len(order)),
+    )
     scores = st.get("trial_scores", [])
     return {
         "frf_say": [frf_test_sentence(r, alpha) for r in own]
