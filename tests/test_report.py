@@ -259,6 +259,15 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
             },
             list(SIX),
             "Cohort test",
+            {
+                "own": {
+                    k: [
+                        "bound" if i % 5 == 0 else "left out" if i == 3 else ""
+                        for i in range(len(rows))
+                    ]
+                    for k in SIX
+                }
+            },
         ),
     }
     for name, fig in figs.items():
@@ -295,6 +304,22 @@ def test_parameter_plots_box_the_used_fits_and_mark_bounds_and_left_out_ones():
         assert max(tops) < 1e3 and max(r[q] for r in rows) >= max(tops) - 1e-9, q
     legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
     assert "24 used" in legend and "5 fits" in legend and "not converged (3)" in legend
+
+
+def test_recovery_plots_mark_fits_at_a_bound_and_not_converged():
+    from headsway.figures import recovery_figure
+
+    t = {"K_G": np.linspace(0.1, 2, 6)}
+    marks = {"own": {"K_G": ["bound", "bound", "", "left out", "", ""]}}
+    fig = recovery_figure({"own": (t, {"K_G": t["K_G"] * 1.1})}, ["K_G"], "t", marks)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    open_ = [ln for ln in ax.lines if ln.get_marker() == "o" and ln.get_markerfacecolor() == "none"]
+    crosses = [ln for ln in ax.lines if ln.get_marker() == "x"]
+    assert sum(len(ln.get_xdata()) for ln in open_) == 2
+    assert sum(len(ln.get_xdata()) for ln in crosses) == 1
+    legend = " ".join(x.get_text() for x in fig.legends[0].get_texts())
+    assert "on a bound (2 points)" in legend and "left out of the tables (1)" in legend
 
 
 def test_tables_and_report_survive_degenerate_input(tmp_path):

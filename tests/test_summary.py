@@ -58,6 +58,11 @@ def test_the_head_and_the_body_are_stated_apart_each_from_its_own_tests():
     # the body: both differ; the untested PERMANOVA says why
     assert [c for c, _ in body.values["differ"]] == ["EO - EC at 1 deg", "1 - 0.5 deg in EO"]
     assert "not tested: across the conditions (PERMANOVA) (PERMANOVA: 2 subject(s))" in body.text
+    # one reason for several comparisons is said once
+    same = [_test(c, "head", d, 0, status="paired test: 2 subject(s), at least 3 needed")
+            for c in ("A", "B") for d in ("pir", "frf")]  # fmt: skip
+    s = role_finding(same, "head", 0.05)
+    assert s.text.endswith("not tested: A, B (paired test: 2 subject(s), at least 3 needed).")
     # every p the words give is one of the role's own rows'
     for s, role in ((head, "head"), (body, "body")):
         own = {_peq(float(r["p_holm"])) for r in rows if r["role"] == role and r["p_holm"]}
@@ -143,6 +148,14 @@ def test_the_limits_finding_counts_what_one_trial_and_the_anova_cannot_tell():
     assert "identifies K_P(1+K_G) (1 of 3; 3 without noise)" in s.text
     assert "finds 1 of the 2 effects the generator built in and 1 it did not" in s.text
     assert limits_finding([], anova, truth, 0.05, "ii") is None
+    nothing = [_anova("K_P", "vision", 0.5, "truth")]
+    s = limits_finding(rec, anova[2:3], nothing, 0.05, "ii")
+    assert (
+        "the generator built in no effect the ANOVA of its true parameters finds, and the" in s.text
+    )
+    assert s.text.endswith("the ANOVA of the fits finds none.")
+    s = limits_finding(rec, anova, nothing, 0.05, "ii")
+    assert s.text.endswith("the ANOVA of the fits finds 2.") and s.values["n_spurious"] == 2
 
 
 def test_key_findings_are_head_first_and_at_most_six():

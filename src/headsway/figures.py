@@ -539,23 +539,35 @@ def recovery_figure(
     pairs: Mapping[str, tuple[Mapping[str, np.ndarray], Mapping[str, np.ndarray]]],
     parameters: Sequence[str],
     title: str,
+    marks: Mapping[str, Mapping[str, Sequence[str]]] | None = None,
 ):
     """True against fitted values per parameter, one colour per noise level.
 
-    ``pairs`` maps a level's label to ``(true, fitted)``, each parameter -> values.
+    ``pairs`` maps a level's label to ``(true, fitted)``, each parameter -> values;
+    ``marks`` a level's label to each parameter's mark per fit: ``"bound"`` (the
+    parameter on a bound: an open point), ``"left out"`` (not converged: a cross; the
+    recovery audit keeps every fit, it audits the estimator) or ``""``.
     """
     n = len(parameters)
     ncol = min(4, n)
     nrow = math.ceil(n / ncol)
-    fig = _figure(1.9 * ncol + 0.6, 2.0 * nrow + 0.6)
+    fig = _figure(1.9 * ncol + 0.6, 2.0 * nrow + 0.9)
     axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
+    counts = {"bound": 0, "left out": 0}
     for a, p in zip(axs, parameters, strict=False):
         lo, hi = math.inf, -math.inf
         for i, (label, (tru, fit)) in enumerate(pairs.items()):
             t, f = np.asarray(tru[p], float), np.asarray(fit[p], float)
             if t.size == 0:
                 continue
-            a.plot(t, f, "o", ms=2.4, alpha=0.7, color=OKABE_ITO[i % 6], label=label)
+            m = np.asarray((marks or {}).get(label, {}).get(p, [""] * t.size), dtype=object)
+            col = OKABE_ITO[i % 6]
+            plain, bound, gone = m == "", m == "bound", m == "left out"
+            a.plot(t[plain], f[plain], "o", ms=2.4, alpha=0.7, color=col, label=label)
+            a.plot(t[bound], f[bound], "o", ms=3.0, mfc="none", mew=0.6, color=col)
+            a.plot(t[gone], f[gone], "x", ms=3.5, mew=0.8, color=col)
+            counts["bound"] += int(bound.sum())
+            counts["left out"] += int(gone.sum())
             lo, hi = min(lo, t.min(), f.min()), max(hi, t.max(), f.max())
         if math.isfinite(lo):
             a.plot([lo, hi], [lo, hi], "-", color="#000000", lw=0.7)
@@ -565,6 +577,17 @@ def recovery_figure(
         a.set_title(p)
     if n:
         axs[0].legend(frameon=False, fontsize=8, loc="upper left")
+    if marks is not None:
+        from matplotlib.lines import Line2D
+
+        grey = "#555555"
+        handles = [
+            Line2D([], [], ls="", marker="o", ms=4, mfc="none", color=grey,
+                   label=f"the panel's parameter on a bound ({counts['bound']} points)"),
+            Line2D([], [], ls="", marker="x", ms=4, color=grey,
+                   label=f"not converged, left out of the tables ({counts['left out']})"),
+        ]  # fmt: skip
+        fig.legend(handles=handles, loc="outside lower center", ncol=2, frameon=False)
     for a in axs[n:]:
         a.set_visible(False)
     fig.suptitle(title)

@@ -848,7 +848,7 @@ def figure_recovery(
         for r in refit_rows:
             if r["variant"] == variant and not r.get("excluded"):
                 levels.setdefault(float(r["noise_factor"]), []).append(r)
-        pairs = {}
+        pairs, marks = {}, {}
         for f in sorted(levels):
             lr = with_combinations(levels[f])
             keys = [trial_key(r) for r in lr]
@@ -857,8 +857,19 @@ def figure_recovery(
                 {k: [float(true_by[t][k]) for t in keys] for k in reported},
                 {k: [float(r[k]) for r in lr] for k in reported},
             )
+            marks[lab] = {
+                k: [
+                    "left out"
+                    if str(r.get("converged")).lower() != "true"
+                    else "bound"
+                    if k in str(r.get("at_bound") or "").split()
+                    else ""
+                    for r in lr
+                ]
+                for k in reported
+            }
         title = f"Cohort {cohort}, variant {variant}: true against fitted"
-        save(recovery_figure(pairs, reported, title), out_stems[variant])
+        save(recovery_figure(pairs, reported, title, marks), out_stems[variant])
 
 
 def _trial_figure(args) -> None:

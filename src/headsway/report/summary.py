@@ -94,7 +94,10 @@ def role_finding(rows: Sequence[Mapping], role: str, alpha: float) -> Sentence |
     if not_shown:
         parts.append(f"no difference shown at α = {alpha:g}: {say(not_shown)}")
     if untested:
-        parts.append("not tested: " + "; ".join(f"{c} ({why})" for c, why in untested))
+        why: dict[str, list[str]] = {}  # one reason, said once
+        for c, w in untested:
+            why.setdefault(w, []).append(c)
+        parts.append("not tested: " + "; ".join(f"{', '.join(cs)} ({w})" for w, cs in why.items()))
     lead = _ROLE_LEAD.get(role, ROLE_WORDS.get(role, role).capitalize())
     text = (
         f"{lead}, model-free FRF tests"
@@ -274,7 +277,13 @@ def limits_finding(
         text += (
             f"; the ANOVA of the per-trial fits finds {len(found & built)} of the "
             f"{len(built)} effects the generator built in"
-            + (f" and {len(found - built)} it did not" if found - built else "")
+            if built
+            else "; the generator built in no effect the ANOVA of its true parameters "
+            "finds, and the ANOVA of the fits finds " + ("none" if not found else "")
+        ) + (
+            (f" and {len(found - built)} it did not" if built else f"{len(found)}")
+            if found - built
+            else ""
         )
         vals.update(n_built=len(built), n_found=len(found & built), n_spurious=len(found - built))
     return Sentence("key_limits", text + ".", vals)
