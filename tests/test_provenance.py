@@ -96,9 +96,11 @@ def test_hash_changes_with_exactly_the_closures_files(tmp_path):
     ha, hb = code_hash(mods_a, root), code_hash(mods_b, root)
     (root / "heavy.py").write_text("def h():\n    return 3\n")
     assert code_hash(mods_a, root) != ha and code_hash(mods_b, root) == hb
-    # a subpackage's data files are its code: a template edit reruns what uses it
+    # a subpackage's data files are its code: a template edit reruns what uses it (b,
+    # which imports sub) and nothing else (a)
+    ha = code_hash(mods_a, root)
     (root / "sub" / "templates" / "page.html").write_text("<p>{{ y }}</p>\n")
-    assert (code_hash(mods_b, root) != hb and code_hash(mods_a, root) != ha) or True
+    assert code_hash(mods_b, root) != hb and code_hash(mods_a, root) == ha
     assert code_hash(code_closure([("headsway.stages", "b")], root), root) != hb
     assert code_hash(mods_a, root) == code_hash(
         code_closure([("headsway.stages", "a")], root), root

@@ -365,9 +365,13 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     between = tmp_path / "between.tsv"
     write_rows(between, COLUMNS["between"], [], ["one cohort: no between-cohort comparison"])
     out = tmp_path / "report.html"
+    from headsway.config import settings
+
+    config = {"variants": {"ii": {"theta_fs_deg_s": 0.065}}}
     write_report(
         str(out),
-        config={"variants": {"ii": {"theta_fs_deg_s": 0.065}}},
+        config=config,
+        settings=settings(config),
         fits=fits,
         excluded=str(ex),
         statistics=stats,

@@ -58,19 +58,43 @@ def test_many_requests_give_one_pending_daemon_wakeup_and_then_a_new_one():
     assert s._open_jobs.acquire(timeout=1.0)
 
 
-def test_install_replaces_the_method_only_where_it_exists():
+def test_install_replaces_the_method_only_where_it_is_the_one_fixed():
+    """Snakemake 9.15's method (its signature, a Timer releasing _open_jobs) is replaced;
+    a method with other arguments or another body, or none, is left alone."""
+    import threading
+
     mod = _load()
 
-    class WithIt:
+    class WithIt:  # Snakemake 9.15's, word for word
+        def _schedule_reevalutation(self, delay: int) -> None:
+            threading.Timer(delay, lambda: self._open_jobs.release()).start()
+
+    class OtherArguments:
+        def _schedule_reevalutation(self, delay, jobs):
+            threading.Timer(delay, lambda: self._open_jobs.release()).start()
+
+    class OtherBody:
         def _schedule_reevalutation(self, delay):
-            raise AssertionError("replaced")
+            self._wake(delay)
 
     class Without:
         pass
 
     assert mod.install(WithIt) and WithIt._schedule_reevalutation is mod._coalesced
     assert mod.install(WithIt)  # twice is once
+    for cls in (OtherArguments, OtherBody):
+        before = cls.__dict__[mod.METHOD]
+        assert not mod.install(cls) and cls.__dict__[mod.METHOD] is before, cls
     assert not mod.install(Without) and not hasattr(Without, mod.METHOD)
+
+
+def test_the_installed_snakemakes_method_is_the_one_fixed():
+    """An upgrade whose scheduler method changed fails here (and runs unpatched)."""
+    from snakemake.scheduling.job_scheduler import JobScheduler
+
+    mod = _load()
+    current = JobScheduler.__dict__[mod.METHOD]
+    assert current is mod._coalesced or mod.is_the_fixed_method(current)
 
 
 _RUNNER = """

@@ -940,6 +940,7 @@ def report(
 
     ``figures`` are the cohorts' summary PNGs (``results/figures/{cohort}/{name}.png``),
     ``trial_figures`` the cohorts' per-trial figure folders."""
+    from .config import settings
     from .report import write_report
 
     by_cohort: dict[str, dict[str, str]] = {}
@@ -949,6 +950,7 @@ def report(
     write_report(
         out_html,
         config=config,
+        settings=settings(config),
         fits=fits,
         excluded=excluded,
         statistics=statistics,

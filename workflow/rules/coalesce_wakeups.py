@@ -18,16 +18,17 @@ timespan for it.  Which jobs run, and in which order they may start, is the sche
 choice as before; no result depends on it (tests: one and two cores give byte-identical
 tables).
 
-:func:`install` patches the class where it has the method this fixes, and leaves any
-other Snakemake as it is (``tests/test_scheduling.py`` fails if the method goes, so
-that an upgrade is looked at).
+:func:`install` patches the class where it has the method this fixes, with the same
+signature and body (:func:`is_the_fixed_method`), and leaves any other Snakemake as it
+is (``tests/test_scheduling.py`` fails if the installed Snakemake's method is not the
+one fixed, so that an upgrade is looked at).
 """
 
 from __future__ import annotations
 
 import threading
 
-__all__ = ["METHOD", "install"]
+__all__ = ["METHOD", "install", "is_the_fixed_method"]
 
 #: the scheduler's method this replaces (Snakemake's own spelling)
 METHOD = "_schedule_reevalutation"
@@ -46,6 +47,32 @@ def _coalesced(self, delay: float) -> None:
         timer.start()
 
 
+def _names(code) -> set[str]:
+    """The global and attribute names a code object and the code nested in it use."""
+    out = set(code.co_names)
+    for c in code.co_consts:
+        if hasattr(c, "co_names"):
+            out |= _names(c)
+    return out
+
+
+def is_the_fixed_method(fn) -> bool:
+    """Whether ``fn`` is the method this fixes: ``(self, delay)``, starting a
+    ``threading.Timer`` that releases ``self._open_jobs``.  A Snakemake whose method takes
+    other arguments or does something else is left alone: replaced, it would raise, or
+    change scheduling, inside Snakemake's scheduler thread."""
+    import inspect
+
+    code = getattr(fn, "__code__", None)
+    if code is None:
+        return False
+    try:
+        params = list(inspect.signature(fn).parameters)
+    except (TypeError, ValueError):
+        return False
+    return params == ["self", "delay"] and {"Timer", "_open_jobs", "release"} <= _names(code)
+
+
 def install(scheduler_class: type) -> bool:
     """Replace ``scheduler_class``'s per-round timer by :func:`_coalesced`.
 
@@ -53,11 +80,12 @@ def install(scheduler_class: type) -> bool:
     -------
     bool
         True if installed (or already installed), False if the class has no such method
-        (another Snakemake: left unchanged).
+        or one that is not :func:`is_the_fixed_method` (another Snakemake: left unchanged).
     """
     current = getattr(scheduler_class, METHOD, None)
-    if current is None:
+    if current is _coalesced:
+        return True
+    if current is None or not is_the_fixed_method(current):
         return False
-    if current is not _coalesced:
-        setattr(scheduler_class, METHOD, _coalesced)
+    setattr(scheduler_class, METHOD, _coalesced)
     return True

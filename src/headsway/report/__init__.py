@@ -480,6 +480,12 @@ ROLE_WORDS = {
 }
 
 
+def _by_role(rows) -> list[Mapping]:
+    """Rows in the order of :data:`ROLE_WORDS` (the head first), stable within a role."""
+    order = {role: k for k, role in enumerate(ROLE_WORDS)}
+    return sorted(rows, key=lambda r: order.get(r.get("role", ""), len(order)))
+
+
 def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:
     """One FRF test in words, from its ``frf_tests`` row: significant (Holm p at most
     ``alpha``) or not, where (the FRF domain's bands), or why no test was possible."""
@@ -944,20 +950,13 @@ def what_the_data_say(
     return out
 
 
-def methods(config: Mapping) -> dict:
-    """The numbers the methods text states, from the run's settings (config sections as
-    plain data; a missing section is its settings class's defaults)."""
+def methods(config: Mapping, settings) -> dict:
+    """The numbers the methods text states, from the run's settings (``settings``: a
+    :class:`headsway.config.Settings`, whose ``stimulus``, ``frf``, ``fit`` and
+    ``ingest`` are read; ``config``: the run's configuration, for its cohorts)."""
     from ..cohort import SPREAD_FLOOR_CV, CohortSpec
-    from ..config import build
-    from ..fitting import FitSettings
-    from ..frf import FRFSettings
-    from ..ingest import IngestSettings
-    from ..stimulus import PRTSStimulus
 
-    st = build(PRTSStimulus, config.get("stimulus"), "stimulus")
-    frf = build(FRFSettings, config.get("frf"), "frf")
-    fit = build(FitSettings, config.get("fit"), "fit")
-    ingest = build(IngestSettings, config.get("ingest"), "ingest")
+    st, frf, fit, ingest = settings.stimulus, settings.frf, settings.fit, settings.ingest
     return {
         "n_states": st.n_states,
         "state_duration_s": st.state_duration_s,
@@ -1038,10 +1037,9 @@ def _cohort_section(
     n_se: float,
     frf_tests: Sequence[Mapping] = (),
     population: Mapping[str, Mapping[str, str]] | None = None,
+    recovery_settings=None,
 ) -> dict:
     from ..cohort import CohortSpec
-    from ..config import build
-    from ..statistics import RecoverySettings
 
     st = data["stats"]
     rows_by_v = data["fits"]
@@ -1096,7 +1094,6 @@ def _cohort_section(
                 "figure": figures.get(f"recovery_{v}"),
             }
         )
-    rs = build(RecoverySettings, config.get("recovery"), "recovery")
     key = _key_findings(name, st, frf_tests, (population or {}).get(REFERENCE_VARIANT), alpha)
     pngs = sorted(Path(trial_dir).glob("*.png")) if trial_dir and Path(trial_dir).is_dir() else []
     ex = data["excluded"]
@@ -1134,7 +1131,7 @@ def _cohort_section(
         "audit": audit_table(st.get("audit", [])),
         "paired_errors": figures.get("paired_errors"),
         "recovery": recovery,
-        "recovery_rule": rs,
+        "recovery_rule": recovery_settings,
         "check_text": check_txt,
         "check_table": check_tab,
         "excluded": Table(
@@ -1162,13 +1159,8 @@ def _key_findings(
     from ..population import COVERAGE_TARGET, TWIN_COVERAGE
     from .summary import key_findings
 
-    order = {role: k for k, role in enumerate(ROLE_WORDS)}
-    tests = sorted(
-        (r for r in frf_tests if r.get("cohort") == name),
-        key=lambda r: order.get(r.get("role", ""), len(order)),
-    )
     return key_findings(
-        frf_tests=tests,
+        frf_tests=_by_role(r for r in frf_tests if r.get("cohort") == name),
         contrasts=read_rows(population["contrasts"]) if population else [],
         coverage=TWIN_COVERAGE["hierarchical"],
         coverage_target=COVERAGE_TARGET,
@@ -1245,11 +1237,7 @@ def _frf_section(
 ) -> dict:
     """The model-free FRF statistics of a cohort: its tests in words and as a table,
     its trials' typicality, the reasons for missing bands, the difference figure."""
-    order = {role: k for k, role in enumerate(ROLE_WORDS)}
-    own = sorted(
-        (r for r in frf_tests if r.get("cohort") == name and r["design"] != "unpaired"),
-        key=lambda r: order.get(r.get("role", ""), len(order)),
-    )
+    own = _by_role(r for r in frf_tests if r.get("cohort") == name and r["design"] != "unpaired")
     scores = st.get("trial_scores", [])
     return {
         "frf_say": [frf_test_sentence(r, alpha) for r in own]
@@ -1283,6 +1271,7 @@ def write_report(
     out_html: str,
     *,
     config: Mapping,
+    settings,
     fits: Mapping[str, Mapping[str, str]],
     excluded: str,
     statistics: Mapping[str, Mapping[str, str]],
@@ -1302,6 +1291,9 @@ def write_report(
     ----------
     config
         The run's configuration, every section complete (shown and hashed).
+    settings
+        The same as settings objects (a :class:`headsway.config.Settings`, made by the
+        caller: the report sits below the config layer).
     fits
         cohort -> variant -> ``results/fits/{cohort}/{variant}.tsv``.
     excluded
@@ -1324,11 +1316,8 @@ def write_report(
     """
     import yaml
 
-    from ..config import build
-    from ..statistics import StatisticsSettings
-
     config_text = yaml.safe_dump(dict(config), sort_keys=True)
-    stats = build(StatisticsSettings, config.get("statistics"), "statistics")
+    stats = settings.statistics
     alpha, n_se = stats.alpha, stats.table2_n_se
     excl = read_rows(excluded)
     tests = read_rows(frf_tests) if frf_tests else []
@@ -1343,6 +1332,7 @@ def write_report(
             n_se,
             tests,
             (population or {}).get(c),
+            settings.recovery,
         )
         for c, by_v in fits.items()
     ]
@@ -1356,7 +1346,7 @@ def write_report(
         "config_text": config_text,
         "data_rows": data_rows(data or {}),
         "variant_names": ", ".join(next(iter(fits.values()), {})),
-        "methods": methods(config),
+        "methods": methods(config, settings),
         "fig5": fig5,
         "alpha": alpha,
         "reference_variant": REFERENCE_VARIANT,
