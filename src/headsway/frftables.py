@@ -385,9 +385,11 @@ def _test_rows(
     run,
     pir_data,
     frf_data,
+    results: dict | None = None,
 ) -> list[dict]:
     """The PIR- and FRF-domain rows of one test; ``run(data, rng)`` gives its
-    :class:`~headsway.frfstats.TestResult`."""
+    :class:`~headsway.frfstats.TestResult`, kept per domain in ``results`` (for the
+    difference band's significant points, which are the PIR test's)."""
     out = []
     _, t = pir_grid(tr.freq_hz) if tr.freq_hz.size else (None, None)
     for domain, data in (("pir", pir_data), ("frf", frf_data)):
@@ -398,6 +400,8 @@ def _test_rows(
         except GroupTooSmall as exc:
             out.append({**row, "status": str(exc)})
             continue
+        if results is not None:
+            results[domain] = res
         sig = res.significant(alpha)
         out.append(
             {
@@ -473,7 +477,8 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
             }
             _, D = _paired_groups(sub, a, b)
             Xd = _pir_vectors(sub, D)[0] if D.size else np.zeros((0, 1))
-            tests += _test_rows(
+            done: dict = {}
+            rows = _test_rows(
                 sub,
                 base,
                 st,
@@ -481,7 +486,12 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
                 lambda data, rng: paired_test(data, st.resamples, rng, st.min_subjects),
                 Xd,
                 _flat(D),
+                done,
             )
+            tests += rows
+            if "pir" not in done:  # too few subjects: the test's reason
+                diffs += _difference_rows(sub, base, None, None, rows[0]["status"])
+                continue
             try:
                 band = confidence_band(
                     Xd,
@@ -491,11 +501,7 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
                     st.min_subjects,
                     blocks=len(segs),
                 )
-                res = paired_test(
-                    Xd, st.resamples, generator(st.seed, cohort, label, role, "pir"),
-                    st.min_subjects,
-                )  # fmt: skip
-                diffs += _difference_rows(sub, base, band, res.significant(alpha), "")
+                diffs += _difference_rows(sub, base, band, done["pir"].significant(alpha), "")
             except GroupTooSmall as exc:
                 diffs += _difference_rows(sub, base, None, None, str(exc))
     if "conditions" in st.comparisons:
@@ -651,7 +657,11 @@ def _unpaired(
     def run(data, rng):
         return unpaired_test(*data, settings.resamples, rng, settings.min_subjects)
 
-    tests += _test_rows(tr, base, settings, alpha, run, (X1, X2), (_flat(H1), _flat(H2)))
+    done: dict = {}
+    rows = _test_rows(tr, base, settings, alpha, run, (X1, X2), (_flat(H1), _flat(H2)), done)
+    tests += rows
+    if "pir" not in done:
+        return _difference_rows(tr, base, None, None, rows[0]["status"])
     name, label, role = base["cohort"], base["comparison"], base["role"]
     try:
         band = difference_band_unpaired(
@@ -663,8 +673,7 @@ def _unpaired(
             settings.min_subjects,
             blocks=len(tr.segments),
         )
-        res = run((X1, X2), generator(settings.seed, name, label, role, "pir"))
-        return _difference_rows(tr, base, band, res.significant(alpha), "")
+        return _difference_rows(tr, base, band, done["pir"].significant(alpha), "")
     except GroupTooSmall as exc:
         return _difference_rows(tr, base, None, None, str(exc))
 
