@@ -130,6 +130,7 @@ def _damage(data: bytes, kind: str, seed: int) -> bytes:
     return b"\n".join([*lines[: hdr + 1], *body, b""])
 
 
+@pytest.mark.slow
 @settings(
     max_examples=80,
     deadline=None,

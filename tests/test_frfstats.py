@@ -76,6 +76,7 @@ def test_incommensurate_frequencies_are_refused():
         pir_grid(np.array([0.05, 0.05 * math.pi]))
 
 
+@pytest.mark.slow
 # ------------------------------------------------------------------ coverage
 def test_the_confidence_band_covers_the_population_mean_95_percent():
     """93-97% of 500 groups of 19 subjects: 95 and 90 are 5 standard errors apart."""
@@ -483,6 +484,7 @@ def test_a_stiff_neck_is_flagged_against_a_reference_cohort_of_the_default_size(
     assert all(r["typical"] for r in by[(False, "head")] + by[(False, "body")])
 
 
+@pytest.mark.slow
 def test_the_profile_statistic_is_calibrated():
     """Typical units called atypical at 0.05: the conformal p with 19 reference units, the
     log-t tail with 18 (0.028-0.052 measured over three populations, 600 draws each)."""

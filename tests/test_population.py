@@ -435,6 +435,7 @@ def test_on_a_noiseless_twin_the_condition_values_and_contrasts_are_the_truth(no
         assert r["ci_low"] <= want <= r["ci_high"], r
 
 
+@pytest.mark.slow
 def test_between_twin_cohorts_a_built_in_neck_difference_is_found_and_none_without():
     """Three noiseless twin cohorts, eyes closed: two of one generator (other seeds) and
     one whose passive neck stiffness K_PP is 2.5 times theirs (``differences``)."""

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from headsway.cohort import CohortSpec, synthetic_raw_trial
 from headsway.fitting import FitSettings
@@ -409,6 +410,7 @@ def _refit_default(subject: int) -> list[dict]:
     )
 
 
+@pytest.mark.slow
 def test_the_default_twin_is_calibrated_to_the_papers_error():
     """The default synthetic cohort (the realistic twin) fits with the paper's error: mean
     variant-ii error within 2.1 +- 0.3 (paper: 2.1; variant i, 2.7, is printed beside),
@@ -538,6 +540,7 @@ def test_a_variant_is_called_better_when_every_criterion_agrees():
     assert variant_verdict(none, base, 0.05).values["verdict"] == "no_difference"
 
 
+@pytest.mark.slow
 def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
     """Made by iii with theta_G = 0.3 deg (the clean twin, 6 subjects: the paired test
     on subjects' means that decides can reach p < 0.05 from six on): the fits, the audit

@@ -102,6 +102,7 @@ def test_two_way_rm_anova_matches_statsmodels_anovarm(seed):
         assert (r.effects[name].df_num, r.effects[name].df_den) == (row["Num DF"], row["Den DF"])
 
 
+@pytest.mark.slow
 def test_holm_against_statsmodels():
     from statsmodels.stats.multitest import multipletests
 

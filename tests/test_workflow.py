@@ -14,7 +14,10 @@ import pytest
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = pytest.mark.skipif(shutil.which("snakemake") is None, reason="snakemake not installed")
+pytestmark = [
+    pytest.mark.skipif(shutil.which("snakemake") is None, reason="snakemake not installed"),
+    pytest.mark.slow,  # Snakemake runs
+]
 
 
 def _copy_repo(dst: Path) -> Path:

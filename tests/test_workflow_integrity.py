@@ -16,7 +16,10 @@ import yaml
 from test_workflow import _config, _copy_repo, _jobs, _smk
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = pytest.mark.skipif(shutil.which("snakemake") is None, reason="snakemake not installed")
+pytestmark = [
+    pytest.mark.skipif(shutil.which("snakemake") is None, reason="snakemake not installed"),
+    pytest.mark.slow,  # Snakemake runs
+]
 
 
 @pytest.fixture(scope="module")
