@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import atomic_write
+from .io import atomic_write, on_bound
 from .model import CONDITIONS, UNITS
 
 __all__ = [
@@ -124,8 +124,13 @@ def _phase_branches(
     whole turns away from the band averages they make up."""
     band = _unwrap_deg(H_band)
     ref = np.interp(np.log(f_harmonic), np.log(f_band), band)
-    ph = np.degrees(np.angle(H_harmonic))
-    return band, ph + 360.0 * np.round((ref - ph) / 360.0)
+    return band, _on_branch(H_harmonic, ref)
+
+
+def _on_branch(H: np.ndarray, ref_deg: np.ndarray) -> np.ndarray:
+    """Phases of ``H`` (deg), each the multiple of 360 deg nearest ``ref_deg``."""
+    ph = np.degrees(np.angle(H))
+    return ph + 360.0 * np.round((ref_deg - ph) / 360.0)
 
 
 def _log(ax, which: str = "x", subs: tuple[float, ...] = (1.0, 2.0, 5.0)) -> None:
@@ -258,10 +263,8 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = "", bands: Mapping
             m_deg = _unwrap_deg(m)
             for h, c in zip(H, C, strict=True):
                 # each trial on the mean's branch: unwrapped alone, a noisy trial runs turns away
-                ph = np.degrees(np.angle(h))
-                ph += 360.0 * np.round((m_deg - ph) / 360.0)
                 axs[0, j].plot(f, np.abs(h), color=col, alpha=0.3, lw=0.6)
-                axs[1, j].plot(f, ph, color=col, alpha=0.3, lw=0.6)
+                axs[1, j].plot(f, _on_branch(h, m_deg), color=col, alpha=0.3, lw=0.6)
                 axs[2, j].plot(f, c, color=col, alpha=0.3, lw=0.6)
             lab = f"{amp:g} deg (n = {len(sel)})"
             axs[0, j].plot(f, np.abs(m), "-o", color=col, ms=3.5, lw=1.6, label=lab)
@@ -433,7 +436,7 @@ def parameter_figure(
         return pd.DataFrame(
             {
                 "condition": [f"{r['vision']} {float(r['amplitude_deg']):g}" for r in rs],
-                "at_bound": [str(r.get("at_bound") or "").split() for r in rs],
+                "at_bound": [on_bound(r) for r in rs],
                 **{p: [float(r[p]) for r in rs] for p in parameters},
             },
             columns=["condition", "at_bound", *parameters],
@@ -451,18 +454,27 @@ def parameter_figure(
 
 def _parameter_legend(fig, rows, left_out, parameters) -> None:
     """What the marks mean, with their counts, below the panels."""
+    n_bound = sum(1 for r in rows if set(on_bound(r)) & set(parameters))
+    _marks_legend(
+        fig,
+        [
+            ("o", True, f"fit ({len(rows)} used)"),
+            ("o", False, f"at a bound, kept ({n_bound} fits)"),
+            ("x", True, f"left out: not converged ({len(left_out)})"),
+        ],
+    )
+
+
+def _marks_legend(fig, marks: Sequence[tuple[str, bool, str]]) -> None:
+    """A legend of point marks ``(marker, filled, label)`` in grey, below the panels."""
     from matplotlib.lines import Line2D
 
-    n_bound = sum(1 for r in rows if set(str(r.get("at_bound") or "").split()) & set(parameters))
     grey = "#555555"
     handles = [
-        Line2D([], [], ls="", marker="o", ms=4, color=grey, label=f"fit ({len(rows)} used)"),
-        Line2D([], [], ls="", marker="o", ms=4, mfc="none", color=grey,
-               label=f"at a bound, kept ({n_bound} fits)"),
-        Line2D([], [], ls="", marker="x", ms=4, color=grey,
-               label=f"left out: not converged ({len(left_out)})"),
-    ]  # fmt: skip
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
+        Line2D([], [], ls="", marker=m, ms=4, color=grey, mfc=grey if filled else "none", label=lab)
+        for m, filled, lab in marks
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
 
 
 def _parameter_panels(axs, df, gone, parameters, order, colours, not_identifiable) -> None:
@@ -578,16 +590,13 @@ def recovery_figure(
     if n:
         axs[0].legend(frameon=False, fontsize=8, loc="upper left")
     if marks is not None:
-        from matplotlib.lines import Line2D
-
-        grey = "#555555"
-        handles = [
-            Line2D([], [], ls="", marker="o", ms=4, mfc="none", color=grey,
-                   label=f"the panel's parameter on a bound ({counts['bound']} points)"),
-            Line2D([], [], ls="", marker="x", ms=4, color=grey,
-                   label=f"not converged, left out of the tables ({counts['left out']})"),
-        ]  # fmt: skip
-        fig.legend(handles=handles, loc="outside lower center", ncol=2, frameon=False)
+        _marks_legend(
+            fig,
+            [
+                ("o", False, f"the panel's parameter on a bound ({counts['bound']} points)"),
+                ("x", True, f"not converged, left out of the tables ({counts['left out']})"),
+            ],
+        )
     for a in axs[n:]:
         a.set_visible(False)
     fig.suptitle(title)

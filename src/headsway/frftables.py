@@ -644,10 +644,9 @@ def _unpaired(
     base: Mapping,
     settings: FRFStatisticsSettings,
     alpha: float,
-    tests: list[dict],
-) -> list[dict]:
-    """One between-cohort comparison of one role in one condition: its test rows (added
-    to ``tests``) and its difference band's rows (returned)."""
+) -> tuple[list[dict], list[dict]]:
+    """One between-cohort comparison of one role in one condition: its test rows and its
+    difference band's rows."""
     vis, amp = condition
     _, H1 = tr.group(vis, amp)
     _, H2 = ref.group(vis, amp)
@@ -659,9 +658,8 @@ def _unpaired(
 
     done: dict = {}
     rows = _test_rows(tr, base, settings, alpha, run, (X1, X2), (_flat(H1), _flat(H2)), done)
-    tests += rows
     if "pir" not in done:
-        return _difference_rows(tr, base, None, None, rows[0]["status"])
+        return rows, _difference_rows(tr, base, None, None, rows[0]["status"])
     name, label, role = base["cohort"], base["comparison"], base["role"]
     try:
         band = difference_band_unpaired(
@@ -673,9 +671,9 @@ def _unpaired(
             settings.min_subjects,
             blocks=len(tr.segments),
         )
-        return _difference_rows(tr, base, band, done["pir"].significant(alpha), "")
+        return rows, _difference_rows(tr, base, band, done["pir"].significant(alpha), "")
     except GroupTooSmall as exc:
-        return _difference_rows(tr, base, None, None, str(exc))
+        return rows, _difference_rows(tr, base, None, None, str(exc))
 
 
 def _permanova_between(
@@ -766,9 +764,11 @@ def between_frf_tables(
                     )
                     tests += [{**base, "domain": d, "status": msg} for d in ("pir", "frf")]
                     continue
-                diffs += _unpaired(
-                    tr.select(segs), ref.select(segs), (vis, amp), base, settings, alpha, tests
+                t_rows, d_rows = _unpaired(
+                    tr.select(segs), ref.select(segs), (vis, amp), base, settings, alpha
                 )
+                tests += t_rows
+                diffs += d_rows
     if len(cohorts) >= 3:
         names = list(cohorts)
         for vis, amp in CONDITIONS:

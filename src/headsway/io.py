@@ -49,8 +49,10 @@ __all__ = [
     "AnglesTable",
     "SheetRow",
     "atomic_write",
+    "converged",
     "fit_row",
     "format_cell",
+    "on_bound",
     "read_angles_table",
     "read_comments",
     "read_exclusion",
@@ -753,6 +755,18 @@ def fit_row(record: Mapping) -> dict:
         "at_bound": " ".join(record.get("at_bound", ())),
         "cross_amplitude_error": (record.get("cross_amplitude") or {}).get("error"),
     }
+
+
+def on_bound(row: Mapping) -> tuple[str, ...]:
+    """The parameters a fit-table row has on a bound (its ``at_bound`` column, as
+    :func:`fit_row` writes it)."""
+    return tuple(str(row.get("at_bound") or "").split())
+
+
+def converged(row: Mapping) -> bool:
+    """Whether a fit-table row's fit converged (its ``converged`` column, a bool or its
+    text)."""
+    return str(row.get("converged")).lower() == "true"
 
 
 def write_fit_table(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:

@@ -836,7 +836,7 @@ def figure_recovery(
     was fitted at (the cohort's own fits are level x1)."""
     from .config import variants as build_variants
     from .figures import recovery_figure, save
-    from .io import read_fit_table, read_rows, read_truth_table
+    from .io import converged, on_bound, read_fit_table, read_rows, read_truth_table
     from .statistics import trial_key, with_combinations
 
     vs = build_variants(variants)
@@ -859,11 +859,7 @@ def figure_recovery(
             )
             marks[lab] = {
                 k: [
-                    "left out"
-                    if str(r.get("converged")).lower() != "true"
-                    else "bound"
-                    if k in str(r.get("at_bound") or "").split()
-                    else ""
+                    "left out" if not converged(r) else "bound" if k in on_bound(r) else ""
                     for r in lr
                 ]
                 for k in reported

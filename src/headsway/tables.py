@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+from .io import converged, on_bound
 from .model import (
     COMBINATIONS,
     CONDITIONS,
@@ -186,7 +187,7 @@ def _bound_share(cell: Sequence[Mapping], parameter: str, variant: Variant) -> t
     bound (NaN, 0 for a combination or an empty cell)."""
     if parameter not in variant.free or not cell:
         return math.nan, 0
-    on = [r for r in cell if parameter in str(r.get("at_bound") or "").split()]
+    on = [r for r in cell if parameter in on_bound(r)]
     hi = variant.bound(parameter)[1]
     upper = sum(
         1 for r in on if math.isfinite(hi) and abs(float(r[parameter]) - hi) < 1e-6 * max(1.0, hi)
@@ -279,7 +280,7 @@ def usable_fits(
     (:func:`headsway.fitting.kkt_violations`)."""
     used, out = [], []
     for r in rows:
-        if str(r["converged"]).lower() != "true":
+        if not converged(r):
             reason = "not converged: the first-order conditions of its bounds fail after a "
             reason += "polish within the bounds and a second search with three times the starts"
             out.append({**r, "variant": variant.name, "reason": reason})

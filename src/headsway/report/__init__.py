@@ -731,6 +731,20 @@ def variant_verdict(r: Mapping, base: Mapping, alpha: float) -> Sentence:
     )
 
 
+def _effects(anova: Sequence[Mapping], alpha: float) -> set[tuple[str, str]]:
+    """``(parameter, test)`` of the ANOVA rows significant after Holm (below ``alpha``)."""
+    return {(r["parameter"], r["test"]) for r in anova if _num(r["p_holm"]) < alpha}
+
+
+def _recovery_level(recovery: Sequence[Mapping], variant: str, factor: float) -> list[Mapping]:
+    """The recovery audit's rows of ``variant`` over all trials at noise ``factor``."""
+    return [
+        r
+        for r in recovery
+        if r["variant"] == variant and _num(r["noise_factor"]) == factor and r["subset"] == "all"
+    ]
+
+
 def what_the_data_say(
     anova: Sequence[Mapping],
     audit: Sequence[Mapping],
@@ -809,8 +823,8 @@ def what_the_data_say(
             )
         )
     if synthetic:
-        built = {(r["parameter"], r["test"]) for r in truth_anova if _num(r["p_holm"]) < alpha}
-        found = {(r["parameter"], r["test"]) for r in sig}
+        built = _effects(truth_anova, alpha)
+        found = _effects(sig, alpha)
         name = ", ".join
         out.append(
             Sentence(
@@ -894,11 +908,7 @@ def what_the_data_say(
                     {"variant": r["variant"], "nests": r["nests"], "share_worse": w},
                 )
             )
-    own = [
-        r
-        for r in recovery
-        if r["variant"] == ref and _num(r["noise_factor"]) == 1.0 and r["subset"] == "all"
-    ]
+    own = _recovery_level(recovery, ref, 1.0)
     if own:
         good = [r["parameter"] for r in own if _true(r["identifiable"])]
         bad = [r["parameter"] for r in own if not _true(r["identifiable"])]
@@ -922,11 +932,7 @@ def what_the_data_say(
             )
         )
         for f in sorted({_num(r["noise_factor"]) for r in recovery if r["variant"] == ref} - {1.0}):
-            lv = [
-                r
-                for r in recovery
-                if r["variant"] == ref and _num(r["noise_factor"]) == f and r["subset"] == "all"
-            ]
+            lv = _recovery_level(recovery, ref, f)
             good = [r["parameter"] for r in lv if _true(r["identifiable"])]
             lab = "noiseless" if f == 0 else f"at {f:g} x the noise"
             out.append(

@@ -18,7 +18,19 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from html.parser import HTMLParser
 
-from . import ROLE_WORDS, Sentence, _f, _num, _p, _peq, _true, trial_score_sentence, variant_verdict
+from . import (
+    ROLE_WORDS,
+    Sentence,
+    _effects,
+    _f,
+    _num,
+    _p,
+    _peq,
+    _recovery_level,
+    _true,
+    trial_score_sentence,
+    variant_verdict,
+)
 
 __all__ = [
     "CONTRAST_WORDS",
@@ -80,13 +92,11 @@ def role_finding(rows: Sequence[Mapping], role: str, alpha: float) -> Sentence |
 
     def say(items):
         # "EO - EC at 1 deg (Holm p = 0.009 band FRF, 0.209 PIR)"
-        return "; ".join(
-            f"{c} (Holm {_peq(ps[0][0])}"
-            + "".join(f"{', ' if k else ' '}{_p(p) if k else ''}{' ' if k else ''}{dom[d]}"
-                      for k, (p, d) in enumerate(ps))
-            + ")"
-            for c, ps in items
-        )  # fmt: skip
+        out = []
+        for c, ((p0, d0), *rest) in items:
+            more = "".join(f", {_p(p)} {dom[d]}" for p, d in rest)
+            out.append(f"{c} (Holm {_peq(p0)} {dom[d0]}{more})")
+        return "; ".join(out)
 
     parts = []
     if differ:
@@ -239,52 +249,33 @@ def limits_finding(
     """What the data cannot tell: the parameters one trial identifies at the cohort's
     own noise (the recovery audit) and, for a synthetic cohort, how many of the effects
     its generator built in the ANOVA of the fits finds.  None without a recovery audit."""
-    own = [
-        r
-        for r in recovery
-        if r["variant"] == variant and _num(r["noise_factor"]) == 1.0 and r["subset"] == "all"
-    ]
+    own = _recovery_level(recovery, variant, 1.0)
     if not own:
         return None
     good = [r["parameter"] for r in own if _true(r["identifiable"])]
-    clean = [
-        r["parameter"]
-        for r in recovery
-        if r["variant"] == variant
-        and _num(r["noise_factor"]) == 0.0
-        and r["subset"] == "all"
-        and _true(r["identifiable"])
-    ]
+    noiseless = _recovery_level(recovery, variant, 0.0)
+    clean = [r["parameter"] for r in noiseless if _true(r["identifiable"])]
     text = (
         f"What one trial cannot tell (variant {variant}): at this cohort's noise a single "
         f"fit identifies {', '.join(good) if good else 'no parameter'} ({len(good)} of "
-        f"{len(own)}"
-        + (
-            f"; {len(clean)} without noise"
-            if any(_num(r["noise_factor"]) == 0.0 for r in recovery)
-            else ""
-        )
-        + ")"
+        f"{len(own)}" + (f"; {len(clean)} without noise" if noiseless else "") + ")"
     )
     vals: dict = {"variant": variant, "identifiable": good, "n": len(own), "noiseless": clean}
     if truth_anova:
-        built = {(r["parameter"], r["test"]) for r in truth_anova if _num(r["p_holm"]) < alpha}
-        found = {
-            (r["parameter"], r["test"])
-            for r in anova
-            if r["variant"] == variant and _num(r["p_holm"]) < alpha
-        }
-        text += (
-            f"; the ANOVA of the per-trial fits finds {len(found & built)} of the "
-            f"{len(built)} effects the generator built in"
-            if built
-            else "; the generator built in no effect the ANOVA of its true parameters "
-            "finds, and the ANOVA of the fits finds " + ("none" if not found else "")
-        ) + (
-            (f" and {len(found - built)} it did not" if built else f"{len(found)}")
-            if found - built
-            else ""
-        )
+        built = _effects(truth_anova, alpha)
+        found = _effects([r for r in anova if r["variant"] == variant], alpha)
+        if built:
+            text += (
+                f"; the ANOVA of the per-trial fits finds {len(found & built)} of the "
+                f"{len(built)} effects the generator built in"
+            )
+            if found - built:
+                text += f" and {len(found - built)} it did not"
+        else:
+            text += (
+                "; the generator built in no effect the ANOVA of its true parameters finds, "
+                f"and the ANOVA of the fits finds {len(found) if found else 'none'}"
+            )
         vals.update(n_built=len(built), n_found=len(found & built), n_spurious=len(found - built))
     return Sentence("key_limits", text + ".", vals)
 
