@@ -6,7 +6,7 @@ For each N: writes N raw trial files of the real size (the realistic twin's gzip
 files, about 0.8 MB; each made distinct by a first row of its own, so that no two are
 the same recording) and a sample sheet of them in a temporary folder, then times what the
 workflow's start-up does with them (``workflow/rules/common.smk``): reading the sheet,
-the content fingerprints of every file (:func:`headsway.provenance.data_fingerprints`)
+the content fingerprints of every file (:func:`headsway.formats.provenance.data_fingerprints`)
 cold (no cache: every file read, decompressed and hashed on two threads) and warm (the
 cache of the run before: a ``stat`` per file), and the one-recording-one-trial check.
 Target (#24): the hashing adds at most 2 s on a warm cache with 10,000 files.
@@ -21,10 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from headsway.cohort import CohortSpec, synthetic_raw_trial
-from headsway.io import check_unique_recordings, read_sample_sheet
-from headsway.provenance import data_fingerprints
-from headsway.raw import write_raw_trial
+from headsway.data.raw import write_raw_trial
+from headsway.formats.io import check_unique_recordings, read_sample_sheet
+from headsway.formats.provenance import data_fingerprints
+from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
 
 
 def _templates(d: Path) -> list[tuple[bytes, bytes, bytes]]:

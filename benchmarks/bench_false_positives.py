@@ -5,8 +5,8 @@
 Each seed is a synthetic cohort of the default config with ``effects: none`` (every
 condition drawn from one pooled distribution per parameter: no vision or amplitude
 effect on the neck), fitted with variant ii through the workflow's chain in memory
-(:func:`headsway.recovery.refit_subject` at the cohort's own noise), then the workflow's
-statistics (:func:`headsway.tables.cohort_tables`: fits that did not converge left out,
+(:func:`headsway.twin.recovery.refit_subject` at the cohort's own noise), then the workflow's
+statistics (:func:`headsway.statistics.tables.cohort_tables`: fits that did not converge left out,
 Holm across the parameters per test).  With ``--lrt`` each seed also fits variant iii and
 counts the rejections of its likelihood-ratio test against ii (the twin has theta_G = 0:
 the test's size), the cross-amplitude comparison's (iii predicting the other amplitude
@@ -15,7 +15,7 @@ better" (:func:`headsway.report.variant_verdict`).  A test "rejects" in a seed
 when any parameter is significant after Holm at ``statistics.alpha``; the rate over seeds
 must stay within alpha plus two binomial standard errors.  Per seed, for each way of
 handling the unusable fits: ``*`` a test rejected, ``-`` it did not, ``.`` no test was
-possible (too few complete subjects), in the order of ``headsway.tables.TESTS``.
+possible (too few complete subjects), in the order of ``headsway.statistics.tables.TESTS``.
 """
 
 from __future__ import annotations
@@ -28,13 +28,13 @@ from pathlib import Path
 
 import yaml
 
-from headsway.cohort import CohortSpec
-from headsway.config import settings
-from headsway.parallel import map_processes
-from headsway.recovery import refit_subject
+from headsway.adapters.config import settings
+from headsway.model.simulation import time_domain_kernel
+from headsway.numerics.parallel import map_processes
 from headsway.report import variant_verdict
-from headsway.simulation import time_domain_kernel
-from headsway.tables import TESTS, cohort_tables
+from headsway.statistics.tables import TESTS, cohort_tables
+from headsway.twin.cohort import CohortSpec
+from headsway.twin.recovery import refit_subject
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -3,7 +3,7 @@
     python benchmarks/bench_frfstats.py [--seeds 20] [--subjects 19] [--patients 12]
 
 Per seed, cohorts are made by the default config's twin through the workflow's chain in
-memory (raw markers -> ingestion -> angles -> band FRFs, :mod:`headsway.frftables`
+memory (raw markers -> ingestion -> angles -> band FRFs, :mod:`headsway.statistics.frftables`
 on top), then:
 
 * **size, paired**: a cohort with ``effects: none`` and two trials per condition; in
@@ -11,7 +11,7 @@ on top), then:
   (the same subject, condition and generator: a true null) should reject at most at
   alpha plus two binomial standard errors.  EO against EC and 0.5 against 1 deg are
   *not* nulls under the twin even with ``effects: none``: its whole-body sway has its own
-  vision effect (:func:`headsway.synthetic.body_sway`), which moves the trunk that the
+  vision effect (:func:`headsway.twin.synthetic.body_sway`), which moves the trunk that the
   head sits on, and the tilt dead zone makes the response amplitude-dependent with the
   same parameters; their rejections are printed, not held to alpha.
 * **size, unpaired**: two independent ``effects: none`` cohorts of the same generator
@@ -34,17 +34,17 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from headsway.angles import trial_angles
-from headsway.cohort import CohortSpec, synthetic_raw_trial
-from headsway.config import settings
-from headsway.frf import FRFPlan
-from headsway.frfstats import generator, paired_test, pir, pir_grid
-from headsway.frftables import assemble, between_frf_tables, cohort_frf_tables
-from headsway.ingest import QualityError, ingest
-from headsway.io import trial_id
-from headsway.parallel import map_processes
-from headsway.raw import RawTrial
-from headsway.simulation import time_domain_kernel
+from headsway.adapters.config import settings
+from headsway.data.angles import trial_angles
+from headsway.data.ingest import QualityError, ingest
+from headsway.data.raw import RawTrial
+from headsway.experiment.frf import FRFPlan
+from headsway.formats.io import trial_id
+from headsway.model.simulation import time_domain_kernel
+from headsway.numerics.parallel import map_processes
+from headsway.statistics.frfstats import generator, paired_test, pir, pir_grid
+from headsway.statistics.frftables import assemble, between_frf_tables, cohort_frf_tables
+from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
 
 REPO = Path(__file__).resolve().parents[1]
 SEGS = ("legs", "trunk", "head", "head_trunk")

@@ -6,14 +6,14 @@
 
 Each seed is a synthetic cohort of the default config (other seeds than the default
 cohort's), made and fitted with variant ii through the workflow's chain in memory
-(:func:`headsway.recovery.refit_subject`), then pooled three ways:
+(:func:`headsway.twin.recovery.refit_subject`), then pooled three ways:
 
-* ``hierarchical``: :func:`headsway.population.hierarchical` on every trial's own
+* ``hierarchical``: :func:`headsway.statistics.population.hierarchical` on every trial's own
   weighted likelihood, started from its constrained fit;
-* ``two-stage``: :func:`headsway.population.two_stage`, the mean of the constrained fits
+* ``two-stage``: :func:`headsway.statistics.population.two_stage`, the mean of the constrained fits
   (shifted log scale) with a subject bootstrap;
 * ``anova``: the workflow's per-trial repeated-measures ANOVA on the log gains and the
-  delay (:func:`headsway.tables.cohort_tables`, its ``anova_log`` table), for the
+  delay (:func:`headsway.statistics.tables.cohort_tables`, its ``anova_log`` table), for the
   contrasts it has (vision, amplitude, their interaction, amplitude within EC and EO).
 
 It prints, per parameter: the coverage of the cohort's true condition values (the
@@ -40,8 +40,9 @@ from dataclasses import replace
 import numpy as np
 from bench_false_positives import config_and_twin
 
-from headsway.parallel import map_processes
-from headsway.population import (
+from headsway.model.simulation import time_domain_kernel
+from headsway.numerics.parallel import map_processes
+from headsway.statistics.population import (
     PopulationSettings,
     PopulationTrial,
     condition_rows,
@@ -52,9 +53,8 @@ from headsway.population import (
     true_condition_values,
     two_stage,
 )
-from headsway.recovery import refit_subject
-from headsway.simulation import time_domain_kernel
-from headsway.tables import cohort_tables
+from headsway.statistics.tables import cohort_tables
+from headsway.twin.recovery import refit_subject
 
 # the ANOVA tests that are the population contrasts
 ANOVA_TESTS = {

@@ -44,11 +44,11 @@ def main() -> None:
     rep = 3 if args.quick else 7
 
     t0 = time.perf_counter()
-    from headsway.analysis import fit_variants, prepare_trial
-    from headsway.model import BUILTIN_VARIANTS, NeckParams
-    from headsway.simulation import FrequencyDomainModel, simulate_td
-    from headsway.stimulus import lab_stimulus
-    from headsway.synthetic import synthetic_trial
+    from headsway.experiment.stimulus import lab_stimulus
+    from headsway.model.analysis import fit_variants, prepare_trial
+    from headsway.model.parameters import BUILTIN_VARIANTS, NeckParams
+    from headsway.model.simulation import FrequencyDomainModel, simulate_td
+    from headsway.twin.synthetic import synthetic_trial
 
     t_import = time.perf_counter() - t0
 

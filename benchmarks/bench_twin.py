@@ -3,25 +3,25 @@
     python benchmarks/bench_twin.py [--subjects N] [--calibrate]
 
 1. The default cohort (config.yaml's, the workflow's trials without the text round trip:
-   :func:`headsway.recovery.refit_subject` at the cohort's own noise): mean fit error of
+   :func:`headsway.twin.recovery.refit_subject` at the cohort's own noise): mean fit error of
    every variant against the paper's (2.7 linear, 2.1 variant ii).
-2. With ``--calibrate``: the calibration cohorts (``headsway.intervals.CALIBRATION_SEEDS``,
+2. With ``--calibrate``: the calibration cohorts (``headsway.model.intervals.CALIBRATION_SEEDS``,
    the default cohort's settings with other seeds): the 95% quantile per parameter of the
-   band statistic (:func:`headsway.intervals.band_error`), the values of
-   ``headsway.intervals.BAND``.
+   band statistic (:func:`headsway.model.intervals.band_error`), the values of
+   ``headsway.model.intervals.BAND``.
 3. The default cohort's coverage of the true values by the intervals with ``BAND``, per
    parameter (target 90-97%).
 4. With ``--spread`` (variant ii): the re-calibration of the twin's true between-subject
-   spread (``headsway.cohort.TWIN_SPREAD``).  The calibration cohorts with every subject
+   spread (``headsway.twin.cohort.TWIN_SPREAD``).  The calibration cohorts with every subject
    at its condition's Table 2 mean (``spread: none``): the coefficient of variation
    ``cv_n`` of the converged fits per condition and parameter is estimation noise
    alone; the true spread is ``cv_t^2 = (1 + cv_p^2) / (1 + cv_n^2) - 1`` (``cv_p``
-   Table 2's), floored at ``headsway.cohort.SPREAD_FLOOR_CV``.  Then the same cohorts
+   Table 2's), floored at ``headsway.twin.cohort.SPREAD_FLOOR_CV``.  Then the same cohorts
    with the twin's spread (``spread: calibrated``): the fitted coefficients of
    variation against the paper's, and the mean variant-ii error.
 5. With ``--laplace`` (variant ii): the alternative the intervals were measured against,
    a Laplace interval from each fit's own local covariance (the Jacobian of the weighted
-   residuals, :class:`headsway.fitting.Identifiability`) on the scale ``log(x + s)``,
+   residuals, :class:`headsway.model.fitting.Identifiability`) on the scale ``log(x + s)``,
    with a multiplier per parameter calibrated on the calibration cohorts (95% quantile
    of ``|u_hat - u| / sd_u``); its coverage and median widths on this cohort.  Run it
    with ``--noise 3 --corner-hz 0.3`` to see whether the multipliers carry over.
@@ -37,7 +37,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from headsway.cohort import (
+from headsway.adapters.config import settings
+from headsway.model.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
+from headsway.model.simulation import time_domain_kernel
+from headsway.numerics.parallel import map_processes
+from headsway.statistics.core import with_combinations
+from headsway.twin.cohort import (
     ESTIMATION_NOISE_CV,
     TABLE2,
     TWIN_SPREAD,
@@ -45,12 +50,7 @@ from headsway.cohort import (
     synthetic_raw_trial,
     twin_spread,
 )
-from headsway.config import settings
-from headsway.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
-from headsway.parallel import map_processes
-from headsway.recovery import refit_subject
-from headsway.simulation import time_domain_kernel
-from headsway.statistics import with_combinations
+from headsway.twin.recovery import refit_subject
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = {"i": 2.7, "ii": 2.1}
@@ -117,8 +117,8 @@ def laplace(record: dict, variant) -> dict[str, tuple[float, float, float]] | No
     """Per quantity ``(estimate, sd of u = log(x + s), s)`` from a fit's local
     covariance (log-parameters, or the parameter itself where it sits at 0); None
     without a finite covariance."""
-    from headsway.intervals import BAND_SHIFT
-    from headsway.model import COMBINATIONS
+    from headsway.model.intervals import BAND_SHIFT
+    from headsway.model.parameters import COMBINATIONS
 
     idf = record.get("identifiability") or {}
     if "covariance" not in idf:
@@ -210,14 +210,14 @@ def spread_calibration(spec: CohortSpec, cfg) -> None:
     noise, _ = fitted_cv(replace(spec, spread="none"), cfg)
     took = time.perf_counter() - t0
     print(f"estimation noise alone (spread: none, cohorts {CALIBRATION_SEEDS}, {took:.0f} s):")
-    print("headsway.cohort.ESTIMATION_NOISE_CV = {")
+    print("headsway.twin.cohort.ESTIMATION_NOISE_CV = {")
     for cond in TABLE2:
         cv_n = {k: round(noise[(*cond, k)], 3) for k in TABLE2[cond]}
         print(f"    {cond!r}: {{{', '.join(f'{k!r}: {v}' for k, v in cv_n.items())}}},")
         ESTIMATION_NOISE_CV[cond].update(cv_n)
     # the forked workers of the next pass see the new spread
     TWIN_SPREAD.update(twin_spread(ESTIMATION_NOISE_CV))
-    print("}\ntrue spread (headsway.cohort.TWIN_SPREAD), paper, noise alone:")
+    print("}\ntrue spread (headsway.twin.cohort.TWIN_SPREAD), paper, noise alone:")
     for cond in TABLE2:
         print(f"  {cond[0]} {cond[1]:g} deg: " + ", ".join(
             f"{k} {TWIN_SPREAD[cond][k]:.2f}/{sd / m:.2f}/{ESTIMATION_NOISE_CV[cond][k]:.2f}"
@@ -266,7 +266,7 @@ def main() -> None:
             for v in cfg.variants:
                 for k, z in band_statistics(cs, cal, cfg, v).items():
                     stats.setdefault(v, {}).setdefault(k, []).extend(z)
-        print(f"calibration cohorts {CALIBRATION_SEEDS}: headsway.intervals.BAND = {{")
+        print(f"calibration cohorts {CALIBRATION_SEEDS}: headsway.model.intervals.BAND = {{")
         for v, by in stats.items():
             print(f'    "{v}": {{')
             for k, z in by.items():
@@ -283,7 +283,7 @@ def main() -> None:
         mult = {k: float(np.quantile(x, 0.95)) for k, x in z.items()}
         print(f"Laplace intervals, multipliers from the calibration cohorts {CALIBRATION_SEEDS}:")
         laplace_coverage(spec, rows, cfg, mult)
-    print("default cohort coverage with headsway.intervals.BAND (target 0.90-0.97):")
+    print("default cohort coverage with headsway.model.intervals.BAND (target 0.90-0.97):")
     for v in cfg.variants:
         for k, (cov, n) in coverage(spec, rows, cfg, v).items():
             print(f"  {v:6s} {k:12s} {cov:.3f} (n = {n})")

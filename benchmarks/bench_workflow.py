@@ -8,7 +8,7 @@ paper's study) in a temporary copy of the repository, then with K x N subjects
 <= 180 s for the default config, stretch 120 s), the time per rule from the ``benchmark:``
 files, the share spent starting processes and importing modules (measured with
 ``headsway stage fit`` shell jobs on an exclusion record: every import of a fit job, no
-science; and the same jobs forked from a stage server, ``headsway.zygote``, as the
+science; and the same jobs forked from a stage server, ``headsway.adapters.zygote``, as the
 workflow runs them), Snakemake's own CPU time per job, their sum as the per-job fixed cost
 (target <= 0.15 s), and the scaling ratio (target <= 4.5 x for 4 x the subjects).  Run it
 in the README's virtual environment; ``HEADSWAY_ZYGOTE=off`` measures the workflow with
@@ -112,7 +112,7 @@ def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float,
     input is an exclusion record: the process, the command and every import of a fit job
     (from a byte-compiled copy of the package), then no science.  Median and quartiles
     of ``n`` jobs (Snakemake's benchmark files round to 10 ms).  With ``server``, the
-    jobs fork from a stage server (:mod:`headsway.zygote`) as the workflow's do: the
+    jobs fork from a stage server (:mod:`headsway.adapters.zygote`) as the workflow's do: the
     command's process, the request and the fork."""
     import json
 
@@ -121,13 +121,13 @@ def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float,
     compileall.compile_dir(str(wd / "src"), quiet=2)
     env = dict(os.environ, PYTHONPATH=str(wd / "src"))
     subprocess.run(
-        [sys.executable, "-c", "from headsway.io import write_exclusion as w; "
+        [sys.executable, "-c", "from headsway.formats.io import write_exclusion as w; "
          "w('excluded.tsv.gz', 'ingest', 'benchmark input')"],
         check=True, cwd=wd, env=env,
     )  # fmt: skip
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     sys.path.insert(0, str(wd / "src"))
-    from headsway import config as hcfg
+    from headsway.adapters import config as hcfg
 
     s = hcfg.settings(cfg)
     args = {
@@ -154,7 +154,7 @@ def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float,
     proc = None
     if server:
         proc = subprocess.Popen(
-            [sys.executable, "-c", "import sys; from headsway import zygote; "
+            [sys.executable, "-c", "import sys; from headsway.adapters import zygote; "
              "s = zygote.start(['fit'], 'server.log'); print(s[0], flush=True); "
              "s[1].wait()"],
             cwd=wd, env={k: v for k, v in env.items() if k != "HEADSWAY_ZYGOTE"},
@@ -196,7 +196,9 @@ def main() -> None:
     ap.add_argument("--keep", help="copy the first run's results/ to this directory")
     a = ap.parse_args()
     sys.path.insert(0, str(REPO / "src"))
-    from headsway.zygote import switched_off  # whether the workflow's jobs fork from a server
+    from headsway.adapters.zygote import (
+        switched_off,  # whether the workflow's jobs fork from a server
+    )
 
     # first, on the idle machine: after a clean run the disk is still writing its results
     # back, and a job's start-up (reading its modules) measured then was up to 0.05 s longer

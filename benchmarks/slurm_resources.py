@@ -11,7 +11,7 @@ whose measured use exceeds what the profile requests (the SLURM test runs this o
 run).  Run it on the benchmark files of the default config's clean run with every job a
 process of its own (``HEADSWAY_ZYGOTE=off python benchmarks/bench_workflow.py --keep
 DIR``) to refresh the profile: a job forked from the local run's stage server
-(``headsway.zygote``) is measured as its command's small process, not the stage's memory.
+(``headsway.adapters.zygote``) is measured as its command's small process, not the stage's memory.
 """
 
 from __future__ import annotations

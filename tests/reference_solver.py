@@ -16,7 +16,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from headsway.model import Anthropometrics, NeckParams
+from headsway.model.parameters import Anthropometrics, NeckParams
 
 
 def simulate_reference(

@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from headsway.cli import main
-from headsway.io import read_two_column_csv, write_angles_table
-from headsway.model import NeckParams
-from headsway.stimulus import lab_stimulus
-from headsway.synthetic import synthetic_trial
+from headsway.adapters.cli import main
+from headsway.experiment.stimulus import lab_stimulus
+from headsway.formats.io import read_two_column_csv, write_angles_table
+from headsway.model.parameters import NeckParams
+from headsway.twin.synthetic import synthetic_trial
 
 
 def test_prts_lab_profile_equals_the_lab_file(tmp_path, comtest):
@@ -216,17 +216,17 @@ def _angles_table(path):
 
 
 def _plain():
-    from headsway.config import settings
+    from headsway.adapters.config import settings
 
     s = settings({})
     return {n: s.plain(n) for n in ("stimulus", "frf")}
 
 
 def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsys):
-    """``headsway stage frf JSON`` writes what ``headsway.stages.frf`` writes (the shell
+    """``headsway stage frf JSON`` writes what ``headsway.adapters.stages.frf`` writes (the shell
     rules' adapter adds nothing), the first line of its log is the command itself, and an
     ``@FILE`` argument is the same as the JSON inline."""
-    from headsway.stages import frf
+    from headsway.adapters.stages import frf
 
     table = tmp_path / "a.tsv.gz"
     _angles_table(table)
@@ -292,7 +292,7 @@ def test_the_stage_command_as_a_process_ends_with_its_status_and_all_it_printed(
     import subprocess
     import sys
 
-    from headsway.stages import frf
+    from headsway.adapters.stages import frf
 
     cmd = [sys.executable, "-m", "headsway", "stage"]
     buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
@@ -418,7 +418,7 @@ def test_the_tools_refuse_a_wrong_config_naming_the_key(files):
 
 
 def test_a_spiking_or_constant_head_is_refused_not_fitted(tmp_path):
-    from headsway.io import read_angles_table
+    from headsway.formats.io import read_angles_table
 
     _angles_table(tmp_path / "a.tsv")
     tab = read_angles_table(tmp_path / "a.tsv")
@@ -467,7 +467,7 @@ _NUM = st.one_of(
 )
 def test_fuzz_prts_gives_a_valid_file_or_one_line(tmp_path, pp, fs, cycles, states, profile):
     """Every outcome: exit 0 and a readable profile, or exit 2 and one line."""
-    from headsway.io import read_two_column_csv
+    from headsway.formats.io import read_two_column_csv
 
     out = tmp_path / "fz.csv"
     out.unlink(missing_ok=True)
@@ -611,7 +611,7 @@ def test_fuzz_stage_gives_its_output_or_one_line(files, name, threads, where, va
     import json as _json
     import shutil
 
-    from headsway.io import read_frf_table
+    from headsway.formats.io import read_frf_table
 
     out = files / "fz_frf.tsv"
     out.unlink(missing_ok=True)

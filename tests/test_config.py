@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from headsway import config as hcfg
-from headsway.model import BUILTIN_VARIANTS, PARAM_NAMES
+from headsway.adapters import config as hcfg
+from headsway.model.parameters import BUILTIN_VARIANTS, PARAM_NAMES
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((REPO / "workflow/schemas/config.schema.yaml").read_text())
@@ -110,17 +110,17 @@ def test_yaml_errors_name_the_file_and_line(tmp_path):
 
 
 def test_file_columns_name_the_models_parameters():
-    from headsway.io import FIT_COLUMNS, TRUTH_COLUMNS
+    from headsway.formats.io import FIT_COLUMNS, TRUTH_COLUMNS
 
     assert FIT_COLUMNS[4:11] == PARAM_NAMES  # io may not import the model layer
     assert TRUTH_COLUMNS[4:11] == PARAM_NAMES
-    from headsway.stages import RECOVERY_COLUMNS
+    from headsway.adapters.stages import RECOVERY_COLUMNS
 
     assert RECOVERY_COLUMNS[3:-1] == FIT_COLUMNS
 
 
 def test_one_function_makes_the_ids():
-    from headsway.io import SheetRow, subject_id, trial_id
+    from headsway.formats.io import SheetRow, subject_id, trial_id
 
     assert subject_id(0) == "S01" and subject_id(18) == "S19"
     assert trial_id("S01", "EO", 0.5, 1) == "S01_EO_0.5_1"
@@ -132,9 +132,14 @@ def test_defaults_of_low_level_functions_are_the_settings():
     """Functions below the settings take their defaults from the settings classes."""
     import inspect
 
-    from headsway.frf import FRFSettings, frf
-    from headsway.simulation import prepare_inputs
-    from headsway.statistics import RecoverySettings, StatisticsSettings, recovery, table2_check
+    from headsway.experiment.frf import FRFSettings, frf
+    from headsway.model.simulation import prepare_inputs
+    from headsway.statistics.core import (
+        RecoverySettings,
+        StatisticsSettings,
+        recovery,
+        table2_check,
+    )
 
     assert inspect.signature(frf).parameters["discard_cycles"].default == (
         FRFSettings.discard_cycles
@@ -150,7 +155,7 @@ def test_defaults_of_low_level_functions_are_the_settings():
 
 
 def test_schema_lists_every_synthetic_cohort_setting():
-    from headsway.cohort import CohortSpec
+    from headsway.twin.cohort import CohortSpec
 
     props = SCHEMA["properties"]["cohorts"]["additionalProperties"]["properties"]["synthetic"]
     fields = {f.name for f in dataclasses.fields(CohortSpec)}
@@ -162,7 +167,7 @@ def test_schema_lists_every_synthetic_cohort_setting():
 @pytest.mark.parametrize("bad", ["..", "", "a/b", "S{01}", "../../../../ESCAPED", ".hidden"])
 def test_names_that_would_escape_or_break_file_paths_are_refused(bad, tmp_path):
     """Hostile input: cohort and variant names and subject ids become file paths."""
-    from headsway.io import NAME_PATTERN, read_sample_sheet
+    from headsway.formats.io import NAME_PATTERN, read_sample_sheet
 
     with pytest.raises(hcfg.ConfigError, match="not a valid name"):
         hcfg.cohorts({bad: {"synthetic": {"n_subjects": 1}}})
@@ -181,7 +186,7 @@ def test_names_that_would_escape_or_break_file_paths_are_refused(bad, tmp_path):
 
 
 def test_a_sheet_path_must_stay_in_the_sheets_folder(tmp_path):
-    from headsway.io import read_sample_sheet
+    from headsway.formats.io import read_sample_sheet
 
     (tmp_path / "outside.tsv").write_text("x")
     (tmp_path / "lab").mkdir()

@@ -13,12 +13,12 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from headsway.angles import trial_angles
-from headsway.cohort import CohortSpec, synthetic_raw_trial
-from headsway.frf import frf
-from headsway.ingest import ingest
-from headsway.raw import read_raw_trial, write_raw_trial
-from headsway.stimulus import lab_stimulus
+from headsway.data.angles import trial_angles
+from headsway.data.ingest import ingest
+from headsway.data.raw import read_raw_trial, write_raw_trial
+from headsway.experiment.frf import frf
+from headsway.experiment.stimulus import lab_stimulus
+from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
 
 AMP = 1.0
 SEGS = ("legs_deg", "trunk_deg", "head_deg")

@@ -7,13 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from headsway.angles import angles_file, trial_angles
-from headsway.cohort import CohortSpec, generate_cohort, synthetic_raw_trial
-from headsway.frf import frf
-from headsway.ingest import DataError, IngestSettings, QualityError, ingest, ingest_file
-from headsway.io import read_angles_table, read_sample_sheet
-from headsway.raw import RawFormat, read_raw_trial, write_raw_trial
-from headsway.stimulus import lab_stimulus
+from headsway.data.angles import angles_file, trial_angles
+from headsway.data.ingest import DataError, IngestSettings, QualityError, ingest, ingest_file
+from headsway.data.raw import RawFormat, read_raw_trial, write_raw_trial
+from headsway.experiment.frf import frf
+from headsway.experiment.stimulus import lab_stimulus
+from headsway.formats.io import read_angles_table, read_sample_sheet
+from headsway.twin.cohort import CohortSpec, generate_cohort, synthetic_raw_trial
 
 # the data stage against exact geometry: the clean twin (an ideal platform, light noise)
 SPEC = CohortSpec(n_subjects=4, seed=11).as_clean()
@@ -156,7 +156,7 @@ def test_generated_cohort_files(tmp_path):
 
 
 def test_differences_shift_the_parameter_means():
-    from headsway.cohort import draw_parameters
+    from headsway.twin.cohort import draw_parameters
 
     base = CohortSpec(n_subjects=200, seed=1)
     stiff = CohortSpec(n_subjects=200, seed=1, differences={"K_PP": 2.0, "delay_s": 1.5})
@@ -165,7 +165,7 @@ def test_differences_shift_the_parameter_means():
     assert np.mean(b) / np.mean(a) == pytest.approx(2.0, rel=1e-9)
     # marginal mean and std of the log-normal draws: Table 2's mean (6.9293), and its
     # std (4.6557) as true spread with ``spread: table2``, the twin's by default
-    from headsway.cohort import TABLE2, TWIN_SPREAD
+    from headsway.twin.cohort import TABLE2, TWIN_SPREAD
 
     for spread, cv in (
         ("table2", 4.6557 / 6.9293),
@@ -185,7 +185,7 @@ def test_the_twins_spread_is_table_2s_less_the_estimation_noise():
     """A fitted value as the truth (log-normal, the twin's spread) times an independent
     estimation factor (log-normal, the measured noise alone) has Table 2's coefficient of
     variation wherever the noise leaves room, and the floor holds elsewhere."""
-    from headsway.cohort import (
+    from headsway.twin.cohort import (
         ESTIMATION_NOISE_CV,
         SPREAD_FLOOR_CV,
         TABLE2,
@@ -209,7 +209,7 @@ def test_the_twins_spread_is_table_2s_less_the_estimation_noise():
 
 
 def test_the_drift_is_1_over_f_of_its_rms_and_adds_to_the_neck_torque():
-    from headsway.synthetic import drift_noise
+    from headsway.twin.synthetic import drift_noise
 
     fs, n = 50.0, 2**15
     x = drift_noise(np.random.default_rng(1), n, fs, 0.05, 0.5)
@@ -422,7 +422,7 @@ def test_sample_sheet_errors(tmp_path):
 def test_amplitudes_that_print_alike_are_one_trial_not_two_silently(tmp_path):
     """Hostile input: rows with amplitudes 1 and 1.0000001 (same subject, vision, trial)
     would share a trial id and one would vanish; the sheet is refused, naming both rows."""
-    from headsway.io import read_sample_sheet
+    from headsway.formats.io import read_sample_sheet
 
     (tmp_path / "a.tsv").write_text("x")
     sheet = tmp_path / "trials.tsv"
@@ -438,7 +438,7 @@ def test_amplitudes_that_print_alike_are_one_trial_not_two_silently(tmp_path):
 def test_a_file_of_another_trial_is_a_quality_failure(tmp_path):
     """Hostile input: a file whose header says S01/EO listed in the sheet as OTH/EC is
     not silently relabelled: ingestion fails it, naming both."""
-    from headsway.ingest import QualityError, ingest_file
+    from headsway.data.ingest import QualityError, ingest_file
 
     rt = synthetic_raw_trial(SPEC, 0, "EO", 1.0)
     raw = _write(tmp_path, rt)
@@ -458,7 +458,7 @@ def test_a_file_of_another_trial_is_a_quality_failure(tmp_path):
 def test_a_time_column_not_in_seconds_stops_with_a_unit_error(tmp_path, clean_trial, factor, hint):
     """ms read as s looked like every marker missing (the trial excluded, and a whole
     cohort could be so); it is a unit error naming the file, which stops the run."""
-    from headsway.stages import ingest as ingest_stage
+    from headsway.adapters.stages import ingest as ingest_stage
 
     rt = clean_trial
     p = tmp_path / "ms.tsv.gz"
@@ -574,8 +574,8 @@ def test_the_direction_check_on_the_labs_real_trial(comtest):
     lab's own sign convention it answers the tilt in antiphase (the check says reversed);
     mapped onto ours (MODEL_NOTES section 1) it passes, at +33 deg.  Without a frontal
     signal the swap test makes no decision."""
-    from headsway.angles import LOW_HARMONICS, check_sagittal_response
-    from headsway.frf import LabWindows, cycle_windows_lab, harmonic_spectra, pooled_frf
+    from headsway.data.angles import LOW_HARMONICS, check_sagittal_response
+    from headsway.experiment.frf import LabWindows, cycle_windows_lab, harmonic_spectra, pooled_frf
 
     st, lab = lab_stimulus(1.0), LabWindows()
     x, y = comtest["stimulus"], comtest["response"]
@@ -593,7 +593,7 @@ def test_the_direction_check_on_the_labs_real_trial(comtest):
 def test_pooled_frf_of_a_known_response():
     """A response of exactly 0.7 x the stimulus delayed by a quarter cycle of the first
     harmonic: the pooled FRF of one harmonic is 0.7 exp(-i pi/2), and no noise: r = 0."""
-    from headsway.frf import pooled_frf
+    from headsway.experiment.frf import pooled_frf
 
     rng = np.random.default_rng(1)
     X = rng.normal(size=(2, 6)) + 1j * rng.normal(size=(2, 6))

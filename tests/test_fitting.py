@@ -5,11 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from headsway.analysis import fit_variants, prepare_trial
-from headsway.fitting import UNSTABLE_COST, FitSettings, fit_trial
-from headsway.model import BUILTIN_VARIANTS, NeckParams, Variant, builtin_variant, variant_order
-from headsway.stimulus import lab_stimulus
-from headsway.synthetic import synthetic_trial
+from headsway.experiment.stimulus import lab_stimulus
+from headsway.model.analysis import fit_variants, prepare_trial
+from headsway.model.fitting import UNSTABLE_COST, FitSettings, fit_trial
+from headsway.model.parameters import (
+    BUILTIN_VARIANTS,
+    NeckParams,
+    Variant,
+    builtin_variant,
+    variant_order,
+)
+from headsway.twin.synthetic import synthetic_trial
 from table2 import MEAN, PARAMS, STD, condition
 
 #: Marker-noise-like angle noise (deg): 0.1 mm on markers over the segments' spans
@@ -188,11 +194,11 @@ def test_variant_errors_name_the_problem():
 def _cross_amplitude_errors(spec, n_subjects):
     """Per variant (i, ii): each trial's fit predicting the same subject's other-amplitude
     trial in the same vision condition (the paper's test of the tilt dead zone)."""
-    from headsway.analysis import cross_prediction, prepare_trial
-    from headsway.angles import trial_angles
-    from headsway.cohort import synthetic_raw_trial
-    from headsway.ingest import ingest
-    from headsway.raw import RawTrial
+    from headsway.data.angles import trial_angles
+    from headsway.data.ingest import ingest
+    from headsway.data.raw import RawTrial
+    from headsway.model.analysis import cross_prediction, prepare_trial
+    from headsway.twin.cohort import synthetic_raw_trial
 
     out = {"i": [], "ii": []}
     for s in range(n_subjects):
@@ -225,7 +231,7 @@ def _cross_amplitude_errors(spec, n_subjects):
 
 
 class _AnglesLike:
-    """An angles table in memory (what :func:`headsway.analysis.prepare_table` reads)."""
+    """An angles table in memory (what :func:`headsway.model.analysis.prepare_table` reads)."""
 
     def __init__(self, res, amp):
         self.columns, self.meta = res.columns, {**res.meta, "amplitude_deg": amp}
@@ -248,7 +254,7 @@ def test_the_dead_zone_predicts_across_amplitudes_when_it_is_real():
 
     from scipy.stats import wilcoxon
 
-    from headsway.cohort import CohortSpec
+    from headsway.twin.cohort import CohortSpec
 
     # one neck per subject across amplitudes (the paper's premise: the amplitude changes
     # the response through the dead zone, not the neck): no condition effects, nearly all

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from headsway.frf import FRFPlan, frf
-from headsway.stimulus import lab_stimulus
+from headsway.experiment.frf import FRFPlan, frf
+from headsway.experiment.stimulus import lab_stimulus
 
 ST = lab_stimulus(1.0)
 
@@ -144,11 +144,11 @@ def test_lab_method_needs_its_windows(comtest):
 def _noise_realisations(spec, subject, vision, amp, k_max):
     """The band FRF and its noise estimate of one twin trial under ``k_max`` draws of its
     noise sources alone (neck torque, markers, platform: ``noise_seed``)."""
-    from headsway.angles import trial_angles
-    from headsway.cohort import synthetic_raw_trial
-    from headsway.frf import FRFPlan
-    from headsway.ingest import ingest
-    from headsway.raw import RawTrial
+    from headsway.data.angles import trial_angles
+    from headsway.data.ingest import ingest
+    from headsway.data.raw import RawTrial
+    from headsway.experiment.frf import FRFPlan
+    from headsway.twin.cohort import synthetic_raw_trial
 
     H, V = [], []
     for k in range(k_max):
@@ -181,7 +181,7 @@ def test_each_bands_noise_estimate_against_the_twins_known_noise(factor, corner_
     and in the top band)."""
     from dataclasses import replace
 
-    from headsway.cohort import CohortSpec
+    from headsway.twin.cohort import CohortSpec
 
     spec = replace(CohortSpec(n_subjects=19, seed=2024).scaled_noise(factor),
                    neck_noise_corner_hz=corner_hz)  # fmt: skip
@@ -197,7 +197,7 @@ def test_band_noise_var_of_known_gaussian_noise_with_a_regressor_removed():
     """Closed form: complex Gaussian noise of variance s2 at every harmonic and cycle,
     plus a regressor's effect (not noise) and a stimulus-locked part at the odd harmonics
     (the same in every cycle): the estimate is s2 / the band's stimulus power."""
-    from headsway.frf import band_noise_var
+    from headsway.experiment.frf import band_noise_var
 
     rng = np.random.default_rng(4)
     n_cyc, m = 3, 2 * ST.n_odd_harmonics + 3

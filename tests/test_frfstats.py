@@ -1,4 +1,4 @@
-"""Model-free FRF statistics (headsway.frfstats, headsway.frftables): against closed
+"""Model-free FRF statistics (headsway.statistics.frfstats, headsway.statistics.frftables): against closed
 forms, exact enumerations and a generator whose population mean is known."""
 
 from __future__ import annotations
@@ -9,7 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from headsway.frfstats import (
+from headsway.experiment.stimulus import PRTSStimulus
+from headsway.model.parameters import CONDITIONS
+from headsway.statistics.frfstats import (
     FRFStatisticsSettings,
     GroupTooSmall,
     confidence_band,
@@ -22,9 +24,12 @@ from headsway.frfstats import (
     typicality,
     unpaired_test,
 )
-from headsway.frftables import assemble, between_frf_tables, cohort_frf_tables, final_tests
-from headsway.model import CONDITIONS
-from headsway.stimulus import PRTSStimulus
+from headsway.statistics.frftables import (
+    assemble,
+    between_frf_tables,
+    cohort_frf_tables,
+    final_tests,
+)
 
 FREQ = PRTSStimulus().band_centres_hz()
 SEGS = ("legs", "trunk", "head", "head_trunk")
@@ -387,7 +392,7 @@ def test_the_log_t_tail_is_calibrated_where_the_conformal_p_cannot_reach_alpha()
     """18 reference units (a cohort's trial against its 18 other subjects): the conformal
     p is at least 1/19 > 0.05 and flags nothing; the log-t tail flags about alpha of the
     typical curves."""
-    from headsway.frfstats import typicality_method
+    from headsway.statistics.frfstats import typicality_method
 
     pop = Population()
     _, t = pir_grid(FREQ)
@@ -409,11 +414,11 @@ def test_the_log_t_tail_is_calibrated_where_the_conformal_p_cannot_reach_alpha()
 def _twin_records(spec, subjects, vision="EC", amp=1.0):
     """Per-segment FRF records of twin trials through the workflow's chain (raw markers,
     ingestion, angles, FRFs as the ``frf`` rule computes them)."""
-    from headsway.angles import trial_angles
-    from headsway.cohort import synthetic_raw_trial
-    from headsway.frf import FRFPlan, FRFSettings
-    from headsway.ingest import IngestSettings, ingest
-    from headsway.raw import RawTrial
+    from headsway.data.angles import trial_angles
+    from headsway.data.ingest import IngestSettings, ingest
+    from headsway.data.raw import RawTrial
+    from headsway.experiment.frf import FRFPlan, FRFSettings
+    from headsway.twin.cohort import synthetic_raw_trial
 
     stim = PRTSStimulus()
     out = []
@@ -442,7 +447,7 @@ def _twin_records(spec, subjects, vision="EC", amp=1.0):
 @pytest.fixture(scope="module")
 def twin_reference():
     """The default twin's 19 subjects at EC 1 deg, as the reference cohort."""
-    from headsway.cohort import CohortSpec
+    from headsway.twin.cohort import CohortSpec
 
     spec = CohortSpec()
     return assemble(_twin_records(spec, range(spec.n_subjects)), SEGS)
@@ -464,7 +469,7 @@ def test_a_stiff_neck_is_flagged_against_a_reference_cohort_of_the_default_size(
     the 19-subject reference: by the head atypical (conformal p = 1/20, beyond every
     reference trial), by the body segments (the same generator's legs and trunk) not;
     trials of another cohort of the default generator are typical by both."""
-    from headsway.cohort import CohortSpec
+    from headsway.twin.cohort import CohortSpec
 
     stiff = CohortSpec(seed=77, differences={"K_PP": 10.0, "K_PD": 10.0})
     recs = _twin_records(stiff, range(3))
@@ -488,7 +493,7 @@ def test_a_stiff_neck_is_flagged_against_a_reference_cohort_of_the_default_size(
 def test_the_profile_statistic_is_calibrated():
     """Typical units called atypical at 0.05: the conformal p with 19 reference units, the
     log-t tail with 18 (0.028-0.052 measured over three populations, 600 draws each)."""
-    from headsway.frfstats import profile_null, profile_statistic, typicality_p
+    from headsway.statistics.frfstats import profile_null, profile_statistic, typicality_p
 
     pop = Population()
     rng = np.random.default_rng(22)

@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headsway import config as hcfg
-from headsway import io as hio
-from headsway.cohort import CohortSpec, synthetic_raw_trial
-from headsway.io import atomic_write, read_exclusion, read_sample_sheet, write_exclusion
-from headsway.raw import read_raw_trial, write_raw_trial
+from headsway.adapters import config as hcfg
+from headsway.data.raw import read_raw_trial, write_raw_trial
+from headsway.formats import io as hio
+from headsway.formats.io import atomic_write, read_exclusion, read_sample_sheet, write_exclusion
+from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
 
 
 def fingerprint(path):
@@ -81,7 +81,7 @@ def test_the_same_recording_under_two_rows_has_one_data_fingerprint(tmp_path, tr
 
 
 def test_unique_recordings_names_both_rows():
-    from headsway.io import Fingerprint, check_unique_recordings
+    from headsway.formats.io import Fingerprint, check_unique_recordings
 
     f1, f2 = Fingerprint("c1", "d1"), Fingerprint("c2", "d2")
     check_unique_recordings([("s.tsv:2", "a", f1), ("s.tsv:3", "b", f2)])
@@ -109,7 +109,7 @@ def test_a_key_given_twice_is_refused_naming_file_line_and_key(tmp_path, capsys,
     with pytest.raises(hcfg.ConfigError, match=rf"c\.yaml, line {line}: key '{key}' .*twice"):
         hcfg.load_yaml(p)
     # the command's --config reads it the same way (before the trial is looked at)
-    from headsway.cli import main
+    from headsway.adapters.cli import main
 
     rc = main(["fit", "--trial", str(tmp_path / "none.tsv"), "--config", str(p),
                "-o", str(tmp_path / "f.json")])  # fmt: skip
@@ -162,7 +162,7 @@ def test_a_config_mapping_with_names_that_are_not_strings_is_refused():
 
 # ----------------------------------------------------------------- 4: a raw header is data
 def test_a_raw_header_line_cannot_exclude_a_trial(tmp_path, trial):
-    from headsway.stages import angles, ingest
+    from headsway.adapters.stages import angles, ingest
 
     meta = {"excluded": "no", "stage": "x", **trial.meta}
     raw = _write(tmp_path / "r.tsv.gz", trial, meta=meta)
@@ -199,7 +199,7 @@ def test_a_name_that_collides_with_the_projects_file_suffixes_is_refused(name):
 
 
 def test_a_long_name_is_refused_at_start_up(tmp_path):
-    from headsway.io import MAX_NAME_LENGTH
+    from headsway.formats.io import MAX_NAME_LENGTH
 
     (tmp_path / "a.tsv").write_text("x")
     sheet = tmp_path / "trials.tsv"
@@ -233,7 +233,7 @@ def test_an_overflow_in_the_unit_conversion_is_a_data_error_naming_the_channel(t
 
 
 def test_gaps_are_every_non_finite_value():
-    from headsway.ingest import _channel_gaps
+    from headsway.data.ingest import _channel_gaps
 
     t = np.arange(10) / 100
     x = np.ones(10)
@@ -245,7 +245,7 @@ def test_a_head_markers_column_exchanged_with_a_knee_markers_is_a_quality_failur
     """Found by the damage property test this session: marker 2's x and marker 9's x
     names exchanged passed every check (heights, lengths, leans) with the head FRF 90%
     off; the head markers no longer keep their distances."""
-    from headsway.ingest import QualityError, ingest
+    from headsway.data.ingest import QualityError, ingest
 
     p = _write(tmp_path / "x.tsv", trial)
     lines = p.read_text().split("\n")
@@ -259,7 +259,7 @@ def test_a_head_markers_column_exchanged_with_a_knee_markers_is_a_quality_failur
 
 # ----------------------------------------------------------------- 7, 11: headsway stage
 def _stage(argv, capsys):
-    from headsway.runner import main
+    from headsway.adapters.runner import main
 
     rc = main(argv)
     err = capsys.readouterr().err.strip().splitlines()
@@ -315,7 +315,7 @@ def test_the_stage_command_refuses_outputs_onto_inputs_links_pipes_and_devices(
 
 @pytest.mark.parametrize("kind", ["deep", "large"])
 def test_the_stage_arguments_have_a_depth_and_size_limit(tmp_path, capsys, kind):
-    from headsway.runner import MAX_ARGUMENT_BYTES, MAX_JSON_DEPTH
+    from headsway.adapters.runner import MAX_ARGUMENT_BYTES, MAX_JSON_DEPTH
 
     text = (
         "[" * 200_000 + "]" * 200_000
@@ -402,12 +402,12 @@ def test_a_symlinked_data_folder_below_the_sheet_is_accepted(tmp_path):
     ],
 )  # fmt: skip
 def test_the_tools_refuse_non_finite_onsets_endless_starts_and_devices(tmp_path, argv, says):
-    from headsway.cli import main
+    from headsway.adapters.cli import main
 
     assert main(["prts", "-o", str(tmp_path / "s.csv")]) == 0
     argv = [a.format(d=tmp_path) for a in argv]
     r = subprocess.run(
-        [sys.executable, "-c", "import sys; from headsway.cli import main; "
+        [sys.executable, "-c", "import sys; from headsway.adapters.cli import main; "
          "sys.exit(main(sys.argv[1:]))", *argv],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
@@ -427,7 +427,7 @@ def test_an_io_error_names_its_path(tmp_path):
         resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
 
     r = subprocess.run(
-        [sys.executable, "-c", "import sys; from headsway.cli import main; "
+        [sys.executable, "-c", "import sys; from headsway.adapters.cli import main; "
          "sys.exit(main(sys.argv[1:]))", "prts", "-o", str(out)],
         capture_output=True, text=True, preexec_fn=limit, timeout=60,
     )  # fmt: skip
@@ -441,7 +441,7 @@ def test_a_killed_writers_temporary_file_is_removed_by_the_next_write(tmp_path):
     out = tmp_path / "o.json"
     code = (
         "import os, sys, time\n"
-        "from headsway.io import atomic_write\n"
+        "from headsway.formats.io import atomic_write\n"
         "with atomic_write(sys.argv[1]) as f:\n"
         "    f.write('partial'); f.flush(); print('writing', flush=True); time.sleep(60)\n"
     )
@@ -485,7 +485,7 @@ def test_a_time_column_in_minutes_gets_a_unit_hint(tmp_path, trial):
     """At 100 Hz a minutes column reads as a 1 s record at 6000 Hz (both possible in
     seconds): the trial is excluded as too short, and the reason names the unit; at a
     rate no system records (200 Hz in minutes: 12 kHz) it is a unit error."""
-    from headsway.ingest import DataError, QualityError, ingest
+    from headsway.data.ingest import DataError, QualityError, ingest
 
     p = _write(tmp_path / "min.tsv.gz", trial, t=trial.t_raw_s / 60.0)
     with pytest.raises(QualityError, match=r"min\.tsv\.gz: the record lasts 1\.0\d* s, too short "
@@ -511,7 +511,7 @@ def test_the_data_hash_cache_follows_content_not_dates(tmp_path, trial):
     """A file replaced by other content of the same size with its old modification time
     (cp -p, tar x, rsync -a) gets its new fingerprint; a touched, unchanged file keeps its
     own; a warm cache reads no file."""
-    from headsway.provenance import data_fingerprints
+    from headsway.formats.provenance import data_fingerprints
 
     a = _write(tmp_path / "a.tsv", trial)
     cache = tmp_path / "cache" / "hashes.tsv"

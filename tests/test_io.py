@@ -5,7 +5,12 @@ import gzip
 import numpy as np
 import pytest
 
-from headsway.io import atomic_write, read_angles_table, read_two_column_csv, write_angles_table
+from headsway.formats.io import (
+    atomic_write,
+    read_angles_table,
+    read_two_column_csv,
+    write_angles_table,
+)
 
 
 def _cols(n=50, fs=100.0):

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from headsway.kinematics import head_pitch_deg, kabsch
+from headsway.data.kinematics import head_pitch_deg, kabsch
 
 
 def _rotations(rng, n):

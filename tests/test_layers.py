@@ -15,15 +15,29 @@ PKG = REPO / "src" / "headsway"
 ENTRY = {"__init__", "__main__"}
 
 
-def layers(text: str) -> dict[str, int]:
-    """Module (top-level name under ``headsway``) -> its layer's rank (0 lowest), from the
-    table under "The layers, lowest first"."""
+def _rows(text: str) -> list[list[str]]:
     part = text.split("## The layers, lowest first", 1)[1].split("\n## ", 1)[0]
+    return [
+        ln.split("|") for ln in part.splitlines() if ln.startswith("|") and "`" in ln.split("|")[2]
+    ]
+
+
+def layers(text: str) -> dict[str, int]:
+    """Subpackage (top-level name under ``headsway``) -> its layer's rank (0 lowest), from
+    the table under "The layers, lowest first"."""
     out: dict[str, int] = {}
-    rows = [ln for ln in part.splitlines() if ln.startswith("|") and "`" in ln.split("|")[2]]
-    for rank, ln in enumerate(rows):
-        for name in re.findall(r"`([\w/]+)`", ln.split("|")[2]):
+    for rank, cells in enumerate(_rows(text)):
+        for name in re.findall(r"`([\w/]+)`", cells[2]):
             out[name.rstrip("/")] = rank
+    return out
+
+
+def owners(text: str) -> dict[str, str]:
+    """Subpackage -> the table's text of what its modules own."""
+    out = {}
+    for cells in _rows(text):
+        for name in re.findall(r"`([\w/]+)`", cells[2]):
+            out[name.rstrip("/")] = cells[3]
     return out
 
 
@@ -91,8 +105,27 @@ def violations(root: Path, rank: dict[str, int]) -> list[str]:
 
 def test_every_module_imports_only_its_own_layer_or_lower():
     rank = layers((REPO / "ARCHITECTURE.md").read_text())
-    assert len(set(rank.values())) >= 8 and {"io", "report", "stages", "population"} <= set(rank)
+    assert len(set(rank.values())) >= 8 and {"formats", "report", "adapters"} <= set(rank)
     assert violations(PKG, rank) == []
+
+
+def test_the_tree_is_the_map():
+    """Every module of the package lives in a subpackage of the table (at least six), and
+    the table names every module of each subpackage with what it owns."""
+    text = (REPO / "ARCHITECTURE.md").read_text()
+    rank, owns = layers(text), owners(text)
+    subpackages = {p.parent.name for p in PKG.glob("*/__init__.py")}
+    assert len(subpackages) >= 6 and subpackages == set(rank), (subpackages, set(rank))
+    loose = sorted(p.name for p in PKG.glob("*.py") if p.stem not in ENTRY)
+    assert loose == [], f"modules outside a subpackage: {loose}"
+    for sub in sorted(subpackages):
+        for path in sorted((PKG / sub).rglob("*.py")):
+            if path.name == "__init__.py":
+                continue
+            name = path.relative_to(PKG / sub).with_suffix("").as_posix().replace("/", ".")
+            assert re.search(rf"`({sub}\.)?{re.escape(name)}`", owns[sub]), (
+                f"{sub}/{path.name} is not named in ARCHITECTURE.md's row of {sub}/"
+            )
 
 
 def test_the_check_finds_an_upward_import_also_inside_a_function(tmp_path):

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.fft import next_fast_len as _scipy_next_fast_len
 
-from headsway.numerics import (
+from headsway.numerics.core import (
     CHI2_MEDIAN_3,
     correlate_valid,
     cubic_interp,
@@ -18,7 +18,7 @@ from headsway.numerics import (
     next_fast_len,
     pchip_interp,
 )
-from headsway.optimize import bounded_levenberg_marquardt, levenberg_marquardt, nelder_mead
+from headsway.numerics.optimize import bounded_levenberg_marquardt, levenberg_marquardt, nelder_mead
 
 
 @given(st.integers(1, 100000))
@@ -200,7 +200,7 @@ def test_median_does_not_import_numpy_ma():
     import sys
 
     code = (
-        "import sys, numpy as np; from headsway.numerics import median, nanmedian; "
+        "import sys, numpy as np; from headsway.numerics.core import median, nanmedian; "
         "median(np.arange(6.0).reshape(3, 2), axis=0); nanmedian(np.ones((3, 2))); "
         "print('numpy.ma' in sys.modules)"
     )

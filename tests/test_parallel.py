@@ -4,7 +4,7 @@ import os
 import subprocess
 import sys
 
-from headsway.parallel import map_processes
+from headsway.numerics.parallel import map_processes
 
 _LOADED = []
 _FIRST = []  # per process: whether it has met the other worker at the barrier
@@ -49,7 +49,7 @@ def test_a_worker_that_dies_stops_the_map_with_a_message():
     # recovery job did when the kernel killed a worker for lack of memory)
     code = (
         "import os\n"
-        "from headsway.parallel import map_processes\n"
+        "from headsway.numerics.parallel import map_processes\n"
         "def f(x):\n"
         "    if x == 5:\n"
         "        os._exit(9)\n"
@@ -64,7 +64,7 @@ def test_a_worker_that_dies_stops_the_map_with_a_message():
 _ORPHAN = """
 import os, sys, time
 sys.path.insert(0, {src!r})
-from headsway.parallel import map_processes
+from headsway.numerics.parallel import map_processes
 out = {out!r}
 
 def work(i):

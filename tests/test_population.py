@@ -15,9 +15,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from headsway import population as pop
-from headsway.cohort import CohortSpec, draw_parameters
-from headsway.model import BUILTIN_VARIANTS, COMBINATIONS
+from headsway.model.parameters import BUILTIN_VARIANTS, COMBINATIONS
+from headsway.statistics import population as pop
+from headsway.twin.cohort import CohortSpec, draw_parameters
 
 VARIANT = BUILTIN_VARIANTS["ii"]
 CO = pop.coordinates(VARIANT)
@@ -324,7 +324,7 @@ def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
 def test_the_model_file_round_trip_gives_the_same_comparison(tmp_path):
     """The between-cohorts rule reads the fitted models back (io's one writer and reader):
     the comparison from the files equals the one from the fits."""
-    from headsway.io import read_population_model, write_population_model
+    from headsway.formats.io import read_population_model, write_population_model
 
     a, _, _ = linear_cohort(31, n_subjects=6, name="A")
     b, _, _ = linear_cohort(32, n_subjects=6, name="B")
@@ -357,9 +357,9 @@ def test_the_model_file_round_trip_gives_the_same_comparison(tmp_path):
 def _twin_fits(spec, subjects=None):
     """The variant-ii fits of a noiseless twin cohort through the workflow's chain in
     memory, each with its prepared trial and its truth."""
-    from headsway.config import settings
-    from headsway.parallel import map_processes
-    from headsway.simulation import time_domain_kernel
+    from headsway.adapters.config import settings
+    from headsway.model.simulation import time_domain_kernel
+    from headsway.numerics.parallel import map_processes
 
     cfg = settings({})
     jobs = [(spec, s, cfg) for s in (subjects or range(spec.n_subjects))]
@@ -368,7 +368,7 @@ def _twin_fits(spec, subjects=None):
 
 
 def _refit(args):
-    from headsway.recovery import refit_subject
+    from headsway.twin.recovery import refit_subject
 
     spec, s, cfg = args
     return refit_subject(
@@ -382,7 +382,7 @@ def _refit(args):
 
 
 def _pooled(rows):
-    from headsway.config import settings
+    from headsway.adapters.config import settings
 
     anthro = settings({}).anthropometrics
     trials = [

@@ -1,4 +1,4 @@
-"""Code closures and hashes (headsway.provenance): on a hand-made package whose answer is
+"""Code closures and hashes (headsway.formats.provenance): on a hand-made package whose answer is
 known, on the real stages, and the pairing of each rule's hash with its script."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from headsway.provenance import (
+from headsway.formats.provenance import (
     code_closure,
     code_hash,
     package_hash,
@@ -64,6 +64,11 @@ def _names(mods):
     return sorted(m.split(".", 1)[1] if "." in m else m for m in mods)
 
 
+def _leaves(mods):
+    """The last part of each module name (``headsway.data.raw`` -> ``raw``)."""
+    return {m.rsplit(".", 1)[-1] for m in mods}
+
+
 def test_closure_follows_function_bodies_module_level_and_subpackages(tmp_path):
     root = _package(tmp_path)
     # a: its own import, a helper it calls (and the helper's import), module-level imports
@@ -86,7 +91,9 @@ def test_closure_follows_function_bodies_module_level_and_subpackages(tmp_path):
     # a class: its methods' imports
     assert "heavy" not in _names(code_closure([("headsway.stages", "C")], root))
     # the whole module: every function
-    assert {"heavy", "lazy", "sub"} <= set(_names(code_closure([("headsway.stages", "*")], root)))
+    assert {"heavy", "lazy", "sub"} <= set(
+        _names(code_closure([("headsway.stages", "*")], root))
+    )
 
 
 def test_hash_changes_with_exactly_the_closures_files(tmp_path):
@@ -107,6 +114,30 @@ def test_hash_changes_with_exactly_the_closures_files(tmp_path):
     )
 
 
+def test_a_subpackage_is_its_init_and_data_its_modules_are_their_own(tmp_path):
+    """Folders cost nothing: a module of a subpackage is hashed alone, the subpackage's
+    ``__init__`` and data files (not its modules, not a nested subpackage's files) are
+    the subpackage, and importing a module of it reaches its ``__init__`` first."""
+    root = _package(tmp_path)
+    (root / "sub" / "one.py").write_text("def f():\n    return 1\n")
+    (root / "sub" / "two.py").write_text("def g():\n    return 2\n")
+    (root / "sub" / "deep").mkdir()
+    (root / "sub" / "deep" / "__init__.py").write_text("")
+    (root / "sub" / "deep" / "style.css").write_text("p {}\n")
+    (root / "user.py").write_text("from .sub.one import f\n\ndef use():\n    return f()\n")
+    mods = code_closure([("headsway.user", "use")], root)
+    assert mods == {"headsway", "headsway.user", "headsway.sub", "headsway.sub.one",
+                    "headsway.base"}  # fmt: skip
+    h = code_hash(mods, root)
+    for edit in ("sub/two.py", "sub/deep/style.css", "sub/deep/__init__.py"):
+        (root / edit).write_text("# edited\n")
+        assert code_hash(mods, root) == h, edit
+    for edit in ("sub/one.py", "sub/__init__.py", "sub/templates/page.html"):
+        (root / edit).write_text("# edited\n" + (root / edit).read_text())
+        assert code_hash(mods, root) != h, edit
+        h = code_hash(mods, root)
+
+
 def test_package_hash_covers_every_file(tmp_path):
     root = _package(tmp_path)
     h = package_hash(root)
@@ -119,7 +150,7 @@ def test_package_hash_covers_every_file(tmp_path):
     [
         (
             "ingest",
-            {"fitting", "simulation", "frf", "report", "figures", "model"},
+            {"fitting", "simulation", "frf", "report", "figures", "parameters"},
             {"ingest", "raw"},
         ),
         ("angles", {"fitting", "report", "figures"}, {"angles", "alignment", "kinematics"}),
@@ -127,14 +158,14 @@ def test_package_hash_covers_every_file(tmp_path):
         (
             "fit",
             {"ingest", "raw", "report", "figures", "cohort"},
-            {"fitting", "simulation", "model"},
+            {"fitting", "simulation", "parameters"},
         ),
-        ("report", {"figures", "recovery", "alignment"}, {"report", "model", "tables"}),
-        ("figure_frf", {"fitting", "ingest"}, {"figures", "model"}),
+        ("report", {"figures", "recovery", "alignment"}, {"report", "parameters", "tables"}),
+        ("figure_frf", {"fitting", "ingest"}, {"figures", "parameters"}),
     ],
 )
 def test_each_stage_reaches_what_it_needs_and_not_more(script, absent, present):
-    mods = set(_names(code_closure(_entries(script), SRC)))
+    mods = _leaves(code_closure(_entries(script), SRC))
     assert present <= mods, present - mods
     assert not (absent & mods), absent & mods
 
@@ -146,7 +177,7 @@ def _entries(name: str) -> set[tuple[str, str]]:
 
 
 def test_a_stage_command_reaches_the_dispatcher_and_runner_but_not_the_tools():
-    mods = set(_names(code_closure(stage_entries("ingest"), SRC)))
+    mods = _leaves(code_closure(stage_entries("ingest"), SRC))
     assert {"cli", "runner", "stages", "parallel"} <= mods
     assert "tools" not in mods and "fitting" not in mods
 

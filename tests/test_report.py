@@ -8,17 +8,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headsway.cohort import CohortSpec, synthetic_raw_trial
-from headsway.fitting import FitSettings
-from headsway.model import builtin_variant
-from headsway.stimulus import lab_stimulus
+from headsway.experiment.stimulus import lab_stimulus
+from headsway.model.fitting import FitSettings
+from headsway.model.parameters import builtin_variant
+from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
 
 SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
 REPO = Path(__file__).resolve().parents[1]
 
 
 def test_noiseless_refits_recover_the_truth_and_noise_degrades_them():
-    from headsway.recovery import refit_subject
+    from headsway.twin.recovery import refit_subject
 
     spec, st = CohortSpec(seed=11), lab_stimulus()
     vs = {"ii": builtin_variant("ii")}
@@ -195,7 +195,8 @@ def _contrast_rows():
 
 
 def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
-    from headsway.figures import (
+    from headsway.experiment.frf import FRFPlan
+    from headsway.figures.core import (
         cohort_frf_figure,
         difference_band_figure,
         paired_error_figure,
@@ -207,7 +208,6 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
         save,
         trial_fit_figure,
     )
-    from headsway.frf import FRFPlan
 
     st = lab_stimulus()
     rt = synthetic_raw_trial(CohortSpec(), 0, "EC", 0.5, stimulus=st)
@@ -285,7 +285,7 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
 def test_parameter_plots_box_the_used_fits_and_mark_bounds_and_left_out_ones():
     """The boxes are of the fits Table 2 uses; a fit with the panel's parameter on a
     bound is an open point (kept); a left-out fit a cross in no box."""
-    from headsway.figures import parameter_figure
+    from headsway.figures.core import parameter_figure
 
     rows = _cohort_rows(6)
     for r in rows[:5]:
@@ -308,7 +308,7 @@ def test_parameter_plots_box_the_used_fits_and_mark_bounds_and_left_out_ones():
 
 
 def test_recovery_plots_mark_fits_at_a_bound_and_not_converged():
-    from headsway.figures import recovery_figure
+    from headsway.figures.core import recovery_figure
 
     t = {"K_G": np.linspace(0.1, 2, 6)}
     marks = {"own": {"K_G": ["bound", "bound", "", "left out", "", ""]}}
@@ -326,9 +326,9 @@ def test_recovery_plots_mark_fits_at_a_bound_and_not_converged():
 def test_tables_and_report_survive_degenerate_input(tmp_path):
     """One subject; a parameter constant across trials; every trial of a condition
     excluded: the tables carry messages and the report says why a test is missing."""
-    from headsway.io import write_rows
+    from headsway.formats.io import write_rows
     from headsway.report import write_report
-    from headsway.tables import COLUMNS, cohort_tables
+    from headsway.statistics.tables import COLUMNS, cohort_tables
 
     one = [r for r in _cohort_rows(1)]
     flat = [dict(r, K_PD=2.0) for r in _cohort_rows(5)]
@@ -337,7 +337,7 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     ]
     specs = {"ii": builtin_variant("ii")}
     png = tmp_path / "x.png"
-    from headsway.figures import _figure, save
+    from headsway.figures.core import _figure, save
 
     save(_figure(1, 1), tmp_path / "x")
     fits, stats = {}, {}
@@ -366,7 +366,7 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     between = tmp_path / "between.tsv"
     write_rows(between, COLUMNS["between"], [], ["one cohort: no between-cohort comparison"])
     out = tmp_path / "report.html"
-    from headsway.config import settings
+    from headsway.adapters.config import settings
 
     config = {"variants": {"ii": {"theta_fs_deg_s": 0.065}}}
     write_report(
@@ -392,8 +392,8 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
 def _refit_default(subject: int) -> list[dict]:
     import yaml
 
-    from headsway.config import settings
-    from headsway.recovery import refit_subject
+    from headsway.adapters.config import settings
+    from headsway.twin.recovery import refit_subject
 
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg = settings(raw)
@@ -420,8 +420,8 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
 
     import yaml
 
-    from headsway.config import variants
-    from headsway.tables import cohort_tables
+    from headsway.adapters.config import variants
+    from headsway.statistics.tables import cohort_tables
 
     raw = yaml.safe_load((REPO / "config.yaml").read_text())
     spec = CohortSpec.from_mapping(raw["cohorts"]["healthy"]["synthetic"])
@@ -459,7 +459,7 @@ def test_the_default_twin_is_calibrated_to_the_papers_error():
     # table's coverage; at least 90% for what the audit calls identifiable at this noise,
     # and not all 76 (a 95% interval holds all of 76 trials with probability 0.95^76 = 2%;
     # 74 of 76, 97.4%, is within one binomial SE of 95%)
-    from headsway.intervals import CI_COLUMNS, trial_intervals
+    from headsway.model.intervals import CI_COLUMNS, trial_intervals
 
     cis = [
         {**{k: r[k] for k in CI_COLUMNS[:4]}, **c}
@@ -545,10 +545,10 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
     """Made by iii with theta_G = 0.3 deg (the clean twin, 6 subjects: the paired test
     on subjects' means that decides can reach p < 0.05 from six on): the fits, the audit
     and the sentence agree that iii fits better; made by ii, they do not."""
-    from headsway.model import BUILTIN_VARIANTS
-    from headsway.recovery import refit_subject
+    from headsway.model.parameters import BUILTIN_VARIANTS
     from headsway.report import variant_verdict
-    from headsway.tables import cohort_tables
+    from headsway.statistics.tables import cohort_tables
+    from headsway.twin.recovery import refit_subject
 
     for made, theta, expect in (("iii", 0.3, "better"), ("ii", 0.0, None)):
         # the conditions share their neck distribution (effect_scale 0): the out-of-sample
@@ -578,8 +578,8 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
 
 
 def test_every_fitted_parameter_gets_an_interval_a_users_variant_a_borrowed_one():
-    from headsway.intervals import trial_intervals
-    from headsway.model import BUILTIN_VARIANTS, Variant
+    from headsway.model.intervals import trial_intervals
+    from headsway.model.parameters import BUILTIN_VARIANTS, Variant
 
     params = {"K_P": 5.0, "K_D": 1.0, "K_PP": 10.0, "K_PD": 2.0, "K_G": 0.8,
               "delay_s": 0.05, "theta_G_deg": 0.1}  # fmt: skip
@@ -616,8 +616,8 @@ def test_fig5_puts_the_harmonics_on_the_band_averages_phase_branch():
     """A noisy trial's harmonics unwrapped on their own ran whole turns away from the
     band averages (+600 deg against -250 deg); now every one lies within half a turn of
     the band curve, which starts within (-180, 180]."""
-    from headsway.figures import _unwrap_deg, prts_figure
-    from headsway.frf import FRFPlan
+    from headsway.experiment.frf import FRFPlan
+    from headsway.figures.core import _unwrap_deg, prts_figure
 
     st = lab_stimulus()
     rt = synthetic_raw_trial(CohortSpec(), 0, "EC", 0.5, stimulus=st)

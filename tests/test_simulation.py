@@ -8,18 +8,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from headsway.frf import FRFPlan
-from headsway.model import Anthropometrics, NeckParams
-from headsway.simulation import (
+from headsway.experiment.frf import FRFPlan
+from headsway.experiment.stimulus import PiecewiseLinear, lab_stimulus
+from headsway.model.parameters import Anthropometrics, NeckParams
+from headsway.model.simulation import (
     FrequencyDomainModel,
     TrialInputs,
     prepare_inputs,
     simulate_fd,
     simulate_td,
 )
-from headsway.stability import _crossings, _families, _unstable_since, instability, is_stable
-from headsway.stimulus import PiecewiseLinear, lab_stimulus
-from headsway.synthetic import synthetic_trial
+from headsway.model.stability import _crossings, _families, _unstable_since, instability, is_stable
+from headsway.twin.synthetic import synthetic_trial
 from reference_solver import simulate_reference
 from table2 import condition, spanning_sets
 
@@ -271,14 +271,14 @@ def test_the_scipy_hook_still_matters_and_still_works():
         check=True,
     )
     assert plain.stdout.strip() == "True", (
-        "numba's first dispatch no longer imports SciPy: headsway.simulation._NoSciPy is "
+        "numba's first dispatch no longer imports SciPy: headsway.model.simulation._NoSciPy is "
         "no longer needed; remove it"
     )
     hooked = subprocess.run(
         [
             sys.executable,
             "-c",
-            "import sys, numpy as np\nfrom headsway.simulation import time_domain_kernel\n"
+            "import sys, numpy as np\nfrom headsway.model.simulation import time_domain_kernel\n"
             "k = time_domain_kernel()\nout = np.zeros(4)\n"
             "k(out, out, out, out, True, 1.0, 0.0, 0, 0, 0, 0, 0, 0, 0, 0.01, 1, 1.0, out)\n"
             "print('scipy' in sys.modules)",

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from headsway.stimulus import (
+from headsway.experiment.stimulus import (
     PiecewiseLinear,
     PRTSStimulus,
     deadzone,

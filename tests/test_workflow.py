@@ -79,8 +79,8 @@ def small_run(tmp_path_factory):
     subject whose trials include a damaged file and a trial excluded in the sheet."""
     wd = _copy_repo(tmp_path_factory.mktemp("wf"))
     sys.path.insert(0, str(REPO / "src"))
-    from headsway.cohort import CohortSpec, generate_cohort
-    from headsway.raw import read_raw_trial, write_raw_trial
+    from headsway.data.raw import read_raw_trial, write_raw_trial
+    from headsway.twin.cohort import CohortSpec, generate_cohort
 
     ext = wd / "lab"
     # the clean twin: its fits converge, so the degenerate statistics below are about
@@ -162,12 +162,20 @@ def test_outputs_of_a_small_run(small_run):
     # each job loads its modules instead of compiling them
     import importlib.util
 
-    for m in ("stages", "fitting", "simulation", "ingest", "angles", "figures"):
+    for m in (
+        "adapters/stages",
+        "model/fitting",
+        "model/simulation",
+        "data/ingest",
+        "data/angles",
+        "figures/core",
+        "model/__init__",
+    ):
         src = wd / "src" / "headsway" / f"{m}.py"
         assert Path(importlib.util.cache_from_source(str(src))).exists(), m
     # statistics, recovery and figures
     for c in ("healthy", "lab"):
-        from headsway.tables import COHORT_TABLES
+        from headsway.statistics.tables import COHORT_TABLES
 
         for t in COHORT_TABLES:
             assert (wd / f"results/statistics/{c}/{t}.tsv").exists()
@@ -207,8 +215,8 @@ def test_outputs_of_a_small_run(small_run):
     assert len(ci) == 1 + 8 * 8  # six parameters and the two identifiable combinations
     # population values: every quantity per condition, hierarchical and two-stage; the
     # contrasts' p-values never 0, at the config's alpha; between cohorts per variant
-    from headsway.io import read_comments, read_rows
-    from headsway.population import BETWEEN_COLUMNS, CONTRAST_COLUMNS, POPULATION_COLUMNS
+    from headsway.formats.io import read_comments, read_rows
+    from headsway.statistics.population import BETWEEN_COLUMNS, CONTRAST_COLUMNS, POPULATION_COLUMNS
 
     for v in ("i", "ii", "iii", "ii_ht"):
         vals = read_rows(wd / f"results/population/healthy/{v}.tsv")
@@ -294,7 +302,7 @@ def test_the_reports_first_screen_answers(small_run):
     import html as _html
     import re
 
-    from headsway.io import read_rows
+    from headsway.formats.io import read_rows
     from headsway.report import _key_findings
     from headsway.report.summary import MAX_FINDINGS, first_screen
 
@@ -338,8 +346,8 @@ def test_second_run_does_nothing_and_is_fast(small_run):
 
 def test_reruns_follow_config_and_code_changes(small_run):
     wd, _, _ = small_run
-    saved = {p: p.read_text() for p in (wd / "config.yaml", wd / "src/headsway/fitting.py")}
-    saved[wd / "src/headsway/ingest.py"] = (wd / "src/headsway/ingest.py").read_text()
+    saved = {p: p.read_text() for p in (wd / "config.yaml", wd / "src/headsway/model/fitting.py")}
+    saved[wd / "src/headsway/data/ingest.py"] = (wd / "src/headsway/data/ingest.py").read_text()
     try:
         cfg = yaml.safe_load((wd / "config.yaml").read_text())
         cfg["variants"]["ii_ht"]["start"] = {"K_PP": 12.0}
@@ -349,11 +357,11 @@ def test_reruns_follow_config_and_code_changes(small_run):
         assert jobs.get("fit") == 12
         assert "ingest" not in jobs and "angles" not in jobs and "frf" not in jobs
         assert jobs.get("collect_fits") == 2  # healthy and lab for ii_ht
-        fitting = wd / "src/headsway/fitting.py"
+        fitting = wd / "src/headsway/model/fitting.py"
         fitting.write_text(fitting.read_text() + "\n# a change of the fitting code\n")
         jobs = _jobs(_smk(wd, "-n"))
         assert jobs.get("fit") == 4 * 12 and "ingest" not in jobs
-        ing = wd / "src/headsway/ingest.py"
+        ing = wd / "src/headsway/data/ingest.py"
         ing.write_text(ing.read_text() + "\n# a change of the ingestion code\n")
         jobs = _jobs(_smk(wd, "-n"))
         assert jobs.get("ingest") == 12 and jobs.get("angles") == 12
@@ -374,7 +382,7 @@ def test_replaced_data_rerun_by_content_whatever_their_dates(small_run):
     """#24 item 3: a raw file or a sample sheet replaced by new content with an older
     modification time (unzip, tar x, cp -p, rsync -a) reruns exactly its trial's chain; a
     touched, unchanged file reruns nothing."""
-    from headsway.raw import read_raw_trial, write_raw_trial
+    from headsway.data.raw import read_raw_trial, write_raw_trial
 
     wd, _, _ = small_run
     raw, sheet = wd / "lab/raw/S01_EC_1_1.tsv.gz", wd / "lab/trials.tsv"
@@ -686,7 +694,7 @@ def _rule_entries(wd: Path) -> dict[str, set]:
     ``headsway stage`` command its shell runs."""
     import re
 
-    from headsway.provenance import script_entries, stage_entries
+    from headsway.formats.provenance import script_entries, stage_entries
 
     out = {}
     for f in sorted((REPO / "workflow" / "rules").glob("*.smk")):
@@ -704,7 +712,7 @@ def _rule_entries(wd: Path) -> dict[str, set]:
 def test_each_jobs_imports_are_covered_by_its_rules_code_hash(small_run):
     """What every job really imported (recorded at run time, forked workers included)
     lies inside the import closure that its rule's code hash covers."""
-    from headsway.provenance import code_closure
+    from headsway.formats.provenance import code_closure
 
     wd, _, _ = small_run
     seen = _recorded(wd)
@@ -740,7 +748,15 @@ def _params_changed(wd: Path) -> set[str]:
 
 
 @pytest.mark.parametrize(
-    "module", ["model.py", "statistics.py", "report/__init__.py", "ingest.py", "fitting.py"]
+    "module",
+    [
+        "model/parameters.py",
+        "model/__init__.py",
+        "statistics/core.py",
+        "report/__init__.py",
+        "data/ingest.py",
+        "model/fitting.py",
+    ],
 )
 def test_a_change_to_a_module_reruns_exactly_the_rules_that_import_it(small_run, module):
     wd, _, _ = small_run
@@ -757,7 +773,7 @@ def test_a_change_to_a_module_reruns_exactly_the_rules_that_import_it(small_run,
     assert changed == users, f"{module}: reruns {sorted(changed)}, imported by {sorted(users)}"
     if module == "report/__init__.py":
         assert changed == {"report"}
-    if module == "fitting.py":
+    if module == "model/fitting.py":
         assert "ingest" not in changed and "angles" not in changed
 
 
@@ -955,8 +971,8 @@ def test_a_raw_format_that_does_not_fit_the_files_stops_before_any_job(tmp_path,
     start-up; a wrong format stops the run naming the key, the cohort and the file,
     instead of failing or excluding every trial one job at a time."""
     sys.path.insert(0, str(REPO / "src"))
-    from headsway.cohort import CohortSpec, generate_cohort
-    from headsway.raw import read_raw_trial, write_raw_trial
+    from headsway.data.raw import read_raw_trial, write_raw_trial
+    from headsway.twin.cohort import CohortSpec, generate_cohort
 
     wd = _copy_repo(tmp_path / "wf")
     sheet = generate_cohort(CohortSpec(n_subjects=1, seed=3).as_clean(), wd / "lab")
@@ -987,7 +1003,7 @@ def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
     reported as "'1' is not one of ['EO','EC']"; a spreadsheet's byte-order mark hid the
     first column."""
     sys.path.insert(0, str(REPO / "src"))
-    from headsway.cohort import CohortSpec, generate_cohort
+    from headsway.twin.cohort import CohortSpec, generate_cohort
 
     wd = _copy_repo(tmp_path / "wf")
     sheet = generate_cohort(CohortSpec(n_subjects=1, seed=3).as_clean(), wd / "lab")

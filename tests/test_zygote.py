@@ -1,10 +1,10 @@
-"""The stage server (headsway.zygote): a job run by a forked child is the job run by the
+"""The stage server (headsway.adapters.zygote): a job run by a forked child is the job run by the
 command, in its directory, environment and descriptors, with its exit status; a job
 whose command is killed or signalled takes its child with it; the server ends with its
 parent and refuses a package that is not the one it loaded.
 
 The science is the same either way: ``tests/test_workflow.py`` compares the tables of a
-run with the server to those of one without.  Here a server whose ``headsway.runner.main``
+run with the server to those of one without.  Here a server whose ``headsway.adapters.runner.main``
 is replaced by a small test double (the child looks the name up when it runs) shows the
 process plumbing in seconds."""
 
@@ -21,15 +21,15 @@ from pathlib import Path
 
 import pytest
 
-from headsway import zygote
+from headsway.adapters import zygote
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux sockets")
 
 # a server whose children run this instead of the command (chosen by the job's argv)
 _DOUBLE = r"""
 import os, sys, time, signal
-import headsway.runner as runner
-from headsway import zygote
+import headsway.adapters.runner as runner
+from headsway.adapters import zygote
 
 def main(argv):  # the words after "stage"
     what = argv[0]
@@ -53,7 +53,7 @@ sys.exit(zygote.serve(sys.argv[1], zygote.package_digest(zygote._package_dir()),
 """
 
 _CLIENT = (
-    "import sys; from headsway.zygote import delegate; s = delegate(sys.argv[1:]); "
+    "import sys; from headsway.adapters.zygote import delegate; s = delegate(sys.argv[1:]); "
     "sys.exit(100 if s is None else s)"
 )
 
@@ -216,7 +216,7 @@ def test_the_server_ends_with_its_parent(tmp_path):
 def test_a_package_changed_since_the_start_is_not_served(tmp_path):
     name = f"headsway-test-{uuid.uuid4().hex[:12]}"
     r = subprocess.run(
-        [sys.executable, "-m", "headsway.zygote", name, "0" * 64],
+        [sys.executable, "-m", "headsway.adapters.zygote", name, "0" * 64],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode == 1 and "not serving" in r.stdout
@@ -258,7 +258,7 @@ def test_a_figure_stage_is_preloaded_warm():
     """The server of a figure stage has imported matplotlib and drawn once: its children
     fork with the fonts and the backends loaded (what a first figure costs)."""
     code = (
-        "import sys; from headsway import zygote; zygote._preload(['figure_errors']); "
+        "import sys; from headsway.adapters import zygote; zygote._preload(['figure_errors']); "
         "import matplotlib.font_manager as fm; "
         "print('matplotlib' in sys.modules, fm.fontManager is not None, "
         "'matplotlib.backends.backend_agg' in sys.modules, "
@@ -268,7 +268,7 @@ def test_a_figure_stage_is_preloaded_warm():
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True"] * 4
     cold = subprocess.run(
-        [sys.executable, "-c", "import sys; from headsway import zygote; zygote._preload(['frf']);"
+        [sys.executable, "-c", "import sys; from headsway.adapters import zygote; zygote._preload(['frf']);"
          " print('matplotlib' in sys.modules)"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip

@@ -1,7 +1,7 @@
-"""``python -m headsway``: the ``headsway`` command (:mod:`headsway.cli`)."""
+"""``python -m headsway``: the ``headsway`` command (:mod:`headsway.adapters.cli`)."""
 
 import sys
 
-from .cli import main
+from .adapters.cli import main
 
 sys.exit(main())

@@ -27,17 +27,17 @@ if _found is not None and _found.origin is not None:
         )
 sys.path.insert(0, str(SRC.parent))
 
-from headsway import config as hcfg  # noqa: E402
-from headsway import provenance  # noqa: E402
-from headsway import model as hmodel  # noqa: E402
-from headsway.cohort import CohortSpec  # noqa: E402
-from headsway.io import (  # noqa: E402
+from headsway.adapters import config as hcfg  # noqa: E402
+from headsway.formats import provenance  # noqa: E402
+from headsway.model import parameters as hmodel  # noqa: E402
+from headsway.twin.cohort import CohortSpec  # noqa: E402
+from headsway.formats.io import (  # noqa: E402
     check_unique_recordings,
     read_sample_sheet,
     subject_id,
     trial_id,
 )
-from headsway.tables import COHORT_TABLES  # noqa: E402
+from headsway.statistics.tables import COHORT_TABLES  # noqa: E402
 
 
 def _coalesce_scheduler_wakeups():
@@ -90,7 +90,7 @@ def _check_configfile_cohorts():
 
 
 def _check_config_files():
-    """Each config file read strictly (headsway.config.load_yaml): a key given twice, or
+    """Each config file read strictly (headsway.adapters.config.load_yaml): a key given twice, or
     a name YAML reads as a boolean, number or date, stops the run naming file, line and
     key (Snakemake's reader keeps the last duplicate and turns 010 into 8 silently);
     then the names of the merged config are text."""
@@ -155,12 +155,12 @@ _STAGE_SERVER = []
 
 
 def start_stage_server():
-    """Start the run's stage server (:mod:`headsway.zygote`): the shell rules' jobs fork
+    """Start the run's stage server (:mod:`headsway.adapters.zygote`): the shell rules' jobs fork
     from a process that has imported what their stages import, instead of importing it
     each.  Local runs only (a cluster's job runs where its scheduler put it); the shell
     rules' stages are read from the rules themselves.  ``HEADSWAY_ZYGOTE=off`` in the
     environment keeps every job a process of its own."""
-    from headsway import zygote
+    from headsway.adapters import zygote
 
     if (
         workflow.non_local_exec
@@ -185,7 +185,7 @@ def start_stage_server():
 
 def stop_stage_server():
     """Stop the run's stage server (the run is over)."""
-    from headsway import zygote
+    from headsway.adapters import zygote
 
     while _STAGE_SERVER:
         zygote.stop(_STAGE_SERVER.pop())
@@ -206,7 +206,7 @@ elif shutil.which("headsway") is None:
 
 def stage_args(**kwargs):
     """The JSON argument of ``headsway stage NAME``: the keyword arguments of
-    ``headsway.stages.NAME`` (paths and settings as plain data), keys sorted so that the
+    ``headsway.adapters.stages.NAME`` (paths and settings as plain data), keys sorted so that the
     text, a param of the rule, changes only when an argument does."""
     return json.dumps(kwargs, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
@@ -216,7 +216,7 @@ _CODE = {}
 
 def code_of(script):
     """Content hash of the script ``workflow/scripts/{script}.py`` and of every package
-    module its job can import (:func:`headsway.provenance.code_closure`).  Snakemake
+    module its job can import (:func:`headsway.formats.provenance.code_closure`).  Snakemake
     does not track what a script imports; as a param, a change of that code reruns the
     rule, and a change elsewhere does not."""
     if script not in _CODE:
@@ -228,7 +228,7 @@ def code_of(script):
 
 def stage_code(stage):
     """Content hash of what a ``headsway stage {stage}`` job can import
-    (:func:`headsway.provenance.stage_entries`): the shell rules' counterpart of
+    (:func:`headsway.formats.provenance.stage_entries`): the shell rules' counterpart of
     :func:`code_of`."""
     key = ("stage", stage)
     if key not in _CODE:
@@ -302,7 +302,7 @@ TRIALS = _trials()
 def _data_fingerprints():
     """Path -> content fingerprint of every recorded trial to analyse (not excluded in
     its sheet), hashed once per version of the file and cached in .snakemake/
-    (headsway.provenance.data_fingerprints): the ingest jobs rerun by content, not by
+    (headsway.formats.provenance.data_fingerprints): the ingest jobs rerun by content, not by
     date.  One recording is one trial: two rows with the same data stop the run."""
     rows = [r for r in TRIALS.values() if not r["synthetic"] and not r["exclude"]]
     if not rows:
@@ -324,7 +324,7 @@ DATA = _data_fingerprints()
 def _data_provenance():
     """cohort -> what the report names as its data: a recorded cohort's sample sheet and
     the content hashes of the sheet and of its trial files (excluded ones aside)."""
-    from headsway.io import fingerprint
+    from headsway.formats.io import fingerprint
 
     out = {}
     for name, c in COHORTS.items():
@@ -355,7 +355,7 @@ def _check_first_raw_files():
     for name, c in COHORTS.items():
         if c.synthetic is not None:
             continue
-        from headsway.raw import check_format
+        from headsway.data.raw import check_format
 
         first = next(
             (r for (n, _), r in TRIALS.items() if n == name and not r["exclude"]), None

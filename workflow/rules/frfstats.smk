@@ -1,5 +1,5 @@
 # Model-free FRF statistics: per cohort its bands, paired tests and trial scores; between
-# cohorts the unpaired tests and the one table of every test (headsway.frfstats).
+# cohorts the unpaired tests and the one table of every test (headsway.statistics.frfstats).
 
 
 rule frf_statistics:

@@ -17,7 +17,7 @@ properties:
           description: path of the cohort's trials.tsv (relative to the working directory)
         synthetic:
           type: object
-          description: settings of headsway.cohort.CohortSpec
+          description: settings of headsway.twin.cohort.CohortSpec
           additionalProperties: false
           properties:
             n_subjects: {type: integer, minimum: 1}
@@ -78,7 +78,7 @@ properties:
   raw_format:
     type: object
     default: {}
-    description: how to read another lab's raw export (headsway.raw.RawFormat)
+    description: how to read another lab's raw export (headsway.data.raw.RawFormat)
     additionalProperties: false
     properties:
       rename: {type: object, additionalProperties: {type: string}, default: {}}
@@ -144,12 +144,12 @@ properties:
       td_substeps: {type: integer, minimum: 1, default: 1}
       practical_rel_std: {type: number, exclusiveMinimum: 0, default: 0.5}
       structural_rel_sv: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
-      optimality_tol: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05, description: "converged: no single parameter's move lowers chi^2 by more than about this squared (headsway.fitting.kkt_violations)"}
+      optimality_tol: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05, description: "converged: no single parameter's move lowers chi^2 by more than about this squared (headsway.model.fitting.kkt_violations)"}
   variants:
     type: object
     minProperties: 1
     propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
-    description: "variant name -> headsway.model.Variant settings (default: the built-in i, ii, iii, ii_ht)"
+    description: "variant name -> headsway.model.parameters.Variant settings (default: the built-in i, ii, iii, ii_ht)"
     additionalProperties:
       type: object
       additionalProperties: false
@@ -195,7 +195,7 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: model-free FRF group statistics (headsway.frfstats); the level is statistics.alpha
+    description: model-free FRF group statistics (headsway.statistics.frfstats); the level is statistics.alpha
     properties:
       resamples: {type: integer, minimum: 99, default: 2000, description: bootstrap resamples and permutations per band or test}
       seed: {type: integer, minimum: 0, default: 0, description: seed of every resampling (each result mixes in its own name)}
@@ -218,7 +218,7 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: population values per condition, hierarchical and two-stage (headsway.population); the level is statistics.alpha
+    description: population values per condition, hierarchical and two-stage (headsway.statistics.population); the level is statistics.alpha
     properties:
       hierarchical_variants: {type: array, items: {type: string}, uniqueItems: true, default: [ii], description: "the variants pooled hierarchically (10-20 s of one core each on the default cohort); every variant gets the two-stage reference"}
       max_relinearisations: {type: integer, minimum: 1, default: 20, description: outer iterations (linearise every trial, fit the linear mixed model, move every trial)}

@@ -33,10 +33,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..io import atomic_write, read_comments, read_rows
-from ..model import CONDITIONS, REFERENCE_VARIANT, UNITS
-from ..provenance import package_hash
-from ..tables import TESTS
+from ..formats.io import atomic_write, read_comments, read_rows
+from ..formats.provenance import package_hash
+from ..model.parameters import CONDITIONS, REFERENCE_VARIANT, UNITS
+from ..statistics.tables import TESTS
 
 __all__ = [
     "Sentence",
@@ -397,10 +397,10 @@ def _interval(r: Mapping, digits: int = 3, key: str = "estimate") -> str:
 def population_table(rows: Sequence[Mapping], coverage: Mapping | None = None) -> Table:
     """A cohort's population values of one variant: each quantity and condition, the
     hierarchical estimate beside the two-stage reference, with their intervals; with
-    ``coverage`` (method -> quantity -> share, :data:`headsway.population.TWIN_COVERAGE`)
+    ``coverage`` (method -> quantity -> share, :data:`headsway.statistics.population.TWIN_COVERAGE`)
     the share of the twin's true values the intervals held, below
-    :data:`headsway.population.COVERAGE_TARGET` marked."""
-    from ..population import COVERAGE_TARGET
+    :data:`headsway.statistics.population.COVERAGE_TARGET` marked."""
+    from ..statistics.population import COVERAGE_TARGET
 
     by = {(r["parameter"], r["vision"], r["amplitude_deg"], r["method"]): r for r in rows}
 
@@ -472,7 +472,7 @@ def _pir_points(bands: str) -> int:
     return sum(part.count("-") for part in bands.split(";")) if bands else 0
 
 
-#: How the report names a segment role (:data:`headsway.frftables.ROLES`).
+#: How the report names a segment role (:data:`headsway.statistics.frftables.ROLES`).
 ROLE_WORDS = {
     "head": "head (head in space and on the trunk, the controlled output)",
     "body": "body segments (legs and trunk, the model's inputs)",
@@ -958,9 +958,9 @@ def what_the_data_say(
 
 def methods(config: Mapping, settings) -> dict:
     """The numbers the methods text states, from the run's settings (``settings``: a
-    :class:`headsway.config.Settings`, whose ``stimulus``, ``frf``, ``fit`` and
+    :class:`headsway.adapters.config.Settings`, whose ``stimulus``, ``frf``, ``fit`` and
     ``ingest`` are read; ``config``: the run's configuration, for its cohorts)."""
-    from ..cohort import SPREAD_FLOOR_CV, CohortSpec
+    from ..twin.cohort import SPREAD_FLOOR_CV, CohortSpec
 
     st, frf, fit, ingest = settings.stimulus, settings.frf, settings.fit, settings.ingest
     return {
@@ -1045,7 +1045,7 @@ def _cohort_section(
     population: Mapping[str, Mapping[str, str]] | None = None,
     recovery_settings=None,
 ) -> dict:
-    from ..cohort import CohortSpec
+    from ..twin.cohort import CohortSpec
 
     st = data["stats"]
     rows_by_v = data["fits"]
@@ -1162,7 +1162,7 @@ def _key_findings(
     alpha: float,
 ) -> list[Sentence]:
     """The cohort's first-screen findings (:func:`headsway.report.summary.key_findings`)."""
-    from ..population import COVERAGE_TARGET, TWIN_COVERAGE
+    from ..statistics.population import COVERAGE_TARGET, TWIN_COVERAGE
     from .summary import key_findings
 
     return key_findings(
@@ -1185,7 +1185,7 @@ def _population_block(paths: Mapping[str, str] | None, alpha: float, variant: st
     """A variant's population values and contrasts for the template (none without)."""
     if not paths:
         return {"population": None}
-    from ..population import TWIN_COVERAGE, TWIN_WIDTH, UNINFORMATIVE_WIDTH
+    from ..statistics.population import TWIN_COVERAGE, TWIN_WIDTH, UNINFORMATIVE_WIDTH
 
     values, contrasts = read_rows(paths["values"]), read_rows(paths["contrasts"])
     return {
@@ -1210,10 +1210,10 @@ def unreliable_population_sentence(
 ) -> str | None:
     """What the twin shows the hierarchical estimator cannot be trusted with: the
     quantities whose intervals held fewer than 90% of the twin's true condition values
-    (``coverage``: :data:`headsway.population.TWIN_COVERAGE`), those held only by
+    (``coverage``: :data:`headsway.statistics.population.TWIN_COVERAGE`), those held only by
     intervals wider than ``uninformative`` on their scale (``widths``:
-    :data:`headsway.population.TWIN_WIDTH`), and those held."""
-    from ..population import COVERAGE_TARGET
+    :data:`headsway.statistics.population.TWIN_WIDTH`), and those held."""
+    from ..statistics.population import COVERAGE_TARGET
 
     h = coverage.get("hierarchical", {})
     w = widths or {}
@@ -1298,7 +1298,7 @@ def write_report(
     config
         The run's configuration, every section complete (shown and hashed).
     settings
-        The same as settings objects (a :class:`headsway.config.Settings`, made by the
+        The same as settings objects (a :class:`headsway.adapters.config.Settings`, made by the
         caller: the report sits below the config layer).
     fits
         cohort -> variant -> ``results/fits/{cohort}/{variant}.tsv``.

@@ -1,0 +1,471 @@
+"""The workflow's configuration as the package's settings objects.
+
+Every section of ``config.yaml`` is one frozen dataclass of the layer it configures, and
+its defaults are that dataclass's (nowhere else: the JSON Schema
+``workflow/schemas/config.schema.yaml`` and the shipped ``config.yaml`` repeat them for
+readers, and a test checks that they agree):
+
+==================  ==============================================
+``stimulus``        :class:`headsway.experiment.stimulus.PRTSStimulus`
+``raw_format``      :class:`headsway.data.raw.RawFormat`
+``ingest``          :class:`headsway.data.ingest.IngestSettings`
+``frf``             :class:`headsway.experiment.frf.FRFSettings`
+``anthropometrics`` :class:`headsway.model.parameters.Anthropometrics`
+``fit``             :class:`headsway.model.fitting.FitSettings`
+``variants``        name -> :class:`headsway.model.parameters.Variant`
+``recovery``        :class:`headsway.statistics.core.RecoverySettings`
+``statistics``      :class:`headsway.statistics.core.StatisticsSettings`
+``frf_statistics``  :class:`headsway.statistics.frfstats.FRFStatisticsSettings`
+``population``      :class:`headsway.statistics.core.PopulationSettings`
+``cohorts``         name -> :class:`CohortConfig`
+==================  ==============================================
+
+:func:`settings` builds them all from a config mapping (the workflow does, once, at
+start-up), :func:`build` one section (a job does, from the plain data its rule passes);
+both check what a schema cannot (a variant that frees a parameter it also fixes,
+nesting, a missing sample sheet), with messages that name the config key.
+:func:`section` turns a section back into plain
+data, complete with every default, which is what a workflow rule passes to its job (a
+rule's ``params`` must be plain data for Snakemake to notice a change).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "SECTIONS",
+    "CohortConfig",
+    "ConfigError",
+    "Settings",
+    "build",
+    "check_names",
+    "cohorts",
+    "load_yaml",
+    "section",
+    "settings",
+    "variants",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration error; the message names the key."""
+
+
+def _classes() -> dict[str, type]:
+    """Section name -> its settings class (imported here, when a section is built)."""
+    from ..data.ingest import IngestSettings
+    from ..data.raw import RawFormat
+    from ..experiment.frf import FRFSettings
+    from ..experiment.stimulus import PRTSStimulus
+    from ..model.fitting import FitSettings
+    from ..model.parameters import Anthropometrics
+    from ..statistics.core import PopulationSettings, RecoverySettings, StatisticsSettings
+    from ..statistics.frfstats import FRFStatisticsSettings
+
+    return {
+        "stimulus": PRTSStimulus,
+        "raw_format": RawFormat,
+        "ingest": IngestSettings,
+        "frf": FRFSettings,
+        "anthropometrics": Anthropometrics,
+        "fit": FitSettings,
+        "recovery": RecoverySettings,
+        "statistics": StatisticsSettings,
+        "frf_statistics": FRFStatisticsSettings,
+        "population": PopulationSettings,
+    }
+
+
+#: The sections that are one settings object each (``variants`` and ``cohorts`` are
+#: mappings of them).
+SECTIONS = (
+    "stimulus",
+    "raw_format",
+    "ingest",
+    "frf",
+    "anthropometrics",
+    "fit",
+    "recovery",
+    "statistics",
+    "frf_statistics",
+    "population",
+)
+
+#: Fields of a settings class that are not configuration (set per trial).
+NOT_CONFIGURED = {"stimulus": ("pp_deg",)}
+
+
+def _tuples(v: Any) -> Any:
+    """Lists (YAML's sequences) as tuples, recursively: settings are immutable."""
+    if isinstance(v, list | tuple):
+        return tuple(_tuples(x) for x in v)
+    return v
+
+
+def build(cls: type, spec: Mapping | None, key: str):
+    """Settings object ``cls`` of config section ``key`` from its mapping (missing keys
+    take the class's defaults).  Stages import the class they need and call this, so a
+    stage's code closure holds only that class's module.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key`` and the entry for an unknown entry or an invalid value.
+    """
+    if spec is not None and not isinstance(spec, Mapping):
+        raise ConfigError(
+            f"config key {key}: expected a mapping of settings, got {type(spec).__name__} {spec!r}"
+        )
+    spec = dict(spec or {})
+    names = {f.name for f in fields(cls)} - set(NOT_CONFIGURED.get(key, ()))
+    unknown = sorted(set(spec) - names)
+    if unknown:
+        raise ConfigError(
+            f"config key {key}: unknown entr(y/ies) {unknown}; allowed {sorted(names)}"
+        )
+    for f in fields(cls):
+        if f.name in spec:
+            _check_type(f"{key}.{f.name}", f.default, spec[f.name])
+    try:
+        if hasattr(cls, "from_mapping"):
+            return cls.from_mapping(spec)
+        return cls(**{k: _tuples(v) for k, v in spec.items()})
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"config key {key}: {exc}") from exc
+
+
+def _check_type(key: str, default: Any, value: Any) -> None:
+    """A value of the kind of the field's default (a number for a number, a list for a
+    tuple), or ConfigError naming the key: a wrong type would otherwise fail deep inside
+    a job, or compare a string with a number."""
+    want = None
+    if isinstance(default, bool):
+        ok, want = isinstance(value, bool), "true or false"
+    elif isinstance(default, int):
+        ok, want = isinstance(value, int) and not isinstance(value, bool), "a whole number"
+    elif isinstance(default, float):
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        want = "a number"
+    elif isinstance(default, str):
+        ok, want = isinstance(value, str), "a string"
+    elif isinstance(default, tuple):
+        ok, want = isinstance(value, list | tuple), "a list"
+    else:
+        return
+    if not ok:
+        raise ConfigError(f"config key {key}: expected {want}, got {value!r}")
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, Mapping):
+        return {str(k) if not isinstance(k, int) else k: _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def section(name: str, obj) -> dict:
+    """Section ``name``'s settings object as plain data (every configurable field, lists
+    for tuples), the inverse of :func:`build`; for ``"variants"``, a
+    :class:`~headsway.model.parameters.Variant` without its name."""
+    drop = {"name"} if name == "variants" else set(NOT_CONFIGURED.get(name, ()))
+    return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj) if f.name not in drop}
+
+
+def variants(spec: Mapping | None) -> dict:
+    """Variants by name from ``config["variants"]``, nesting checked."""
+    from ..formats.io import check_name, check_unique_names
+    from ..model.parameters import Variant, variant_order
+
+    if not spec:
+        raise ConfigError("config key variants: at least one variant is needed")
+    check_names({"variants": spec})
+    out = {}
+    for name, v in spec.items():
+        try:
+            check_name(str(name), "variant name", file_stem=True)
+            out[name] = Variant.from_mapping(str(name), v or {})
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"config key variants.{name}: {exc}") from exc
+    try:
+        check_unique_names(out, "variant")
+    except ValueError as exc:
+        raise ConfigError(f"config key variants: {exc}") from exc
+    try:
+        variant_order(out)
+    except ValueError as exc:
+        raise ConfigError(f"config key variants: {exc}") from exc
+    return out
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every analysis setting of a run (all sections but ``cohorts``)."""
+
+    stimulus: Any
+    raw_format: Any
+    ingest: Any
+    frf: Any
+    anthropometrics: Any
+    fit: Any
+    variants: Mapping[str, Any]
+    recovery: Any
+    statistics: Any
+    frf_statistics: Any
+    population: Any
+
+    def plain(self, name: str) -> dict:
+        """Section ``name`` as plain data (:func:`section`); ``variants`` by name."""
+        if name == "variants":
+            return {k: section("variants", v) for k, v in self.variants.items()}
+        return section(name, getattr(self, name))
+
+    def refit_settings(self) -> dict:
+        """The keyword arguments of :func:`headsway.twin.recovery.refit_subject` that come
+        from the settings (the chain a synthetic trial is made and fitted with)."""
+        return {
+            "stimulus": self.stimulus,
+            "variants": self.variants,
+            "settings": self.fit,
+            "anthro": self.anthropometrics,
+            "ingest_settings": self.ingest,
+            "frf": self.frf,
+        }
+
+    def check(self) -> None:
+        """The workflow's cross-section checks: the recovery audit's variants and the
+        hierarchically pooled ones must exist."""
+        for key, names in (
+            ("recovery.variants", self.recovery.variants),
+            ("population.hierarchical_variants", self.population.hierarchical_variants),
+        ):
+            unknown = [v for v in names if v not in self.variants]
+            if unknown:
+                raise ConfigError(
+                    f"config key {key}: {unknown} are not among the variants "
+                    f"{sorted(self.variants)}"
+                )
+
+
+def settings(config: Mapping) -> Settings:
+    """All settings of a config mapping (``cohorts`` aside: see :func:`cohorts`).
+
+    A missing section takes its class's defaults; a missing ``variants`` section the
+    built-in variants (:data:`headsway.model.parameters.BUILTIN_VARIANTS`).
+    """
+    from ..model.parameters import BUILTIN_VARIANTS
+
+    for k in config:
+        if k not in (*SECTIONS, "variants", "cohorts", "reference_cohort"):
+            raise ConfigError(f"config key {k}: unknown section")
+    check_names(config)
+    if "variants" in config:
+        vs = variants(config["variants"])
+    else:
+        vs = dict(BUILTIN_VARIANTS)
+    classes = _classes()
+    return Settings(
+        **{name: build(classes[name], config.get(name), name) for name in SECTIONS}, variants=vs
+    )
+
+
+def load_yaml(path: str | Path) -> dict:
+    """A config file (YAML, or JSON, which Snakemake also reads) as a mapping, strictly:
+    a key given twice in any mapping, or a name that YAML reads as something other than
+    text (``yes``, ``2024``, ``010``, a date), is a ConfigError naming the file, the line
+    and the key (PyYAML would keep the last duplicate, and turn ``010`` into ``8``,
+    without a word); so is a file that is not a YAML mapping."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            text = f.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is not None:
+            _check_duplicate_keys(node, loader, path)
+            _check_yaml_names(node, path)
+        cfg = loader.construct_document(node) if node is not None else None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f", line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}{where}: not valid YAML ({exc.__class__.__name__})") from None
+    finally:
+        loader.dispose()
+    if cfg is None:
+        return {}
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"{path}: a config must be a mapping of sections")
+    return cfg
+
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_STR_TAG = "tag:yaml.org,2002:str"
+
+
+def _check_duplicate_keys(root, loader, source) -> None:
+    import yaml
+
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for k, v in node.value:
+                stack.append(v)
+                if not isinstance(k, yaml.ScalarNode) or k.tag == _MERGE_TAG:
+                    continue
+                key = loader.construct_object(k)
+                try:
+                    if key in seen:
+                        raise ConfigError(
+                            f"{source}, line {k.start_mark.line + 1}: key {k.value!r} is given "
+                            f"twice (first on line {seen[key]}); YAML would keep only the "
+                            "last: give it once"
+                        )
+                    seen[key] = k.start_mark.line + 1
+                except TypeError:  # an unhashable key: YAML's own error follows
+                    continue
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+
+
+def _yaml_child(node, key: str):
+    import yaml
+
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            if isinstance(k, yaml.ScalarNode) and k.value == key:
+                return v
+    return None
+
+
+def _check_yaml_names(root, source) -> None:
+    """Names (cohorts, variants and the places that name them) must be YAML text."""
+    import yaml
+
+    named: list[tuple[str, object]] = []  # (what, scalar node)
+    for section, what in (("cohorts", "cohort name"), ("variants", "variant name")):
+        sec = _yaml_child(root, section)
+        if isinstance(sec, yaml.MappingNode):
+            named += [(what, k) for k, _ in sec.value]
+    ref = _yaml_child(root, "reference_cohort")
+    if ref is not None:
+        named.append(("reference_cohort", ref))
+    rv = _yaml_child(_yaml_child(root, "recovery"), "variants")
+    if isinstance(rv, yaml.SequenceNode):
+        named += [("recovery.variants entry", x) for x in rv.value]
+    vs = _yaml_child(root, "variants")
+    if isinstance(vs, yaml.MappingNode):
+        for k, v in vs.value:
+            nests = _yaml_child(v, "nests")
+            if nests is not None and nests.tag != "tag:yaml.org,2002:null":
+                named.append((f"variants.{k.value}.nests", nests))
+    for what, n in named:
+        if isinstance(n, yaml.ScalarNode) and n.tag != _STR_TAG:
+            value = yaml.SafeLoader("").construct_object(n)
+            raise ConfigError(
+                f"{source}, line {n.start_mark.line + 1}: {what} {n.value} is read by YAML "
+                f"as {_shown(value)}; quote it: '{n.value}'"
+            )
+
+
+def _shown(value) -> str:
+    import datetime
+
+    if isinstance(value, bool):
+        return f"{'true' if value else 'false'} (a boolean)"
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, datetime.date):
+        return f"{value.isoformat()} (a date)"
+    if isinstance(value, int | float):
+        return f"{value!r} (a number)"
+    return f"{value!r} (not text)"
+
+
+def check_names(config: Mapping) -> None:
+    """The names of a parsed config are text: a cohort or variant name, the reference
+    cohort, a recovery variant or a variant's ``nests`` that YAML read as a boolean,
+    number or date is a ConfigError with the advice to quote it (the workflow checks what
+    Snakemake parsed; :func:`load_yaml` says the same with the line)."""
+    named: list[tuple[str, Any]] = []
+    for section, what in (("cohorts", "cohort name"), ("variants", "variant name")):
+        if isinstance(config.get(section), Mapping):
+            named += [(what, k) for k in config[section]]
+    if "reference_cohort" in config:
+        named.append(("reference_cohort", config["reference_cohort"]))
+    rec = config.get("recovery")
+    if isinstance(rec, Mapping) and isinstance(rec.get("variants"), list):
+        named += [("recovery.variants entry", x) for x in rec["variants"]]
+    pop = config.get("population")
+    if isinstance(pop, Mapping) and isinstance(pop.get("hierarchical_variants"), list):
+        named += [
+            ("population.hierarchical_variants entry", x) for x in pop["hierarchical_variants"]
+        ]
+    if isinstance(config.get("variants"), Mapping):
+        for k, v in config["variants"].items():
+            if isinstance(v, Mapping) and v.get("nests") is not None:
+                named.append((f"variants.{k}.nests", v["nests"]))
+    for what, n in named:
+        if not isinstance(n, str):
+            raise ConfigError(
+                f"config: {what} {n!r} is not text but {_shown(n)} (YAML reads yes, no, on, "
+                "off, numbers and dates so); quote it in the config file"
+            )
+
+
+@dataclass(frozen=True)
+class CohortConfig:
+    """One entry of ``config["cohorts"]``."""
+
+    name: str
+    sheet: Path | None  # external cohort's sample sheet
+    synthetic: Mapping | None  # generator settings
+
+
+def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortConfig]:
+    """Cohorts by name; an external cohort's sheet must exist, a synthetic one's settings
+    must build a :class:`~headsway.twin.cohort.CohortSpec`."""
+    from ..twin.cohort import CohortSpec
+
+    if not spec:
+        raise ConfigError("config key cohorts: at least one cohort is needed")
+    out = {}
+    from ..formats.io import check_name, check_unique_names
+
+    check_names({"cohorts": spec})
+    try:
+        check_unique_names(spec, "cohort")
+    except ValueError as exc:
+        raise ConfigError(f"config key cohorts: {exc}") from exc
+    for name, c in spec.items():
+        key = f"cohorts.{name}"
+        try:
+            check_name(str(name), "cohort name", file_stem=True)
+        except ValueError as exc:
+            raise ConfigError(f"config key {key}: {exc}") from exc
+        c = dict(c or {})
+        if ("trials" in c) == ("synthetic" in c):
+            raise ConfigError(f"config key {key}: give exactly one of 'trials' or 'synthetic'")
+        if "trials" in c:
+            p = (base / c["trials"]).resolve()
+            if not p.exists():
+                raise ConfigError(
+                    f"config key {key}.trials: sample sheet {c['trials']!r} does not exist"
+                )
+            out[name] = CohortConfig(name, p, None)
+        else:
+            try:
+                CohortSpec.from_mapping(c["synthetic"] or {})
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"config key {key}.synthetic: {exc}") from exc
+            out[name] = CohortConfig(name, None, dict(c["synthetic"] or {}))
+    return out

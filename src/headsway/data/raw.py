@@ -1,0 +1,504 @@
+"""Raw trial files (format v1, C3D) and sample sheets.
+
+Raw trial format v1 (one file per trial, UTF-8 TSV, optionally gzipped)::
+
+    # subject: S01            optional leading comment lines "# key: value"
+    # vision: EO              (subject, vision, amplitude_deg, units; others kept)
+    # amplitude_deg: 1.0
+    # units: mm               mm (default) or m
+    time_s  platform_deg  m1_x  m1_y  m1_z  ...  m9_x  m9_y  m9_z  [command_deg]
+
+``time_s`` strictly increasing (may be irregular), ``platform_deg`` the measured platform
+tilt, ``m{k}_{x,y,z}`` marker k = 1..9 (1-3 head, 4-6 upper chest, 7 hip, 8-9 knees) in
+the lab frame: x anterior, y left, z up, origin on the platform's rotation axis in the
+mid-sagittal plane.  A missing sample is an empty field or ``NaN``.  An optional
+``command_deg`` column (the platform's command, as logged) lets the platform's lag be
+measured.  :class:`RawFormat` renames columns, converts units and permutes or flips axes,
+so another lab's export reads without conversion.  C3D files are read with ``ezc3d``.
+
+Sample sheet (``trials.tsv``, one per cohort): columns ``subject``, ``vision`` (EO/EC),
+``amplitude_deg``, ``path`` (relative to the sheet), optional ``trial`` (integer, default
+1) and ``exclude`` (free text: the trial is listed with this reason, never dropped
+silently).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..formats.io import open_text, parse_header
+
+__all__ = [
+    "MARKERS",
+    "RawFormat",
+    "RawTrial",
+    "check_format",
+    "check_time_unit",
+    "read_c3d",
+    "read_raw_trial",
+    "write_raw_trial",
+]
+
+#: Marker numbers and their places (paper Fig. 4).
+MARKERS = {
+    1: "head",
+    2: "head",
+    3: "head",
+    4: "chest",
+    5: "chest",
+    6: "chest",
+    7: "hip",
+    8: "knee",
+    9: "knee",
+}
+AXES = ("x", "y", "z")
+
+
+def _canonical_columns() -> list[str]:
+    cols = ["time_s", "platform_deg"]
+    for k in MARKERS:
+        cols += [f"m{k}_{a}" for a in AXES]
+    return cols
+
+
+@dataclass(frozen=True)
+class RawFormat:
+    """How to read another lab's raw export as format v1.
+
+    Attributes
+    ----------
+    rename
+        Canonical column name -> the file's column name (e.g. ``{"m1_x": "HEAD1_X"}``).
+    units
+        ``"mm"`` or ``"m"``; ``None`` takes the file's ``# units:`` key (default mm).
+    axes
+        Lab axis -> file axis with an optional sign, e.g. ``{"x": "-y", "y": "x", "z": "z"}``.
+    c3d_labels
+        For C3D: marker number -> point label.
+    c3d_platform
+        For C3D: analog channel label of the platform tilt (degrees x ``c3d_platform_scale``).
+    c3d_platform_scale
+        Scale of that channel to degrees.
+    """
+
+    rename: Mapping[str, str] = field(default_factory=dict)
+    units: str | None = None
+    axes: Mapping[str, str] = field(default_factory=lambda: {"x": "x", "y": "y", "z": "z"})
+    c3d_labels: Mapping[int, str] = field(default_factory=dict)
+    c3d_platform: str | None = None
+    c3d_platform_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.units not in (None, "mm", "m"):
+            raise ValueError(f"raw format units must be 'mm' or 'm', got {self.units!r}")
+        src = [a.lstrip("+-") for a in self.axes.values()]
+        if sorted(self.axes) != list(AXES) or sorted(src) != list(AXES):
+            raise ValueError(
+                f"raw format axes must map each of x, y, z to one of x, y, z (with an "
+                f"optional sign), got {dict(self.axes)}"
+            )
+        unknown = sorted(set(self.rename) - set(_canonical_columns()) - {"command_deg"})
+        if unknown:
+            raise ValueError(f"raw format rename: unknown canonical column(s) {unknown}")
+
+    @classmethod
+    def from_mapping(cls, spec: Mapping | None) -> RawFormat:
+        spec = dict(spec or {})
+        allowed = {"rename", "units", "axes", "c3d_labels", "c3d_platform", "c3d_platform_scale"}
+        unknown = sorted(set(spec) - allowed)
+        if unknown:
+            raise ValueError(f"raw format: unknown key(s) {unknown}; allowed {sorted(allowed)}")
+        if "c3d_labels" in spec:
+            spec["c3d_labels"] = {int(k): str(v) for k, v in spec["c3d_labels"].items()}
+        return cls(**spec)
+
+    def to_lab(self, xyz_file: np.ndarray) -> np.ndarray:
+        """Permute and flip the last axis (file x, y, z) into the lab frame."""
+        out = np.empty_like(xyz_file)
+        for i, a in enumerate(AXES):
+            src = self.axes[a]
+            sign = -1.0 if src.startswith("-") else 1.0
+            out[..., i] = sign * xyz_file[..., AXES.index(src.lstrip("+-"))]
+        return out
+
+
+@dataclass(frozen=True)
+class RawTrial:
+    """A raw trial in the lab frame.
+
+    Attributes
+    ----------
+    t_s
+        Sample times (strictly increasing, possibly irregular).
+    platform_deg
+        Measured platform tilt (NaN where missing).
+    markers_mm
+        Marker positions, shape (samples, 9, 3), mm, NaN where missing.
+    command_deg
+        The platform's logged command, or None.
+    meta
+        Header keys.
+    source
+        The file it came from.
+    """
+
+    t_s: np.ndarray
+    platform_deg: np.ndarray
+    markers_mm: np.ndarray
+    command_deg: np.ndarray | None
+    meta: dict
+    source: str
+
+
+#: Sampling rates of a motion-capture record with its time in seconds (Hz).
+TIME_RATE_RANGE_HZ = (10.0, 10_000.0)
+#: Longest plausible record (s): a trial, not a day.
+MAX_RECORD_S = 3600.0
+
+
+#: Shortest plausible record of a whole trial (s): a stimulus cycle lasts 20-60 s.
+MIN_RECORD_S = 10.0
+#: What a time column in another unit looks like: its factor to seconds.
+_TIME_UNITS = (("ms", 1e-3), ("us", 1e-6), ("minutes", 60.0))
+
+
+def _rate_and_span(t: np.ndarray) -> tuple[float, float, float]:
+    from ..numerics.core import median
+
+    step = float(median(np.diff(t)))
+    return step, (1.0 / step if step > 0 else math.inf), float(t[-1] - t[0])
+
+
+def _other_unit(rate: float, span: float, whole: bool = True) -> str | None:
+    """The time unit (ms, us, minutes) in which a column of this rate and span would be a
+    trial's: a rate of a motion-capture system over a trial's duration (over at most that,
+    for the first rows of a record: ``whole`` False)."""
+    lo, hi = TIME_RATE_RANGE_HZ
+    shortest = MIN_RECORD_S if whole else 0.0
+    for unit, factor in _TIME_UNITS:
+        if lo <= rate / factor <= hi and shortest <= span * factor <= MAX_RECORD_S:
+            return unit
+    return None
+
+
+def check_time_unit(src: str, t: np.ndarray, whole: bool = True) -> None:
+    """A time column in ms (or us, or minutes at a high rate) is a unit error, not missing
+    data: without this a ms column reads as 10 s steps and every marker seems missing.
+
+    ``whole``: ``t`` is the whole record, not its first rows (whose span says less).
+
+    Raises
+    ------
+    ValueError
+        Naming ``src``, the median step, the rate and span it gives, and the unit that
+        would make them a recording's.
+    """
+    if t.size < 2:
+        return
+    step, rate, span = _rate_and_span(t)
+    lo, hi = TIME_RATE_RANGE_HZ
+    if not (lo <= rate <= hi) or span > MAX_RECORD_S:
+        unit = _other_unit(rate, span, whole)
+        hint = f" (time in {unit}?)" if unit else ""
+        raise ValueError(
+            f"{src}: time_s is not in seconds{hint}: its median step {step:g} gives "
+            f"{rate:g} samples a second over {span:g} s; expected a rate of {lo:g}-{hi:g} Hz "
+            f"over at most {MAX_RECORD_S:g} s: convert the time column to seconds"
+        )
+
+
+def short_record_hint(t: np.ndarray) -> str:
+    """For a record shorter than a trial: the unit its times look like, as a clause of
+    a message (``""`` if none does): a minutes column at 100 Hz reads as a 1 s record."""
+    if t.size < 2:
+        return ""
+    _, rate, span = _rate_and_span(t)
+    unit = _other_unit(rate, span)
+    if unit is None:
+        return ""
+    factor = dict(_TIME_UNITS)[unit]
+    return (
+        f"; its times look like {unit} ({span * factor:.4g} s at {rate / factor:.4g} Hz): "
+        "convert the time column to seconds"
+    )
+
+
+def _header(path: Path, lines: list[str], i: int, fmt: RawFormat) -> tuple[list[str], dict]:
+    """The header row ``lines[i]`` and the file's name of each canonical column, checked:
+    every column ``fmt`` names is there, none twice (ValueError naming the file)."""
+    if i >= len(lines):
+        raise ValueError(f"{path}: no header row")
+    header = [h.strip() for h in lines[i].rstrip("\r").split("\t")]
+    want = {c: fmt.rename.get(c, c) for c in _canonical_columns()}
+    missing = [
+        f"{c}" + (f" (as {w!r})" if w != c else "") for c, w in want.items() if w not in header
+    ]
+    if missing:
+        raise ValueError(
+            f"{path}: missing column(s) {', '.join(missing)}; the header has "
+            f"{header[:12]}{' ...' if len(header) > 12 else ''}"
+        )
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise ValueError(f"{path}: duplicate column(s) {dup}")
+    return header, want
+
+
+def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: int = 200) -> None:
+    """Check a raw file's header and first ``rows`` data rows against ``fmt`` (the
+    columns it names, no duplicates, a time column in seconds) without reading the rest:
+    the workflow runs it on the first file of each cohort at start-up, so that a wrong
+    ``raw_format`` stops the run before any job instead of failing (or excluding) every
+    trial.  Damage further into a file is the trial's own business (ingestion).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and what does not match.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".c3d":
+        read_c3d(path, fmt)
+        return
+    lines: list[str] = []
+    try:
+        with open_text(path) as f:
+            for line in f:
+                lines.append(line.rstrip("\n"))
+                if not line.startswith("#"):
+                    break
+            for _ in range(rows):
+                line = f.readline()
+                if not line:
+                    break
+                lines.append(line.rstrip("\n"))
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot be read as (gzipped) UTF-8 text: {exc}") from exc
+    _, i = parse_header(lines)
+    header, want = _header(path, lines, i, fmt)
+    k = header.index(want["time_s"])
+    t = []
+    for ln in lines[i + 1 :]:
+        cells = ln.split("\t")
+        try:
+            t.append(float(cells[k]))
+        except (IndexError, ValueError):
+            break  # damage: ingestion names it
+    if len(t) >= 2:
+        check_time_unit(str(path), np.asarray(t), whole=False)
+
+
+def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
+    """Read a raw trial file (format v1 TSV/TSV.gz, or ``.c3d``).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, and the line, column or time where it applies: unreadable or
+        truncated file, missing or renamed columns, non-numeric fields, a time column
+        that does not increase.
+    FileNotFoundError
+        If the file does not exist.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if path.suffix.lower() == ".c3d":
+        return read_c3d(path, fmt)
+    try:
+        with open_text(path) as f:
+            text = f.read()
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot be read as (gzipped) UTF-8 text: {exc}") from exc
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    elif lines:
+        raise ValueError(
+            f"{path}:{len(lines)}: the last line has no line end: the file is truncated"
+        )
+    meta, i = parse_header(lines)
+    header, want = _header(path, lines, i, fmt)
+    cmd_name = fmt.rename.get("command_deg", "command_deg")
+    rows = lines[i + 1 :]
+    if len(rows) < 2:
+        raise ValueError(f"{path}: fewer than 2 data rows")
+    n_col = len(header)
+    data = _parse_fast(rows, n_col)
+    if data is None:  # something unusual: the careful parser says what and where
+        data = _parse_careful(rows, header, path, i)
+    col = {h: data[:, k] for k, h in enumerate(header)}
+    t = col[want["time_s"]]
+    if np.any(np.isnan(t)):
+        j = int(np.flatnonzero(np.isnan(t))[0])
+        raise ValueError(f"{path}:{i + 2 + j}: time_s is missing")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        j = int(np.flatnonzero(dt <= 0)[0])
+        raise ValueError(
+            f"{path}:{i + 3 + j}: time_s does not increase ({t[j]:.6f} then {t[j + 1]:.6f} s)"
+        )
+    markers = np.empty((t.size, len(MARKERS), 3))
+    for mi, k in enumerate(MARKERS):
+        for ai, a in enumerate(AXES):
+            markers[:, mi, ai] = col[want[f"m{k}_{a}"]]
+    units = fmt.units or meta.get("units", "mm")
+    if units not in ("mm", "m"):
+        raise ValueError(f"{path}: units {units!r} must be mm or m")
+    scale = 1000.0 if units == "m" else 1.0
+    with np.errstate(over="ignore"):
+        scaled = markers * scale
+    column = lambda mi, ai: want[f"m{MARKERS_LIST[mi]}_{AXES[ai]}"]  # noqa: E731
+    _check_overflow(path, markers, scaled, units, column, first_line=i + 2)
+    markers = fmt.to_lab(scaled)
+    meta["units"] = units
+    return RawTrial(
+        t_s=t,
+        platform_deg=col[want["platform_deg"]],
+        markers_mm=markers,
+        command_deg=col.get(cmd_name),
+        meta=meta,
+        source=str(path),
+    )
+
+
+MARKERS_LIST = tuple(MARKERS)
+
+
+def _check_overflow(path, markers, scaled, units, column, first_line: int | None = None) -> None:
+    """A coordinate that becomes infinite in mm (1e307 m) is a damaged value, never a gap
+    to fill: a ValueError naming the file, line and column."""
+    bad = np.isinf(scaled) & np.isfinite(markers)
+    if bad.any():
+        j, mi, ai = (int(x) for x in np.argwhere(bad)[0])
+        line = f":{first_line + j}" if first_line is not None else f" (frame {j + 1})"
+        raise ValueError(
+            f"{path}{line}: column {column(mi, ai)}: {markers[j, mi, ai]:g} {units} overflows "
+            "when converted to mm (beyond any float): a damaged value"
+        )
+
+
+def _parse_fast(rows: list[str], n_col: int) -> np.ndarray | None:
+    """All rows at C speed (numpy's loadtxt), or None if any row is unusual."""
+    try:
+        data = np.loadtxt(rows, delimiter="\t", ndmin=2, dtype=float)
+    except ValueError:
+        return None
+    if data.shape != (len(rows), n_col) or np.isinf(data).any():
+        return None
+    return data
+
+
+def _parse_careful(rows: list[str], header: list[str], path: Path, i: int) -> np.ndarray:
+    n_col = len(header)
+    data = np.empty((len(rows), n_col))
+    for j, ln in enumerate(rows):
+        parts = ln.rstrip("\r").split("\t")
+        if len(parts) != n_col:
+            raise ValueError(
+                f"{path}:{i + 2 + j}: {len(parts)} fields, the header has {n_col}"
+                + (" (truncated file?)" if j == len(rows) - 1 else "")
+            )
+        for c, p in enumerate(parts):
+            p = p.strip()
+            if p == "" or p.lower() == "nan":
+                data[j, c] = np.nan
+                continue
+            try:
+                data[j, c] = float(p)
+            except ValueError:
+                raise ValueError(
+                    f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is not a number"
+                ) from None
+            if not math.isfinite(data[j, c]):
+                raise ValueError(f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is infinite")
+    return data
+
+
+def read_c3d(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
+    """Read a C3D file with ezc3d: markers by ``fmt.c3d_labels``, platform from an analog
+    channel (``fmt.c3d_platform``).  Point units follow the file's POINT:UNITS."""
+    path = Path(path)
+    try:
+        import ezc3d
+    except ImportError as exc:  # pragma: no cover - declared dependency
+        raise ValueError(f"{path}: reading C3D needs the ezc3d package") from exc
+    try:
+        c = ezc3d.c3d(str(path))
+    except Exception as exc:  # ezc3d raises plain RuntimeError/IOError for bad files
+        raise ValueError(f"{path}: not a readable C3D file: {exc}") from exc
+    labels = list(c["parameters"]["POINT"]["LABELS"]["value"])
+    pts = c["data"]["points"]  # (4, n_points, n_frames)
+    rate = float(c["parameters"]["POINT"]["RATE"]["value"][0])
+    n = pts.shape[2]
+    markers = np.full((n, len(MARKERS), 3), np.nan)
+    for mi, k in enumerate(MARKERS):
+        label = fmt.c3d_labels.get(k, f"m{k}")
+        if label not in labels:
+            raise ValueError(
+                f"{path}: marker {k} (label {label!r}) not among the C3D labels {labels}"
+            )
+        markers[:, mi, :] = pts[:3, labels.index(label), :].T
+    units_param = c["parameters"]["POINT"].get("UNITS", {"value": []})["value"]
+    unit = str(units_param[0]).strip() if len(units_param) else "mm"
+    scale = 1000.0 if unit == "m" else 1.0
+    if fmt.units is not None:
+        scale = 1000.0 if fmt.units == "m" else 1.0
+    with np.errstate(over="ignore"):
+        scaled = markers * scale
+
+    def label(mi: int, ai: int) -> str:
+        k = MARKERS_LIST[mi]
+        return f"{fmt.c3d_labels.get(k, f'm{k}')} {AXES[ai]}"
+
+    _check_overflow(path, markers, scaled, fmt.units or unit, label)
+    markers = fmt.to_lab(scaled)
+    if fmt.c3d_platform is None:
+        raise ValueError(f"{path}: set c3d_platform (the analog channel of the platform tilt)")
+    alab = list(c["parameters"]["ANALOG"]["LABELS"]["value"])
+    if fmt.c3d_platform not in alab:
+        raise ValueError(f"{path}: analog channel {fmt.c3d_platform!r} not among {alab}")
+    analog = c["data"]["analogs"][0, alab.index(fmt.c3d_platform), :]
+    per_frame = max(analog.size // n, 1)
+    platform = analog[::per_frame][:n] * fmt.c3d_platform_scale
+    t = np.arange(n) / rate
+    return RawTrial(t, platform, markers, None, {"units": "mm"}, str(path))
+
+
+def write_raw_trial(
+    path: str | os.PathLike,
+    t_s: np.ndarray,
+    platform_deg: np.ndarray,
+    markers_mm: np.ndarray,
+    meta: Mapping,
+    command_deg: np.ndarray | None = None,
+    decimals: int = 4,
+) -> None:
+    """Write a raw trial in format v1 (a missing sample as ``nan``), atomically."""
+    from ..formats.io import atomic_write
+
+    cols = _canonical_columns() + (["command_deg"] if command_deg is not None else [])
+    parts = [t_s[:, None], platform_deg[:, None], markers_mm.reshape(markers_mm.shape[0], -1)]
+    fmt = ["%.6f", "%.5f"] + [f"%.{decimals}f"] * (3 * len(MARKERS))
+    if command_deg is not None:
+        parts.append(command_deg[:, None])
+        fmt.append("%.5f")
+    data = np.hstack(parts)
+    with atomic_write(path) as f:
+        for k, v in meta.items():
+            f.write(f"# {k}: {v}\n")
+        f.write("\t".join(cols) + "\n")
+        # one %-format per row: the bytes of np.savetxt, in half its time
+        row = "\t".join(fmt)
+        f.write("".join([row % tuple(r) + "\n" for r in data.tolist()]))
+
+
+def _num(v: float, d: int) -> str:
+    return "" if not math.isfinite(v) else f"{v:.{d}f}"

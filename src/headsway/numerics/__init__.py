@@ -1,0 +1,2 @@
+"""The numerics layer: numpy-only tools, optimisers, the compiled simulator kernel and
+forked worker processes (ARCHITECTURE.md, "The layers")."""
