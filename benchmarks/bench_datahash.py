@@ -22,8 +22,9 @@ import time
 from pathlib import Path
 
 from headsway.data.raw import write_raw_trial
-from headsway.formats.io import check_unique_recordings, read_sample_sheet
+from headsway.formats.fingerprint import check_unique_recordings
 from headsway.formats.provenance import data_fingerprints
+from headsway.formats.sheets import read_sample_sheet
 from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
 
 

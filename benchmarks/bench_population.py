@@ -8,9 +8,9 @@ Each seed is a synthetic cohort of the default config (other seeds than the defa
 cohort's), made and fitted with variant ii through the workflow's chain in memory
 (:func:`headsway.twin.recovery.refit_subject`), then pooled three ways:
 
-* ``hierarchical``: :func:`headsway.statistics.population.hierarchical` on every trial's own
+* ``hierarchical``: :func:`headsway.statistics.hierarchical.hierarchical` on every trial's own
   weighted likelihood, started from its constrained fit;
-* ``two-stage``: :func:`headsway.statistics.population.two_stage`, the mean of the constrained fits
+* ``two-stage``: :func:`headsway.statistics.two_stage.two_stage`, the mean of the constrained fits
   (shifted log scale) with a subject bootstrap;
 * ``anova``: the workflow's per-trial repeated-measures ANOVA on the log gains and the
   delay (:func:`headsway.statistics.tables.cohort_tables`, its ``anova_log`` table), for the
@@ -42,18 +42,12 @@ from bench_false_positives import config_and_twin
 
 from headsway.model.simulation import time_domain_kernel
 from headsway.numerics.parallel import map_processes
-from headsway.statistics.population import (
-    PopulationSettings,
-    PopulationTrial,
-    condition_rows,
-    contrast_rows,
-    contrast_weights,
-    hierarchical,
-    quantity_scale,
-    true_condition_values,
-    two_stage,
-)
+from headsway.statistics.contrasts import contrast_weights
+from headsway.statistics.coordinates import PopulationTrial, quantity_scale, true_condition_values
+from headsway.statistics.hierarchical import hierarchical
+from headsway.statistics.population import PopulationSettings, condition_rows, contrast_rows
 from headsway.statistics.tables import cohort_tables
+from headsway.statistics.two_stage import two_stage
 from headsway.twin.recovery import refit_subject
 
 # the ANOVA tests that are the population contrasts

@@ -41,7 +41,7 @@ from headsway.adapters.config import settings
 from headsway.model.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
 from headsway.model.simulation import time_domain_kernel
 from headsway.numerics.parallel import map_processes
-from headsway.statistics.core import with_combinations
+from headsway.statistics.trials import with_combinations
 from headsway.twin.cohort import (
     ESTIMATION_NOISE_CV,
     TABLE2,

@@ -7,7 +7,8 @@ import pytest
 
 from headsway.adapters.cli import main
 from headsway.experiment.stimulus import lab_stimulus
-from headsway.formats.io import read_two_column_csv, write_angles_table
+from headsway.formats.angles_table import write_angles_table
+from headsway.formats.two_column import read_two_column_csv
 from headsway.model.parameters import NeckParams
 from headsway.twin.synthetic import synthetic_trial
 
@@ -418,7 +419,7 @@ def test_the_tools_refuse_a_wrong_config_naming_the_key(files):
 
 
 def test_a_spiking_or_constant_head_is_refused_not_fitted(tmp_path):
-    from headsway.formats.io import read_angles_table
+    from headsway.formats.angles_table import read_angles_table
 
     _angles_table(tmp_path / "a.tsv")
     tab = read_angles_table(tmp_path / "a.tsv")
@@ -467,7 +468,7 @@ _NUM = st.one_of(
 )
 def test_fuzz_prts_gives_a_valid_file_or_one_line(tmp_path, pp, fs, cycles, states, profile):
     """Every outcome: exit 0 and a readable profile, or exit 2 and one line."""
-    from headsway.formats.io import read_two_column_csv
+    from headsway.formats.two_column import read_two_column_csv
 
     out = tmp_path / "fz.csv"
     out.unlink(missing_ok=True)
@@ -611,7 +612,7 @@ def test_fuzz_stage_gives_its_output_or_one_line(files, name, threads, where, va
     import json as _json
     import shutil
 
-    from headsway.formats.io import read_frf_table
+    from headsway.formats.frf_table import read_frf_table
 
     out = files / "fz_frf.tsv"
     out.unlink(missing_ok=True)

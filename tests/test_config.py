@@ -110,7 +110,8 @@ def test_yaml_errors_name_the_file_and_line(tmp_path):
 
 
 def test_file_columns_name_the_models_parameters():
-    from headsway.formats.io import FIT_COLUMNS, TRUTH_COLUMNS
+    from headsway.formats.fits import FIT_COLUMNS
+    from headsway.formats.sheets import TRUTH_COLUMNS
 
     assert FIT_COLUMNS[4:11] == PARAM_NAMES  # io may not import the model layer
     assert TRUTH_COLUMNS[4:11] == PARAM_NAMES
@@ -120,7 +121,8 @@ def test_file_columns_name_the_models_parameters():
 
 
 def test_one_function_makes_the_ids():
-    from headsway.formats.io import SheetRow, subject_id, trial_id
+    from headsway.formats.names import subject_id, trial_id
+    from headsway.formats.sheets import SheetRow
 
     assert subject_id(0) == "S01" and subject_id(18) == "S19"
     assert trial_id("S01", "EO", 0.5, 1) == "S01_EO_0.5_1"
@@ -134,12 +136,8 @@ def test_defaults_of_low_level_functions_are_the_settings():
 
     from headsway.experiment.frf import FRFSettings, frf
     from headsway.model.simulation import prepare_inputs
-    from headsway.statistics.core import (
-        RecoverySettings,
-        StatisticsSettings,
-        recovery,
-        table2_check,
-    )
+    from headsway.statistics.recovery_audit import recovery, table2_check
+    from headsway.statistics.settings import RecoverySettings, StatisticsSettings
 
     assert inspect.signature(frf).parameters["discard_cycles"].default == (
         FRFSettings.discard_cycles
@@ -167,7 +165,8 @@ def test_schema_lists_every_synthetic_cohort_setting():
 @pytest.mark.parametrize("bad", ["..", "", "a/b", "S{01}", "../../../../ESCAPED", ".hidden"])
 def test_names_that_would_escape_or_break_file_paths_are_refused(bad, tmp_path):
     """Hostile input: cohort and variant names and subject ids become file paths."""
-    from headsway.formats.io import NAME_PATTERN, read_sample_sheet
+    from headsway.formats.names import NAME_PATTERN
+    from headsway.formats.sheets import read_sample_sheet
 
     with pytest.raises(hcfg.ConfigError, match="not a valid name"):
         hcfg.cohorts({bad: {"synthetic": {"n_subjects": 1}}})
@@ -186,7 +185,7 @@ def test_names_that_would_escape_or_break_file_paths_are_refused(bad, tmp_path):
 
 
 def test_a_sheet_path_must_stay_in_the_sheets_folder(tmp_path):
-    from headsway.formats.io import read_sample_sheet
+    from headsway.formats.sheets import read_sample_sheet
 
     (tmp_path / "outside.tsv").write_text("x")
     (tmp_path / "lab").mkdir()

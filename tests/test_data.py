@@ -12,7 +12,8 @@ from headsway.data.ingest import DataError, IngestSettings, QualityError, ingest
 from headsway.data.raw import RawFormat, read_raw_trial, write_raw_trial
 from headsway.experiment.frf import frf
 from headsway.experiment.stimulus import lab_stimulus
-from headsway.formats.io import read_angles_table, read_sample_sheet
+from headsway.formats.angles_table import read_angles_table
+from headsway.formats.sheets import read_sample_sheet
 from headsway.twin.cohort import CohortSpec, generate_cohort, synthetic_raw_trial
 
 # the data stage against exact geometry: the clean twin (an ideal platform, light noise)
@@ -422,7 +423,7 @@ def test_sample_sheet_errors(tmp_path):
 def test_amplitudes_that_print_alike_are_one_trial_not_two_silently(tmp_path):
     """Hostile input: rows with amplitudes 1 and 1.0000001 (same subject, vision, trial)
     would share a trial id and one would vanish; the sheet is refused, naming both rows."""
-    from headsway.formats.io import read_sample_sheet
+    from headsway.formats.sheets import read_sample_sheet
 
     (tmp_path / "a.tsv").write_text("x")
     sheet = tmp_path / "trials.tsv"

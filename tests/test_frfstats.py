@@ -11,25 +11,13 @@ import pytest
 
 from headsway.experiment.stimulus import PRTSStimulus
 from headsway.model.parameters import CONDITIONS
-from headsway.statistics.frfstats import (
-    FRFStatisticsSettings,
-    GroupTooSmall,
-    confidence_band,
-    generator,
-    paired_test,
-    permanova,
-    pir,
-    pir_grid,
-    prediction_band,
-    typicality,
-    unpaired_test,
-)
-from headsway.statistics.frftables import (
-    assemble,
-    between_frf_tables,
-    cohort_frf_tables,
-    final_tests,
-)
+from headsway.statistics.bands import confidence_band, prediction_band
+from headsway.statistics.frfbetween import between_frf_tables, final_tests
+from headsway.statistics.frfstats import paired_test, permanova, typicality, unpaired_test
+from headsway.statistics.frftables import cohort_frf_tables
+from headsway.statistics.frftrials import assemble
+from headsway.statistics.pir import GroupTooSmall, generator, pir, pir_grid
+from headsway.statistics.settings import FRFStatisticsSettings
 
 FREQ = PRTSStimulus().band_centres_hz()
 SEGS = ("legs", "trunk", "head", "head_trunk")

@@ -19,14 +19,11 @@ import pytest
 
 from headsway.adapters import config as hcfg
 from headsway.data.raw import read_raw_trial, write_raw_trial
-from headsway.formats import io as hio
-from headsway.formats.io import atomic_write, read_exclusion, read_sample_sheet, write_exclusion
+from headsway.formats.exclusion import read_exclusion, write_exclusion
+from headsway.formats.files import atomic_write
+from headsway.formats.fingerprint import fingerprint
+from headsway.formats.sheets import read_sample_sheet
 from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
-
-
-def fingerprint(path):
-    return hio.fingerprint(path)
-
 
 SPEC = CohortSpec(n_subjects=2, seed=11).as_clean()
 SHEET_HEAD = "subject\tvision\tamplitude_deg\tpath\ttrial\texclude\n"
@@ -81,7 +78,7 @@ def test_the_same_recording_under_two_rows_has_one_data_fingerprint(tmp_path, tr
 
 
 def test_unique_recordings_names_both_rows():
-    from headsway.formats.io import Fingerprint, check_unique_recordings
+    from headsway.formats.fingerprint import Fingerprint, check_unique_recordings
 
     f1, f2 = Fingerprint("c1", "d1"), Fingerprint("c2", "d2")
     check_unique_recordings([("s.tsv:2", "a", f1), ("s.tsv:3", "b", f2)])
@@ -199,7 +196,7 @@ def test_a_name_that_collides_with_the_projects_file_suffixes_is_refused(name):
 
 
 def test_a_long_name_is_refused_at_start_up(tmp_path):
-    from headsway.formats.io import MAX_NAME_LENGTH
+    from headsway.formats.names import MAX_NAME_LENGTH
 
     (tmp_path / "a.tsv").write_text("x")
     sheet = tmp_path / "trials.tsv"
@@ -441,7 +438,7 @@ def test_a_killed_writers_temporary_file_is_removed_by_the_next_write(tmp_path):
     out = tmp_path / "o.json"
     code = (
         "import os, sys, time\n"
-        "from headsway.formats.io import atomic_write\n"
+        "from headsway.formats.angles_table import atomic_write\n"
         "with atomic_write(sys.argv[1]) as f:\n"
         "    f.write('partial'); f.flush(); print('writing', flush=True); time.sleep(60)\n"
     )

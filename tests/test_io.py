@@ -5,12 +5,9 @@ import gzip
 import numpy as np
 import pytest
 
-from headsway.formats.io import (
-    atomic_write,
-    read_angles_table,
-    read_two_column_csv,
-    write_angles_table,
-)
+from headsway.formats.angles_table import read_angles_table, write_angles_table
+from headsway.formats.files import atomic_write
+from headsway.formats.two_column import read_two_column_csv
 
 
 def _cols(n=50, fs=100.0):

@@ -17,10 +17,14 @@ import pytest
 
 from headsway.model.parameters import BUILTIN_VARIANTS, COMBINATIONS
 from headsway.statistics import population as pop
+from headsway.statistics.contrasts import CONTRASTS
+from headsway.statistics.coordinates import PopulationTrial, coordinates, true_condition_values
+from headsway.statistics.hierarchical import hierarchical
+from headsway.statistics.two_stage import two_stage
 from headsway.twin.cohort import CohortSpec, draw_parameters
 
 VARIANT = BUILTIN_VARIANTS["ii"]
-CO = pop.coordinates(VARIANT)
+CO = coordinates(VARIANT)
 CONDS = [("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0)]
 # condition means on the coordinates' scales (log(x + s) of the gains, the delay in s),
 # and the unit of each coordinate's spread
@@ -59,16 +63,14 @@ def linear_cohort(seed: int, n_subjects: int = 19, effect: np.ndarray | None = N
             eps = rng.normal(0.0, 1.0, 22)
             start = np.clip(phi - np.linalg.lstsq(L, eps, rcond=None)[0], CO.low, CO.high)
             trials.append(
-                pop.PopulationTrial(
-                    f"{name}{s:02d}", v, a, LinearTrial(L, phi, eps), CO.to_edge(start)
-                )
+                PopulationTrial(f"{name}{s:02d}", v, a, LinearTrial(L, phi, eps), CO.to_edge(start))
             )
             truth.append(phi)
     return trials, np.array(truth), mu
 
 
 def _fit(trials):
-    return pop.hierarchical(trials, VARIANT, pop.PopulationSettings(max_relinearisations=2))
+    return hierarchical(trials, VARIANT, pop.PopulationSettings(max_relinearisations=2))
 
 
 def test_coordinates_round_trip_and_the_degenerate_variant():
@@ -94,7 +96,7 @@ def test_coordinates_round_trip_and_the_degenerate_variant():
     assert CO.to_edge(CO.low)["K_G"] == 0.0
     assert CO.from_edge({**e, "delay_s": 0.5})[5] == pytest.approx(0.3)
     assert CO.from_edge({**e, "delay_s": 0.0})[5] == CO.low[5] == 0.0
-    lin = pop.coordinates(BUILTIN_VARIANTS["i"])
+    lin = coordinates(BUILTIN_VARIANTS["i"])
     assert "K_G" not in lin.names and "K_P(1+K_G)" in lin.names
     back = lin.to_edge(lin.from_edge(e))  # the combinations kept, with K_G = 0
     assert back["K_G"] == 0.0 and back["K_P"] == pytest.approx(4.0 * 1.7)
@@ -154,7 +156,7 @@ def test_a_built_in_vision_effect_is_found_and_none_elsewhere():
     j = CO.names.index("K_PP")
     want = float(CO.scales[j].inv(BASE[j] + 0.6) / CO.scales[j].inv(BASE[j]))  # about 1.9
     assert hit["ci_low"] <= want <= hit["ci_high"]
-    assert {r["contrast"] for r in rows} == set(pop.CONTRASTS)
+    assert {r["contrast"] for r in rows} == set(CONTRASTS)
     # the generator has no other effect: at most one false rejection among the rest
     others = [r for r in rows if (r["parameter"], r["contrast"]) != ("K_PP", "vision")]
     assert sum(r["p_holm"] < 0.05 for r in others) <= 1
@@ -235,7 +237,7 @@ def test_two_stage_is_the_mean_on_each_scale_with_a_subject_bootstrap():
             for c in CONDS
         }
     rows = _fit_rows(vals)
-    ts = pop.two_stage(rows, VARIANT, pop.PopulationSettings(resamples=500))
+    ts = two_stage(rows, VARIANT, pop.PopulationSettings(resamples=500))
     out = {(r["parameter"], r["vision"], r["amplitude_deg"]): r for r in pop.condition_rows(ts)}
     for q in ("K_P", "K_G", "delay_s", "K_P(1+K_G)"):
         shift = 1.0 if q == "K_P(1+K_G)" else VARIANT.zero_step(q)
@@ -261,7 +263,7 @@ def test_two_stage_is_the_mean_on_each_scale_with_a_subject_bootstrap():
 
 def test_contrast_weights_follow_the_design():
     w = pop.contrast_weights(CONDS)
-    assert list(w) == list(pop.CONTRASTS)
+    assert list(w) == list(CONTRASTS)
     np.testing.assert_allclose(w["vision"], [-0.5, -0.5, 0.5, 0.5])
     np.testing.assert_allclose(w["vision:amplitude"], [1, -1, -1, 1])
     ec_only = pop.contrast_weights([("EC", 0.5), ("EC", 1.0)])
@@ -291,7 +293,7 @@ def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
 
     trials, _, _ = linear_cohort(2, n_subjects=8)
     h = _fit(trials)
-    ts = pop.two_stage(
+    ts = two_stage(
         [{"subject": t.subject, "vision": t.vision, "amplitude_deg": t.amplitude_deg, **t.start}
          for t in trials],
         VARIANT,
@@ -324,7 +326,7 @@ def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
 def test_the_model_file_round_trip_gives_the_same_comparison(tmp_path):
     """The between-cohorts rule reads the fitted models back (io's one writer and reader):
     the comparison from the files equals the one from the fits."""
-    from headsway.formats.io import read_population_model, write_population_model
+    from headsway.formats.fits import read_population_model, write_population_model
 
     a, _, _ = linear_cohort(31, n_subjects=6, name="A")
     b, _, _ = linear_cohort(32, n_subjects=6, name="B")
@@ -336,7 +338,7 @@ def test_the_model_file_round_trip_gives_the_same_comparison(tmp_path):
             {"subject": t.subject, "vision": t.vision, "amplitude_deg": t.amplitude_deg, **t.start}
             for t in trials
         ]
-        ts = pop.two_stage(rows, VARIANT, ps)
+        ts = two_stage(rows, VARIANT, ps)
         path = tmp_path / f"{name}.json"
         write_population_model(
             path, {"hierarchical": h.to_json_dict(), "two_stage": ts.to_json_dict(ps)}
@@ -386,7 +388,7 @@ def _pooled(rows):
 
     anthro = settings({}).anthropometrics
     trials = [
-        pop.PopulationTrial(
+        PopulationTrial(
             r["subject"],
             r["vision"],
             float(r["amplitude_deg"]),
@@ -395,13 +397,13 @@ def _pooled(rows):
         )
         for r in rows
     ]
-    return pop.hierarchical(trials, VARIANT, pop.PopulationSettings())
+    return hierarchical(trials, VARIANT, pop.PopulationSettings())
 
 
 def _true_values(rows):
     """The cohort's true condition values: the means over its subjects of the true
     quantities on the estimates' scales."""
-    return pop.true_condition_values(
+    return true_condition_values(
         [(r["vision"], r["amplitude_deg"], r["truth"]) for r in rows], VARIANT
     )
 

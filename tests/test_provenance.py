@@ -91,9 +91,7 @@ def test_closure_follows_function_bodies_module_level_and_subpackages(tmp_path):
     # a class: its methods' imports
     assert "heavy" not in _names(code_closure([("headsway.stages", "C")], root))
     # the whole module: every function
-    assert {"heavy", "lazy", "sub"} <= set(
-        _names(code_closure([("headsway.stages", "*")], root))
-    )
+    assert {"heavy", "lazy", "sub"} <= set(_names(code_closure([("headsway.stages", "*")], root)))
 
 
 def test_hash_changes_with_exactly_the_closures_files(tmp_path):

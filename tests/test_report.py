@@ -326,7 +326,7 @@ def test_recovery_plots_mark_fits_at_a_bound_and_not_converged():
 def test_tables_and_report_survive_degenerate_input(tmp_path):
     """One subject; a parameter constant across trials; every trial of a condition
     excluded: the tables carry messages and the report says why a test is missing."""
-    from headsway.formats.io import write_rows
+    from headsway.formats.rows import write_rows
     from headsway.report import write_report
     from headsway.statistics.tables import COLUMNS, cohort_tables
 

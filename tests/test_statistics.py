@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from headsway.statistics.core import amplitude_effect, holm, rm_anova
+from headsway.statistics.anova import amplitude_effect, holm, rm_anova
 
 CONDS = [("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0)]
 
@@ -133,11 +133,11 @@ def test_degenerate_input_gives_a_message():
 def test_aic_and_variant_audit():
     from scipy.stats import wilcoxon
 
-    from headsway.statistics.core import aic, variant_audit
+    from headsway.statistics.audit import aic, variant_audit
 
     # a Gaussian likelihood with known band variances: -2 ln L = chi^2 + const
     assert aic(17.5, 6) == pytest.approx(17.5 + 12, rel=1e-12)
-    from headsway.statistics.core import aicc
+    from headsway.statistics.audit import aicc
 
     assert aicc(17.5, 6) == pytest.approx(17.5 + 12 + 2 * 6 * 7 / 15, rel=1e-12)
     rng = np.random.default_rng(4)
@@ -165,7 +165,7 @@ def test_the_out_of_sample_comparison_is_paired_on_subjects():
     difference, the count of subjects lower, Wilcoxon on the subject means."""
     from scipy.stats import wilcoxon
 
-    from headsway.statistics.core import variant_audit
+    from headsway.statistics.audit import variant_audit
 
     rng = np.random.default_rng(8)
     keys = [(f"S{i}", vis, amp, 1) for i in range(7) for vis in ("EC", "EO") for amp in (0.5, 1.0)]
@@ -193,7 +193,7 @@ def test_the_boundary_likelihood_ratio_test_keeps_its_size():
     with a real effect in every trial it rejects."""
     from scipy.stats import chi2
 
-    from headsway.statistics.core import chi_bar_square_p
+    from headsway.statistics.audit import chi_bar_square_p
 
     rng = np.random.default_rng(3)
     ps = []
@@ -207,7 +207,7 @@ def test_the_boundary_likelihood_ratio_test_keeps_its_size():
 
 
 def test_numerical_ties_are_not_a_finding():
-    from headsway.statistics.core import variant_audit
+    from headsway.statistics.audit import variant_audit
 
     keys = [(f"S{i}", "EO", 0.5, 1) for i in range(20)]
     ii = {k: 0.1 + 0.01 * i for i, k in enumerate(keys)}
@@ -218,7 +218,7 @@ def test_numerical_ties_are_not_a_finding():
 
 # ------------------------------------------------------------ dispersion, recovery
 def test_dispersion_is_the_coefficient_of_variation_per_condition():
-    from headsway.statistics.core import dispersion
+    from headsway.statistics.recovery_audit import dispersion
 
     y = np.array([[1.0, 2.0, 4.0, 8.0], [3.0, 2.0, 4.0, 8.0], [5.0, 2.0, 4.0, 8.0]])
     d = {(x.vision, x.amplitude_deg): x for x in dispersion(_rows(y), ["K_PP"])}
@@ -228,7 +228,7 @@ def test_dispersion_is_the_coefficient_of_variation_per_condition():
 
 
 def test_recovery_metrics_by_hand():
-    from headsway.statistics.core import recovery
+    from headsway.statistics.recovery_audit import recovery
 
     truth = [
         {"subject": f"S{i}", "vision": "EC", "amplitude_deg": a, "trial": 1, "K_PP": t}
@@ -254,7 +254,7 @@ def test_recovery_metrics_by_hand():
 
 
 def test_recovery_of_identifiable_combinations():
-    from headsway.statistics.core import recovery
+    from headsway.statistics.recovery_audit import recovery
 
     rng = np.random.default_rng(3)
     truth, fitted = [], []
@@ -274,7 +274,7 @@ def test_recovery_of_identifiable_combinations():
 
 
 def test_table2_check_counts_cells_within_three_standard_errors():
-    from headsway.statistics.core import table2_check
+    from headsway.statistics.recovery_audit import table2_check
 
     paper = {("EC", 0.5): {"K_PP": (10.0, 4.0), "K_G": (1.0, 0.5)}}
     x = np.array([9.0, 10.0, 11.0, 12.0])  # mean 10.5, sd 1.29, se 0.645: z = 0.77
@@ -311,7 +311,7 @@ def _cohort_rows(seed, shift, n=8):
 
 
 def test_mixed_model_contrast_equals_the_difference_of_cohort_means_when_balanced():
-    from headsway.statistics.core import mixed_model
+    from headsway.statistics.mixed import mixed_model
 
     rows = _cohort_rows(1, 2.0)
     r = mixed_model(rows, "K_PP", "healthy")
@@ -327,7 +327,7 @@ def test_mixed_model_contrast_equals_the_difference_of_cohort_means_when_balance
 
 
 def test_mixed_model_degenerate_input_gives_a_message():
-    from headsway.statistics.core import mixed_model
+    from headsway.statistics.mixed import mixed_model
 
     rows = _cohort_rows(1, 2.0)
     one = [r for r in rows if r["cohort"] == "healthy"]
@@ -341,7 +341,7 @@ def test_mixed_model_degenerate_input_gives_a_message():
 
 def test_an_interval_is_informative_only_when_narrower_than_the_cohorts_spread():
     from headsway.model.parameters import builtin_variant
-    from headsway.statistics.tables import _interval_rows
+    from headsway.statistics.recovery_rows import _interval_rows
 
     v = builtin_variant("ii")
     rng = np.random.default_rng(1)

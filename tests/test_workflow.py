@@ -215,7 +215,7 @@ def test_outputs_of_a_small_run(small_run):
     assert len(ci) == 1 + 8 * 8  # six parameters and the two identifiable combinations
     # population values: every quantity per condition, hierarchical and two-stage; the
     # contrasts' p-values never 0, at the config's alpha; between cohorts per variant
-    from headsway.formats.io import read_comments, read_rows
+    from headsway.formats.rows import read_comments, read_rows
     from headsway.statistics.population import BETWEEN_COLUMNS, CONTRAST_COLUMNS, POPULATION_COLUMNS
 
     for v in ("i", "ii", "iii", "ii_ht"):
@@ -302,7 +302,7 @@ def test_the_reports_first_screen_answers(small_run):
     import html as _html
     import re
 
-    from headsway.formats.io import read_rows
+    from headsway.formats.rows import read_rows
     from headsway.report import _key_findings
     from headsway.report.summary import MAX_FINDINGS, first_screen
 

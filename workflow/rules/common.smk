@@ -31,7 +31,7 @@ from headsway.adapters import config as hcfg  # noqa: E402
 from headsway.formats import provenance  # noqa: E402
 from headsway.model import parameters as hmodel  # noqa: E402
 from headsway.twin.cohort import CohortSpec  # noqa: E402
-from headsway.formats.io import (  # noqa: E402
+from headsway.formats.angles_table import (  # noqa: E402
     check_unique_recordings,
     read_sample_sheet,
     subject_id,
@@ -324,7 +324,7 @@ DATA = _data_fingerprints()
 def _data_provenance():
     """cohort -> what the report names as its data: a recorded cohort's sample sheet and
     the content hashes of the sheet and of its trial files (excluded ones aside)."""
-    from headsway.formats.io import fingerprint
+    from headsway.formats.fingerprint import fingerprint
 
     out = {}
     for name, c in COHORTS.items():

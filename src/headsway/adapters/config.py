@@ -13,10 +13,10 @@ readers, and a test checks that they agree):
 ``anthropometrics`` :class:`headsway.model.parameters.Anthropometrics`
 ``fit``             :class:`headsway.model.fitting.FitSettings`
 ``variants``        name -> :class:`headsway.model.parameters.Variant`
-``recovery``        :class:`headsway.statistics.core.RecoverySettings`
-``statistics``      :class:`headsway.statistics.core.StatisticsSettings`
-``frf_statistics``  :class:`headsway.statistics.frfstats.FRFStatisticsSettings`
-``population``      :class:`headsway.statistics.core.PopulationSettings`
+``recovery``        :class:`headsway.statistics.settings.RecoverySettings`
+``statistics``      :class:`headsway.statistics.settings.StatisticsSettings`
+``frf_statistics``  :class:`headsway.statistics.settings.FRFStatisticsSettings`
+``population``      :class:`headsway.statistics.settings.PopulationSettings`
 ``cohorts``         name -> :class:`CohortConfig`
 ==================  ==============================================
 
@@ -63,8 +63,12 @@ def _classes() -> dict[str, type]:
     from ..experiment.stimulus import PRTSStimulus
     from ..model.fitting import FitSettings
     from ..model.parameters import Anthropometrics
-    from ..statistics.core import PopulationSettings, RecoverySettings, StatisticsSettings
-    from ..statistics.frfstats import FRFStatisticsSettings
+    from ..statistics.settings import (
+        FRFStatisticsSettings,
+        PopulationSettings,
+        RecoverySettings,
+        StatisticsSettings,
+    )
 
     return {
         "stimulus": PRTSStimulus,
@@ -178,7 +182,7 @@ def section(name: str, obj) -> dict:
 
 def variants(spec: Mapping | None) -> dict:
     """Variants by name from ``config["variants"]``, nesting checked."""
-    from ..formats.io import check_name, check_unique_names
+    from ..formats.names import check_name, check_unique_names
     from ..model.parameters import Variant, variant_order
 
     if not spec:
@@ -439,7 +443,7 @@ def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortCon
     if not spec:
         raise ConfigError("config key cohorts: at least one cohort is needed")
     out = {}
-    from ..formats.io import check_name, check_unique_names
+    from ..formats.names import check_name, check_unique_names
 
     check_names({"cohorts": spec})
     try:

@@ -143,11 +143,11 @@ def _json_depth(text: str) -> int:
 
 def _check_outputs(kwargs: dict, words: Sequence[str]) -> None:
     """Outputs (``out_*`` words; ``out_*_dir`` a folder) are checked as the tools' ``-o``
-    (:func:`headsway.formats.io.check_output_path`): none is an input named among the arguments,
+    (:func:`headsway.formats.files.check_output_path`): none is an input named among the arguments,
     a symbolic link, a pipe or a device."""
     from pathlib import Path
 
-    from ..formats.io import check_output_path
+    from ..formats.files import check_output_path
 
     outs = [k for k in words if k.startswith("out_")]
     inputs = [

@@ -7,7 +7,7 @@ settings objects once, here, by :func:`headsway.adapters.config.build`.
 
 A trial excluded in its sample sheet, or failing a data-quality check
 (:class:`~headsway.data.ingest.QualityError`), gets an *exclusion record* in place of each of
-its per-trial outputs (:func:`headsway.formats.io.write_exclusion`), which later stages pass on,
+its per-trial outputs (:func:`headsway.formats.exclusion.write_exclusion`), which later stages pass on,
 so the rest of the cohort goes on and the exclusion is listed with its reason.  Any
 other error (an unreadable file, wrong units, a wrong setting) stops the job with a
 message naming the file.
@@ -22,7 +22,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from ..formats.io import FIT_COLUMNS, exclusion_of, read_exclusion, write_exclusion
+from ..formats.exclusion import read_exclusion, write_exclusion
+from ..formats.fits import FIT_COLUMNS
+from ..formats.sheets import exclusion_of
 
 __all__ = [
     "RECOVERY_COLUMNS",
@@ -156,10 +158,11 @@ def angles(
 
 def frf(angles_path: str, out_frf: str, *, stimulus: Mapping, settings: Mapping) -> None:
     """Rule ``frf``: FRFs of legs, trunk, head and head-to-trunk with coherence and 95%
-    bounds (:func:`headsway.formats.io.write_frf_table`)."""
+    bounds (:func:`headsway.formats.frf_table.write_frf_table`)."""
     from ..experiment.frf import FRFPlan, FRFSettings
     from ..experiment.stimulus import PRTSStimulus
-    from ..formats.io import read_angles_table, write_frf_table
+    from ..formats.angles_table import read_angles_table
+    from ..formats.frf_table import write_frf_table
     from .config import build
 
     rec = _excluded_inputs(angles_path)
@@ -202,7 +205,8 @@ def fit(
     other amplitudes; excluded ones are skipped)."""
     from ..experiment.frf import FRFSettings
     from ..experiment.stimulus import PRTSStimulus
-    from ..formats.io import read_angles_table, read_fit_json, write_fit_json
+    from ..formats.angles_table import read_angles_table
+    from ..formats.fits import read_fit_json, write_fit_json
     from ..model.analysis import fit_record
     from ..model.fitting import FitSettings
     from ..model.parameters import Anthropometrics
@@ -235,7 +239,8 @@ def collect_fits(
     """Rule ``collect_fits``: one row per fitted trial (inputs' order), excluded trials
     left out; and the 95% interval of every fitted parameter of every trial
     (:func:`headsway.model.intervals.trial_intervals`)."""
-    from ..formats.io import fit_row, read_fit_json, write_fit_table, write_rows
+    from ..formats.fits import fit_row, read_fit_json, write_fit_table
+    from ..formats.rows import write_rows
     from ..model.intervals import CI_COLUMNS, trial_intervals
     from ..model.parameters import Variant
 
@@ -257,7 +262,7 @@ def excluded(records: Sequence[Mapping], out_tsv: str) -> None:
     reason of every excluded trial.  ``records`` hold ``cohort, subject, vision,
     amplitude_deg, trial`` and ``path`` (the trial's last per-trial output, an exclusion
     record or not)."""
-    from ..formats.io import write_rows
+    from ..formats.rows import write_rows
 
     cols = ("cohort", "subject", "vision", "amplitude_deg", "trial", "stage", "reason")
     rows = []
@@ -311,7 +316,7 @@ def recovery_fit(
     from ..data.ingest import IngestSettings
     from ..experiment.frf import FRFSettings
     from ..experiment.stimulus import PRTSStimulus
-    from ..formats.io import write_rows
+    from ..formats.rows import write_rows
     from ..model.fitting import FitSettings
     from ..model.parameters import Anthropometrics
     from ..model.simulation import time_domain_kernel
@@ -342,7 +347,7 @@ def recovery_fit(
 def collect_recovery(paths: Sequence[str], out_tsv: str) -> None:
     """Rule ``collect_recovery``: the recovery tables of every noise level in one
     (inputs' order); their columns must agree."""
-    from ..formats.io import read_table, write_rows
+    from ..formats.rows import read_table, write_rows
 
     rows = [r for p in paths for r in read_table(p, RECOVERY_COLUMNS)]
     write_rows(out_tsv, RECOVERY_COLUMNS, rows)
@@ -363,8 +368,10 @@ def statistics(
 ) -> None:
     """Rule ``statistics``: the statistics tables of one cohort
     (:func:`headsway.statistics.tables.cohort_tables`) as ``{out_dir}/{table}.tsv``."""
-    from ..formats.io import read_fit_table, read_rows, read_truth_table, write_rows
-    from ..statistics.core import RecoverySettings, StatisticsSettings
+    from ..formats.fits import read_fit_table
+    from ..formats.rows import read_rows, write_rows
+    from ..formats.sheets import read_truth_table
+    from ..statistics.settings import RecoverySettings, StatisticsSettings
     from ..statistics.tables import COLUMNS, cohort_tables
     from .config import build
     from .config import variants as build_variants
@@ -398,8 +405,9 @@ def between_cohorts(
 ) -> None:
     """Rule ``between_cohorts``: ``results/statistics/between_cohorts.tsv``, mixed models
     across the cohorts."""
-    from ..formats.io import read_fit_table, write_rows
-    from ..statistics.core import StatisticsSettings
+    from ..formats.fits import read_fit_table
+    from ..formats.rows import write_rows
+    from ..statistics.settings import StatisticsSettings
     from ..statistics.tables import COLUMNS
     from ..statistics.tables import between_cohorts as between
     from .config import build
@@ -441,30 +449,27 @@ def population(
     (:func:`headsway.statistics.tables.usable_fits`)."""
     from ..experiment.frf import FRFSettings
     from ..experiment.stimulus import PRTSStimulus
-    from ..formats.io import (
-        read_angles_table,
-        read_fit_table,
-        trial_id,
-        write_population_model,
-        write_rows,
-    )
+    from ..formats.angles_table import read_angles_table
+    from ..formats.fits import read_fit_table, write_population_model
+    from ..formats.names import trial_id
+    from ..formats.rows import write_rows
     from ..model.analysis import prepare_table
     from ..model.parameters import PARAM_NAMES, Anthropometrics
-    from ..statistics.core import StatisticsSettings
+    from ..statistics.coordinates import PopulationTrial
+    from ..statistics.hierarchical import hierarchical
     from ..statistics.population import (
         CONTRAST_COLUMNS,
         POPULATION_COLUMNS,
         SUBJECT_COLUMNS,
         UNDEFINED_RATIO,
         PopulationSettings,
-        PopulationTrial,
         condition_rows,
         contrast_rows,
-        hierarchical,
         subject_rows,
-        two_stage,
     )
+    from ..statistics.settings import StatisticsSettings
     from ..statistics.tables import usable_fits
+    from ..statistics.two_stage import two_stage
     from .config import build
     from .config import variants as build_variants
 
@@ -542,15 +547,12 @@ def population_between(
     """Rule ``population_between``: ``results/population/between_cohorts.tsv``, each
     cohort's population values against the reference cohort's, per variant
     (:func:`headsway.statistics.population.between_cohort_rows`)."""
-    from ..formats.io import read_population_model, write_rows
-    from ..statistics.core import StatisticsSettings
-    from ..statistics.population import (
-        BETWEEN_COLUMNS,
-        UNDEFINED_RATIO,
-        Hierarchical,
-        TwoStage,
-        between_cohort_rows,
-    )
+    from ..formats.fits import read_population_model
+    from ..formats.rows import write_rows
+    from ..statistics.hierarchical import Hierarchical
+    from ..statistics.population import BETWEEN_COLUMNS, UNDEFINED_RATIO, between_cohort_rows
+    from ..statistics.settings import StatisticsSettings
+    from ..statistics.two_stage import TwoStage
     from .config import build
     from .config import variants as build_variants
 
@@ -586,7 +588,7 @@ def population_between(
 def _frf_records(records: Sequence[Mapping]) -> list[dict]:
     """Per trial (``trial, subject, vision, amplitude_deg, path`` of its FRF table): the
     band FRFs, or ``excluded`` with the reason."""
-    from ..formats.io import read_frf_table
+    from ..formats.frf_table import read_frf_table
 
     out = []
     for r in records:
@@ -619,10 +621,10 @@ def frf_statistics(
     """Rule ``frf_statistics``: a cohort's model-free FRF statistics
     (:func:`headsway.statistics.frftables.cohort_frf_tables`): ``out`` maps ``frf_bands``,
     ``frf_differences``, ``frf_cohort_tests`` and ``trial_scores`` to their TSVs."""
-    from ..formats.io import write_rows
-    from ..statistics.core import StatisticsSettings
-    from ..statistics.frfstats import FRFStatisticsSettings
-    from ..statistics.frftables import COLUMNS, assemble, cohort_frf_tables
+    from ..formats.rows import write_rows
+    from ..statistics.frftables import COLUMNS, cohort_frf_tables
+    from ..statistics.frftrials import assemble
+    from ..statistics.settings import FRFStatisticsSettings, StatisticsSettings
     from .config import build
 
     st = build(FRFStatisticsSettings, settings, "frf_statistics")
@@ -647,16 +649,11 @@ def frf_between(
     """Rule ``frf_between``: ``results/statistics/frf_tests.tsv`` (every cohort's tests
     and the between-cohort ones, Holm-corrected together) and
     ``results/statistics/frf_differences.tsv`` (the between-cohort difference bands)."""
-    from ..formats.io import read_table, write_rows
-    from ..statistics.core import StatisticsSettings
-    from ..statistics.frfstats import FRFStatisticsSettings
-    from ..statistics.frftables import (
-        COHORT_TEST_COLUMNS,
-        COLUMNS,
-        assemble,
-        between_frf_tables,
-        final_tests,
-    )
+    from ..formats.rows import read_table, write_rows
+    from ..statistics.frfbetween import between_frf_tables, final_tests
+    from ..statistics.frftables import COHORT_TEST_COLUMNS, COLUMNS
+    from ..statistics.frftrials import assemble
+    from ..statistics.settings import FRFStatisticsSettings, StatisticsSettings
     from .config import build
 
     st = build(FRFStatisticsSettings, settings, "frf_statistics")
@@ -678,7 +675,7 @@ def figure_prts(
     from ..experiment.frf import FRFPlan, FRFSettings
     from ..experiment.stimulus import PRTSStimulus
     from ..figures.core import prts_figure, save
-    from ..formats.io import read_angles_table
+    from ..formats.angles_table import read_angles_table
     from .config import build
 
     st = build(PRTSStimulus, stimulus, "stimulus")
@@ -717,7 +714,8 @@ def figure_frf(
     (excluded ones skipped) with the confidence bands of its means (``frf_bands``), and
     the difference bands of its paired comparisons (``frf_differences``)."""
     from ..figures.core import cohort_frf_figure, difference_band_figure, save
-    from ..formats.io import read_frf_table, read_table
+    from ..formats.frf_table import read_frf_table
+    from ..formats.rows import read_table
     from ..statistics.frftables import COLUMNS
 
     trials = []
@@ -757,7 +755,7 @@ def figure_frf(
 def figure_frf_between(differences: str, out_stem: str) -> None:
     """Rule ``figure_frf_between``: the between-cohort PIR difference bands."""
     from ..figures.core import difference_band_figure, save
-    from ..formats.io import read_table
+    from ..formats.rows import read_table
     from ..statistics.frftables import COLUMNS
 
     rows = read_table(differences, COLUMNS["frf_differences"])
@@ -779,9 +777,9 @@ def figure_parameters(
     (:func:`headsway.statistics.tables.usable_fits`, all with ``include_unconverged``), the others
     marked as left out."""
     from ..figures.core import parameter_figure, save
-    from ..formats.io import read_fit_table
-    from ..statistics.core import with_combinations
+    from ..formats.fits import read_fit_table
     from ..statistics.tables import usable_fits
+    from ..statistics.trials import with_combinations
     from .config import variants as build_variants
 
     vs = build_variants(variants)
@@ -798,8 +796,8 @@ def figure_parameters(
 def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
     """Rule ``figure_errors``: each trial's fit error under every variant."""
     from ..figures.core import paired_error_figure, save
-    from ..formats.io import read_fit_table
-    from ..statistics.core import trial_key
+    from ..formats.fits import read_fit_table
+    from ..statistics.trials import trial_key
 
     errors = {
         v: {trial_key(r): float(r["error"]) for r in read_fit_table(p)} for v, p in fits.items()
@@ -820,7 +818,7 @@ def figure_population(
     """Rule ``figure_population``: forest plots of a cohort's population values and
     contrasts of one variant (:func:`headsway.figures.core.population_figure`)."""
     from ..figures.core import population_contrast_figure, population_figure, save
-    from ..formats.io import read_rows
+    from ..formats.rows import read_rows
 
     title = f"Cohort {cohort}, variant {variant}: population values"
     save(population_figure(read_rows(values), title), out_stem)
@@ -841,8 +839,10 @@ def figure_recovery(
     (``fits``, ``out_stems`` and ``variants`` keyed by variant) at every noise level it
     was fitted at (the cohort's own fits are level x1)."""
     from ..figures.core import recovery_figure, save
-    from ..formats.io import converged, on_bound, read_fit_table, read_rows, read_truth_table
-    from ..statistics.core import trial_key, with_combinations
+    from ..formats.fits import converged, on_bound, read_fit_table
+    from ..formats.rows import read_rows
+    from ..formats.sheets import read_truth_table
+    from ..statistics.trials import trial_key, with_combinations
     from .config import variants as build_variants
 
     vs = build_variants(variants)
@@ -879,7 +879,8 @@ def _trial_figure(args) -> None:
     import numpy as np
 
     from ..figures.core import save, trial_fit_figure
-    from ..formats.io import read_fit_json, read_frf_table
+    from ..formats.fits import read_fit_json
+    from ..formats.frf_table import read_frf_table
 
     name, jsons, frf_path, stem = args
     H_models, errors, chi2_dof, H_data, f = {}, {}, {}, None, None

@@ -42,7 +42,7 @@ def _stimulus(states: int, pp_deg: float, cycles: int | None):
 
 
 def _cmd_prts(a: argparse.Namespace) -> None:
-    from ..formats.io import write_two_column_csv
+    from ..formats.two_column import write_two_column_csv
 
     st = _stimulus(a.states, a.pp_deg, a.cycles)
     if a.profile == "lab":
@@ -78,7 +78,7 @@ def _check_fs(fs: float) -> None:
 
 
 def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
-    from ..formats.io import read_two_column_csv
+    from ..formats.two_column import read_two_column_csv
 
     try:
         t, v = read_two_column_csv(path)
@@ -104,7 +104,7 @@ def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
 
 def _cmd_frf(a: argparse.Namespace) -> None:
     from ..experiment.frf import frf
-    from ..formats.io import write_response_frf
+    from ..formats.frf_table import write_response_frf
 
     x, fs_x = _read_signal(a.stimulus, a.fs)
     y, fs_y = _read_signal(a.response, a.fs)
@@ -150,7 +150,8 @@ def _cmd_fit(a: argparse.Namespace) -> None:
     file, the workflow's by default: the same record as the workflow's ``fit`` rule."""
     from dataclasses import replace
 
-    from ..formats.io import read_angles_table, write_fit_json
+    from ..formats.angles_table import read_angles_table
+    from ..formats.fits import write_fit_json
     from ..model.analysis import fit_record
     from ..model.fitting import MAX_STARTS
     from .config import load_yaml, settings
@@ -282,11 +283,11 @@ def _inputs(a: argparse.Namespace) -> list[str]:
 
 def _check_files(a: argparse.Namespace) -> None:
     """The inputs are regular files (``/dev/zero`` would be read for ever) and ``-o`` is
-    none of them, nor a link, a pipe or a device (:func:`headsway.formats.io.check_output_path`),
+    none of them, nor a link, a pipe or a device (:func:`headsway.formats.files.check_output_path`),
     in a folder that exists."""
     from pathlib import Path
 
-    from ..formats.io import check_input_file, check_output_path
+    from ..formats.files import check_input_file, check_output_path
 
     for i in _inputs(a):
         check_input_file(i)

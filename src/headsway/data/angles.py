@@ -217,7 +217,7 @@ def angles_file(
     extra_meta: dict | None = None,
 ) -> AnglesResult:
     """Angles table of an ingested trial, written atomically and only on success."""
-    from ..formats.io import write_angles_table
+    from ..formats.angles_table import write_angles_table
 
     res = trial_angles(
         read_uniform_trial(uniform_path), stimulus, amplitude_deg, extra_meta=extra_meta

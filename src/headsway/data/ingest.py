@@ -345,7 +345,7 @@ def ingest_file(
     """
     import json
 
-    from ..formats.io import atomic_write
+    from ..formats.files import atomic_write
     from .raw import RawFormat, read_raw_trial, write_raw_trial
 
     raw = read_raw_trial(raw_path, fmt or RawFormat())

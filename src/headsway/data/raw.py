@@ -33,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..formats.io import open_text, parse_header
+from ..formats.files import open_text
+from ..formats.rows import parse_header
 
 __all__ = [
     "MARKERS",
@@ -482,7 +483,7 @@ def write_raw_trial(
     decimals: int = 4,
 ) -> None:
     """Write a raw trial in format v1 (a missing sample as ``nan``), atomically."""
-    from ..formats.io import atomic_write
+    from ..formats.files import atomic_write
 
     cols = _canonical_columns() + (["command_deg"] if command_deg is not None else [])
     parts = [t_s[:, None], platform_deg[:, None], markers_mm.reshape(markers_mm.shape[0], -1)]

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..formats.io import atomic_write, on_bound
+from ..formats.files import atomic_write
+from ..formats.fits import on_bound
 from ..model.parameters import CONDITIONS, UNITS
 
 __all__ = [

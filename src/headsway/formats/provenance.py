@@ -351,7 +351,7 @@ def data_fingerprints(
     compute=None,
     threads: int = 2,
 ) -> dict:
-    """The content fingerprints (:class:`headsway.formats.io.Fingerprint`) of data files, each
+    """The content fingerprints (:class:`headsway.formats.fingerprint.Fingerprint`) of data files, each
     computed once per version of the file and kept in the ``cache`` file.
 
     A version is the file's size, modification and status-change times, inode and
@@ -359,15 +359,16 @@ def data_fingerprints(
     modification time restored (``cp -p``, ``tar x``, ``rsync -a``, an unzip), has a new
     status-change time, which only the kernel sets; a touched file is read again and
     keeps its fingerprint.  So a warm start costs a ``stat`` per file.  ``compute``
-    (default :func:`headsway.formats.io.fingerprint`) reads a file; files missing from the cache
+    (default :func:`headsway.formats.fingerprint.fingerprint`) reads a file; files missing from the cache
     are read by ``threads`` threads (decompression and hashing release the GIL).  Keys
     of the result are the paths as given.
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
 
-    from .io import Fingerprint, atomic_write
-    from .io import fingerprint as default_compute
+    from .files import atomic_write
+    from .fingerprint import Fingerprint
+    from .fingerprint import fingerprint as default_compute
 
     compute = compute or default_compute
     paths = [str(p) for p in paths]

@@ -33,8 +33,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..formats.io import atomic_write, read_comments, read_rows
+from ..formats.files import atomic_write
 from ..formats.provenance import package_hash
+from ..formats.rows import read_comments, read_rows
 from ..model.parameters import CONDITIONS, REFERENCE_VARIANT, UNITS
 from ..statistics.tables import TESTS
 
@@ -472,7 +473,7 @@ def _pir_points(bands: str) -> int:
     return sum(part.count("-") for part in bands.split(";")) if bands else 0
 
 
-#: How the report names a segment role (:data:`headsway.statistics.frftables.ROLES`).
+#: How the report names a segment role (:data:`headsway.statistics.frftrials.ROLES`).
 ROLE_WORDS = {
     "head": "head (head in space and on the trunk, the controlled output)",
     "body": "body segments (legs and trunk, the model's inputs)",

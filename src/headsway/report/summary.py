@@ -48,7 +48,7 @@ __all__ = [
 MAX_FINDINGS = 6
 
 #: The population contrasts the first screen states, and what each ratio compares
-#: (:func:`headsway.statistics.population.contrast_weights`).
+#: (:func:`headsway.statistics.contrasts.contrast_weights`).
 CONTRAST_WORDS = {
     "vision": "EO against EC",
     "amplitude": "the larger tilt against the smaller",

@@ -23,46 +23,45 @@ an exception and never a number without one.  Numbers only; no files.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 
 import numpy as np
 
 from ..model.parameters import CONDITIONS
-from .frfstats import (
-    FRFStatisticsSettings,
-    GroupTooSmall,
+from .bands import (
     confidence_band,
-    difference_band_unpaired,
     gain_phase_confidence,
     gain_phase_prediction,
-    generator,
+    prediction_band,
+)
+from .frfstats import (
     paired_test,
     permanova,
-    pir,
-    pir_grid,
-    prediction_band,
     profile_null,
     profile_statistic,
     typicality_method,
     typicality_p,
-    unpaired_test,
 )
+from .frftrials import (
+    Trials,
+    _cond_label,
+    _difference_rows,
+    _flat,
+    _pir_vectors,
+    _test_rows,
+    role_segments,
+)
+from .pir import GroupTooSmall, generator, pir_grid
+from .settings import FRFStatisticsSettings
 
 __all__ = [
     "BAND_COLUMNS",
     "COHORT_TEST_COLUMNS",
     "COLUMNS",
     "DIFFERENCE_COLUMNS",
-    "ROLES",
     "SCORE_COLUMNS",
     "TEST_COLUMNS",
-    "Trials",
-    "assemble",
-    "between_frf_tables",
     "cohort_frf_tables",
-    "final_tests",
-    "role_segments",
 ]
 
 BAND_COLUMNS: tuple[str, ...] = (
@@ -144,141 +143,6 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     "frf_tests": TEST_COLUMNS,
     "trial_scores": SCORE_COLUMNS,
 }
-
-
-#: The segments of each role, by which every test and score is made apart: the head (the
-#: model's output, the controlled segment) and the body segments that drive it (the
-#: model's inputs), so that a finding about the head never rests on the body's
-#: significance.  A segment of no role is tested in the role ``other``.
-ROLES: dict[str, tuple[str, ...]] = {
-    "head": ("head", "head_trunk"),
-    "body": ("legs", "trunk"),
-}
-
-
-def role_segments(segments: Sequence[str]) -> dict[str, tuple[str, ...]]:
-    """The roles (:data:`ROLES`) of ``segments``, each with its segments present, in the
-    order of ``segments``; segments of no role as ``other``; roles without a segment
-    left out."""
-    known = {g for segs in ROLES.values() for g in segs}
-    out = {role: tuple(g for g in segments if g in segs) for role, segs in ROLES.items()}
-    out["other"] = tuple(g for g in segments if g not in known)
-    return {k: v for k, v in out.items() if v}
-
-
-def _cond_label(vision: str, amp: float) -> str:
-    return f"{vision} {amp:g} deg"
-
-
-@dataclass(frozen=True)
-class Trials:
-    """A cohort's usable trials' band FRFs and what was left out.
-
-    Attributes
-    ----------
-    freq_hz
-        The common band centres.
-    segments
-        Segment names, in the order of ``H``'s second axis.
-    rows
-        Per usable trial: ``trial, subject, vision, amplitude_deg``.
-    H
-        ``(trials, segments, bands)`` complex.
-    problems
-        ``(trial record, reason)`` for each trial left out.
-    """
-
-    freq_hz: np.ndarray
-    segments: tuple[str, ...]
-    rows: tuple[Mapping, ...]
-    H: np.ndarray
-    problems: tuple[tuple[Mapping, str], ...]
-
-    def group(self, vision: str, amp: float) -> tuple[list[str], np.ndarray]:
-        """Subjects (sorted) and their mean FRFs ``(subjects, segments, bands)`` in one
-        condition."""
-        by: dict[str, list[int]] = {}
-        for i, r in enumerate(self.rows):
-            if r["vision"] == vision and abs(float(r["amplitude_deg"]) - amp) < 1e-9:
-                by.setdefault(r["subject"], []).append(i)
-        subs = sorted(by)
-        if not subs:
-            return [], np.zeros((0, len(self.segments), self.freq_hz.size), complex)
-        return subs, np.array([self.H[by[s]].mean(axis=0) for s in subs])
-
-    def select(self, segments: Sequence[str]) -> Trials:
-        """The same trials with only ``segments`` (in that order)."""
-        idx = [self.segments.index(g) for g in segments]
-        return Trials(self.freq_hz, tuple(segments), self.rows, self.H[:, idx], self.problems)
-
-
-def assemble(records: Sequence[Mapping], segments: Sequence[str]) -> Trials:
-    """Trials from per-trial records: ``trial, subject, vision, amplitude_deg`` and either
-    ``excluded`` (the reason) or ``freq_hz`` and ``H`` (segment -> complex array).  The
-    first usable trial's frequencies are the grid; a trial on another grid, with a
-    segment missing or with a non-finite value is left out with its reason."""
-    grid = None
-    rows, H, problems = [], [], []
-    for r in records:
-        ident = {k: r[k] for k in ("trial", "subject", "vision", "amplitude_deg")}
-        if r.get("excluded"):
-            problems.append((ident, f"excluded: {r['excluded']}"))
-            continue
-        missing = [s for s in segments if s not in r["H"]]
-        if missing:
-            problems.append((ident, f"no FRF of segment(s) {missing}"))
-            continue
-        f = np.asarray(r["freq_hz"], dtype=float)
-        h = np.array([np.asarray(r["H"][s], dtype=complex) for s in segments])
-        if grid is None:
-            grid, first = f, r["trial"]
-        if f.shape != grid.shape or not np.allclose(f, grid, rtol=1e-9, atol=0):
-            problems.append((ident, f"frequency grid {f.tolist()} differs from trial {first}'s"))
-            continue
-        if not np.all(np.isfinite(h)):
-            problems.append((ident, "non-finite FRF values"))
-            continue
-        rows.append(ident)
-        H.append(h)
-    if grid is None:
-        grid = np.zeros(0)
-    H_arr = np.array(H) if H else np.zeros((0, len(segments), grid.size), complex)
-    return Trials(grid, tuple(segments), tuple(rows), H_arr, tuple(problems))
-
-
-def _pir_vectors(tr: Trials, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """PIR supervectors ``(units, segments * N)`` and the time points."""
-    _, t = pir_grid(tr.freq_hz)
-    return _flat(pir(H, tr.freq_hz, t)), t
-
-
-def _fmt_bands(tr: Trials, sig: np.ndarray, t_s: np.ndarray | None) -> str:
-    """Where a test is significant: per segment, the frequencies (FRF domain) or the time
-    spans (PIR domain)."""
-    nseg = len(tr.segments)
-    sig = sig.reshape(nseg, -1)
-    out = []
-    for k, seg in enumerate(tr.segments):
-        idx = np.flatnonzero(sig[k])
-        if idx.size == 0:
-            continue
-        if t_s is None:
-            out.append(f"{seg} " + " ".join(f"{tr.freq_hz[i]:g}" for i in idx) + " Hz")
-        else:
-            dt = t_s[1] - t_s[0]
-            runs, start = [], idx[0]
-            for a, b in zip(idx, [*idx[1:], None], strict=True):
-                if b is None or b != a + 1:
-                    runs.append(f"{t_s[start]:.2f}-{t_s[a] + dt:.2f}")
-                    if b is not None:
-                        start = b
-            out.append(f"{seg} " + " ".join(runs) + " s")
-    return "; ".join(out)
-
-
-def _flat(H: np.ndarray) -> np.ndarray:
-    """``(units, segments, bands)`` as ``(units, segments * bands)``, also for no units."""
-    return H.reshape(H.shape[0], int(np.prod(H.shape[1:])))
 
 
 def _band_rows(
@@ -377,45 +241,6 @@ def _bands(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float) -> 
 
 
 # ------------------------------------------------------------------ tests
-def _test_rows(
-    tr: Trials,
-    base: Mapping,
-    st: FRFStatisticsSettings,
-    alpha: float,
-    run,
-    pir_data,
-    frf_data,
-    results: dict | None = None,
-) -> list[dict]:
-    """The PIR- and FRF-domain rows of one test; ``run(data, rng)`` gives its
-    :class:`~headsway.statistics.frfstats.TestResult`, kept per domain in ``results`` (for the
-    difference band's significant points, which are the PIR test's)."""
-    out = []
-    _, t = pir_grid(tr.freq_hz) if tr.freq_hz.size else (None, None)
-    for domain, data in (("pir", pir_data), ("frf", frf_data)):
-        row = {**base, "domain": domain, "segments": " ".join(tr.segments), "seed": st.seed}
-        try:
-            rng = generator(st.seed, base["cohort"], base["comparison"], base["role"], domain)
-            res = run(data, rng)
-        except GroupTooSmall as exc:
-            out.append({**row, "status": str(exc)})
-            continue
-        if results is not None:
-            results[domain] = res
-        sig = res.significant(alpha)
-        out.append(
-            {
-                **row,
-                "n_subjects": res.n_units,
-                "statistic": res.statistic,
-                "p": res.p,
-                "n_resamples": res.n_resamples,
-                "exact": res.exact,
-                "significant_bands": _fmt_bands(tr, sig, t if domain == "pir" else None),
-                "status": "",
-            }
-        )
-    return out
 
 
 def _paired_groups(tr: Trials, a: tuple[str, float], b: tuple[str, float]):
@@ -426,28 +251,6 @@ def _paired_groups(tr: Trials, a: tuple[str, float], b: tuple[str, float]):
     ia = [sa.index(s) for s in both]
     ib = [sb.index(s) for s in both]
     return both, Ha[ia] - Hb[ib]
-
-
-def _difference_rows(tr: Trials, base: Mapping, band, sig: np.ndarray | None, status: str):
-    rows = []
-    if tr.freq_hz.size == 0:
-        return rows
-    _, t = pir_grid(tr.freq_hz)
-    nseg = len(tr.segments)
-    for k, seg in enumerate(tr.segments):
-        part = band.part(k, nseg) if band is not None else None
-        for j, at in enumerate(t):
-            r = {**base, "segment": seg, "t_s": float(at), "status": status}
-            if part is not None:
-                r.update(
-                    difference=part.centre[j],
-                    lower=part.lower[j],
-                    upper=part.upper[j],
-                    significant=bool(sig[k * t.size + j]) if sig is not None else "",
-                    n_subjects=part.n_units,
-                )
-            rows.append(r)
-    return rows
 
 
 def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
@@ -635,159 +438,3 @@ def cohort_frf_tables(
             trials, reference, reference_name, cohort == reference_name, settings, alpha
         ),
     }
-
-
-def _unpaired(
-    tr: Trials,
-    ref: Trials,
-    condition: tuple[str, float],
-    base: Mapping,
-    settings: FRFStatisticsSettings,
-    alpha: float,
-) -> tuple[list[dict], list[dict]]:
-    """One between-cohort comparison of one role in one condition: its test rows and its
-    difference band's rows."""
-    vis, amp = condition
-    _, H1 = tr.group(vis, amp)
-    _, H2 = ref.group(vis, amp)
-    X1 = _pir_vectors(tr, H1)[0] if H1.size else np.zeros((0, 1))
-    X2 = _pir_vectors(ref, H2)[0] if H2.size else np.zeros((0, 1))
-
-    def run(data, rng):
-        return unpaired_test(*data, settings.resamples, rng, settings.min_subjects)
-
-    done: dict = {}
-    rows = _test_rows(tr, base, settings, alpha, run, (X1, X2), (_flat(H1), _flat(H2)), done)
-    if "pir" not in done:
-        return rows, _difference_rows(tr, base, None, None, rows[0]["status"])
-    name, label, role = base["cohort"], base["comparison"], base["role"]
-    try:
-        band = difference_band_unpaired(
-            X1,
-            X2,
-            alpha,
-            settings.resamples,
-            generator(settings.seed, name, label, role, "difference"),
-            settings.min_subjects,
-            blocks=len(tr.segments),
-        )
-        return rows, _difference_rows(tr, base, band, done["pir"].significant(alpha), "")
-    except GroupTooSmall as exc:
-        return rows, _difference_rows(tr, base, None, None, str(exc))
-
-
-def _permanova_between(
-    cohorts: Mapping[str, Trials],
-    names: Sequence[str],
-    condition: tuple[str, float],
-    label: str,
-    role: str,
-    segs: Sequence[str],
-    reference: str,
-    settings: FRFStatisticsSettings,
-) -> dict:
-    """The PERMANOVA across all cohorts of one role in one condition."""
-    ref = cohorts[reference]
-    base = {
-        "comparison": label,
-        "cohort": "",
-        "reference": reference,
-        "design": "permanova",
-        "role": role,
-        "domain": "pir",
-        "segments": " ".join(segs),
-        "seed": settings.seed,
-    }
-    if any(cohorts[c].freq_hz.shape != ref.freq_hz.shape for c in names):
-        return {**base, "status": "the cohorts' frequency grids differ"}
-    lack = [c for c in names if not set(segs) <= set(cohorts[c].segments)]
-    if lack:
-        return {**base, "status": f"cohort(s) {lack}: lack segment(s) of {reference}"}
-    groups = [cohorts[c].select(segs).group(*condition)[1] for c in names]
-    small = [c for c, g in zip(names, groups, strict=True) if g.shape[0] < settings.min_subjects]
-    if small:
-        return {**base, "status": f"cohort(s) {small}: fewer than {settings.min_subjects} subjects"}
-    sub = ref.select(segs)
-    X = np.vstack([_pir_vectors(sub, g)[0] for g in groups])
-    labels = np.concatenate([np.full(g.shape[0], k) for k, g in enumerate(groups)])
-    F, p, _, _ = permanova(
-        X, labels, settings.resamples, generator(settings.seed, "", label, role, "pir")
-    )
-    return {
-        **base,
-        "n_subjects": X.shape[0],
-        "statistic": F,
-        "p": p,
-        "n_resamples": settings.resamples + 1,
-        "exact": False,
-        "significant_bands": "",
-        "status": "",
-    }
-
-
-def between_frf_tables(
-    cohorts: Mapping[str, Trials],
-    reference: str,
-    settings: FRFStatisticsSettings,
-    alpha: float,
-) -> tuple[list[dict], list[dict]]:
-    """Between-cohort tests and difference bands: every cohort against ``reference`` in
-    each condition (unpaired), and a PERMANOVA across all cohorts per condition when
-    there are three or more.  Returns ``(tests, differences)`` rows."""
-    tests: list[dict] = []
-    diffs: list[dict] = []
-    if "cohorts" not in settings.comparisons or len(cohorts) < 2:
-        return tests, diffs
-    ref = cohorts[reference]
-    roles = role_segments(ref.segments)
-    for name, tr in cohorts.items():
-        if name == reference:
-            continue
-        for vis, amp in CONDITIONS:
-            label = f"{name} - {reference} in {_cond_label(vis, amp)}"
-            for role, segs in roles.items():
-                base = {
-                    "comparison": label,
-                    "cohort": name,
-                    "reference": reference,
-                    "design": "unpaired",
-                    "role": role,
-                }
-                same = tr.freq_hz.shape == ref.freq_hz.shape and np.allclose(
-                    tr.freq_hz, ref.freq_hz
-                )
-                if not same or not set(segs) <= set(tr.segments):
-                    msg = (
-                        f"frequency grids of {name} and {reference} differ"
-                        if not same
-                        else f"{name} lacks segment(s) of {reference}"
-                    )
-                    tests += [{**base, "domain": d, "status": msg} for d in ("pir", "frf")]
-                    continue
-                t_rows, d_rows = _unpaired(
-                    tr.select(segs), ref.select(segs), (vis, amp), base, settings, alpha
-                )
-                tests += t_rows
-                diffs += d_rows
-    if len(cohorts) >= 3:
-        names = list(cohorts)
-        for vis, amp in CONDITIONS:
-            label = f"cohorts ({', '.join(names)}) in {_cond_label(vis, amp)}"
-            for role, segs in roles.items():
-                tests.append(_permanova_between(cohorts, names, (vis, amp), label, role, segs,
-                                                reference, settings))  # fmt: skip
-    return tests, diffs
-
-
-def final_tests(rows: Sequence[Mapping], alpha: float) -> list[dict]:
-    """Every test with Holm's correction across all that have a p value, and
-    ``significant`` (Holm p at most ``alpha``)."""
-    from .core import holm
-
-    p = [float(r["p"]) if str(r.get("p", "")) not in ("", "nan") else math.nan for r in rows]
-    ph = holm(p)
-    out = []
-    for r, x in zip(rows, ph, strict=True):
-        ok = math.isfinite(x)
-        out.append({**r, "p_holm": x if ok else "", "significant": (x <= alpha) if ok else ""})
-    return out

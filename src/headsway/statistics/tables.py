@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from ..formats.io import converged, on_bound
+from ..formats.fits import converged, on_bound
 from ..model.parameters import (
     COMBINATIONS,
     CONDITIONS,
@@ -40,29 +40,15 @@ from ..model.parameters import (
     UNITS,
     Variant,
 )
-from .core import (
-    RecoverySettings,
-    StatisticsSettings,
-    amplitude_effect,
-    dispersion,
-    holm,
-    mixed_model,
-    recovery,
-    rm_anova,
-    table2_check,
-    trial_key,
-    variant_audit,
-    with_combinations,
-)
+from .anova import amplitude_effect, holm, rm_anova
+from .audit_rows import _audit_rows
+from .mixed import mixed_model
+from .recovery_audit import dispersion, table2_check
+from .recovery_rows import _interval_rows, _recovery_rows
+from .settings import RecoverySettings, StatisticsSettings
+from .trials import trial_key, with_combinations
 
-__all__ = [
-    "COHORT_TABLES",
-    "COLUMNS",
-    "TESTS",
-    "between_cohorts",
-    "cohort_tables",
-    "usable_fits",
-]
+__all__ = ["COHORT_TABLES", "COLUMNS", "TESTS", "between_cohorts", "cohort_tables", "usable_fits"]
 
 #: Columns of every table, in order.
 COLUMNS: dict[str, tuple[str, ...]] = {
@@ -121,13 +107,6 @@ TESTS = ("vision", "amplitude", "vision:amplitude", "amplitude within EC", "ampl
 COHORT_TABLES = tuple(k for k in COLUMNS if k != "between")
 #: Gains, whose ANOVA is also done on their logarithms.
 GAINS = ("K_P", "K_D", "K_PP", "K_PD", "K_G", *COMBINATIONS)
-
-
-def _num_or_nan(x) -> float:
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def _floats(rows: Sequence[Mapping]) -> list[dict]:
@@ -287,215 +266,6 @@ def usable_fits(
         else:
             used.append(r)
     return used, out
-
-
-def _reference(fits: Mapping) -> str:
-    """The variant others are compared with: the paper's (ii) where it was fitted."""
-    return REFERENCE_VARIANT if REFERENCE_VARIANT in fits else next(iter(fits), "")
-
-
-def _audit_rows(fits: Mapping[str, list[dict]], variants: Mapping[str, Variant]) -> list[dict]:
-    errors = {v: {trial_key(r): float(r["error"]) for r in rows} for v, rows in fits.items()}
-    chi2 = {v: {trial_key(r): _num_or_nan(r.get("chi2")) for r in rows} for v, rows in fits.items()}
-    n_free = {v: len(variants[v].free) for v in fits}
-    ref = _reference(fits)
-    cross = {
-        v: {trial_key(r): _num_or_nan(r.get("cross_amplitude_error")) for r in rows}
-        for v, rows in fits.items()
-    }
-    audit = (
-        {a.variant: a for a in variant_audit(errors, n_free, ref, cross=cross, chi2=chi2)}
-        if fits
-        else {}
-    )
-    out = []
-    for v, rows in fits.items():
-        a = audit[v]
-        worse, n_pairs = math.nan, 0
-        base_name = variants[v].nests
-        if base_name and base_name in chi2:
-            # in what both minimise: the (weighted) chi-square
-            base = chi2[base_name]
-            pairs = [(e, base[k]) for k, e in chi2[v].items() if k in base]
-            n_pairs = len(pairs)
-            # worse by more than the simulators' ~1e-6 disagreement (relative)
-            worse = (
-                sum(x > y * (1 + 1e-5) + 1e-9 for x, y in pairs) / n_pairs if pairs else math.nan
-            )
-        out.append(
-            {
-                "variant": v,
-                "n": a.n,
-                "mean_error": a.mean_error,
-                "median_error": a.median_error,
-                "mean_aic": a.mean_aic,
-                "mean_aicc": a.mean_aicc,
-                "reference": ref,
-                "wilcoxon_n": a.wilcoxon_n,
-                "wilcoxon_p": a.wilcoxon_p,
-                "median_difference": a.median_difference,
-                "n_lower": a.n_lower,
-                "n_converged": sum(str(r["converged"]).lower() == "true" for r in rows),
-                "nests": base_name or "",
-                "nesting_worse": worse,
-                "nesting_n": n_pairs,
-                "subject_n": a.subject_n,
-                "subject_wilcoxon_p": a.subject_wilcoxon_p,
-                "cross_amplitude_error": a.cross_amplitude_error,
-                "cross_n": a.cross_n,
-                "cross_wilcoxon_p": a.cross_wilcoxon_p,
-                "cross_median_difference": a.cross_median_difference,
-                "cross_n_lower": a.cross_n_lower,
-                "lrt_p": _lrt_p(v, variants, chi2, {trial_key(r): r.get("dof") for r in rows}),
-                "message": a.message,
-            }
-        )
-    return out
-
-
-def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping) -> float:
-    """The cohort's likelihood-ratio test of a nesting variant that frees one parameter
-    on a bound of the nested one (iii's theta_G = 0 against ii): each trial's statistic
-    ``(chi^2_nested - chi^2) / (chi^2 / dof)`` against the chi-bar-square mixture
-    (:func:`headsway.statistics.core.chi_bar_square_p`); NaN where it does not apply.
-
-    Measured too liberal for theta_G (``benchmarks/bench_false_positives.py --lrt``: it
-    rejects in null cohorts, the ``clean`` twin's too; the per-trial statistic is 0 in a
-    quarter of the trials, not half: theta_G's effect is mostly collinear with K_G's, and
-    at this information the chi-bar-square asymptotics do not hold), so the report shows
-    it without letting it decide (:func:`headsway.report.variant_verdict`)."""
-    from .core import chi_bar_square_p
-
-    var = variants[v]
-    base = var.nests
-    if base is None or base not in chi2 or base not in variants:
-        return math.nan
-    extra = set(var.free) - set(variants[base].free)
-    if len(extra) != 1 or var.bound(next(iter(extra)))[0] != variants[base].fixed.get(
-        next(iter(extra)), math.nan
-    ):
-        return math.nan
-    stats = []
-    for k, x in chi2[v].items():
-        dof = _num_or_nan(dofs.get(k))
-        if k in chi2[base] and x > 0 and math.isfinite(chi2[base][k]) and dof > 0:
-            stats.append((chi2[base][k] - x) / (x / dof))
-    return chi_bar_square_p(stats)
-
-
-def _recovery_rows(
-    factor: float,
-    noise_mm: float,
-    variant: Variant,
-    fitted: list[dict],
-    truth: list[dict],
-    settings: RecoverySettings,
-    intervals: Sequence[Mapping] = (),
-) -> list[dict]:
-    reported, _ = variant.reported_parameters()
-    cover = _coverage(intervals, truth, reported)
-    out = []
-    kw = {
-        "max_median_rel_error": settings.max_median_rel_error,
-        "min_correlation": settings.min_correlation,
-    }
-    for r in recovery(fitted, truth, reported, **kw):
-        out.append(
-            {
-                "noise_factor": float(factor),
-                "marker_noise_mm": float(noise_mm),
-                "variant": variant.name,
-                "parameter": r.parameter,
-                "subset": r.subset,
-                "n": r.n,
-                "bias": r.bias,
-                "rmse": r.rmse,
-                "median_rel_error": r.median_rel_error,
-                "correlation": r.correlation,
-                "identifiable": r.identifiable,
-                "coverage": cover.get((r.parameter, r.subset), math.nan),
-                "message": r.message,
-            }
-        )
-    return out
-
-
-def _finite_interval(c: Mapping) -> bool:
-    return c.get("ci_low") not in ("", None) and all(
-        math.isfinite(float(c[k])) for k in ("ci_low", "ci_high")
-    )
-
-
-def _interval_rows(variant: Variant, rows: list[dict], intervals: Sequence[Mapping]) -> list[dict]:
-    """Per quantity: the trials, those with a finite interval, the intervals' median
-    width, the cohort's spread of the estimates (their central 95% range) and whether the
-    intervals are informative: at least half of the trials have a finite one and its
-    median width is below that spread (else the trial-to-trial differences are within
-    what one fit can tell) and below half of the parameter's range between its bounds,
-    where it has two (an interval across most of ``[0, 10]`` for K_G tells nothing, even
-    if the estimates scatter over all of it)."""
-    reported = variant.reported_parameters()[0]
-    est = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
-    out = []
-    for k in reported:
-        vals = sorted(float(r[k]) for r in est)
-        widths = sorted(
-            float(c["ci_high"]) - float(c["ci_low"])
-            for c in intervals
-            if c["parameter"] == k and _finite_interval(c)
-        )
-        rng = _central_range(vals)
-        med = widths[len(widths) // 2] if widths else math.nan
-        lo, hi = variant.reported_range(k)
-        within_bounds = not math.isfinite(hi - lo) or med < 0.5 * (hi - lo)
-        out.append(
-            {
-                "variant": variant.name,
-                "parameter": k,
-                "n_trials": len(vals),
-                "n_intervals": len(widths),
-                "median_width": med,
-                "cohort_range": rng,
-                "informative": bool(widths)
-                and 2 * len(widths) >= len(vals)
-                and math.isfinite(rng)
-                and med < rng
-                and within_bounds,
-            }
-        )
-    return out
-
-
-def _central_range(sorted_vals: Sequence[float]) -> float:
-    """The central 95% range of values (2.5th to 97.5th percentile, linear)."""
-    import numpy as np
-
-    if len(sorted_vals) < 2:
-        return math.nan
-    lo, hi = np.percentile(np.asarray(sorted_vals), [2.5, 97.5])
-    return float(hi - lo)
-
-
-def _coverage(
-    intervals: Sequence[Mapping], truth: Sequence[Mapping], parameters: Sequence[str]
-) -> dict[tuple[str, str], float]:
-    """(parameter, subset) -> share of the trials whose 95% interval holds the true
-    value (subsets as in the recovery table: ``all`` and per amplitude)."""
-    if not intervals:
-        return {}
-    true_by = {trial_key(r): r for r in with_combinations(truth)}
-    hits: dict[tuple[str, str], list[bool]] = {}
-    for c in intervals:
-        k = c["parameter"]
-        if k not in parameters or not _finite_interval(c):
-            continue
-        t = true_by.get(trial_key(c))
-        if t is None:
-            continue
-        ok = float(c["ci_low"]) <= float(t[k]) <= float(c["ci_high"])
-        for sub in ("all", f"{float(c['amplitude_deg']):g} deg"):
-            hits.setdefault((k, sub), []).append(ok)
-    return {key: sum(h) / len(h) for key, h in hits.items()}
 
 
 def cohort_tables(

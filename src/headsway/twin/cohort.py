@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.stimulus import PRTSStimulus, lab_stimulus
-from ..formats.io import subject_id, trial_id
+from ..formats.names import subject_id, trial_id
 from ..model.parameters import FITTED_PARAMS, Anthropometrics, NeckParams, Variant, builtin_variant
 from ..model.parameters import PAPER_TABLE2 as TABLE2
 from ..model.stability import is_stable
@@ -638,7 +638,7 @@ def generate_cohort(
     Trials are independent (each has its own seed stream), so ``threads`` worker
     processes write byte-identical files in any order.
     """
-    from ..formats.io import write_sample_sheet, write_truth_table
+    from ..formats.sheets import write_sample_sheet, write_truth_table
     from ..model.simulation import time_domain_kernel
     from ..numerics.parallel import map_processes
 

@@ -27,7 +27,7 @@ from ..data.ingest import IngestSettings, QualityError, ingest
 from ..data.raw import RawTrial
 from ..experiment.frf import FRFSettings
 from ..experiment.stimulus import PRTSStimulus
-from ..formats.io import trial_id
+from ..formats.names import trial_id
 from ..model.analysis import fit_variants, prediction_error, prepare_trial
 from ..model.fitting import FitSettings
 from ..model.parameters import PARAM_NAMES, Anthropometrics, Variant
