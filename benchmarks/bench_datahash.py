@@ -25,7 +25,8 @@ from headsway.data.raw import write_raw_trial
 from headsway.formats.fingerprint import check_unique_recordings
 from headsway.formats.provenance import data_fingerprints
 from headsway.formats.sheets import read_sample_sheet
-from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
+from headsway.twin.cohort import synthetic_raw_trial
+from headsway.twin.spec import CohortSpec
 
 
 def _templates(d: Path) -> list[tuple[bytes, bytes, bytes]]:

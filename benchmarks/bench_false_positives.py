@@ -11,7 +11,7 @@ Holm across the parameters per test).  With ``--lrt`` each seed also fits varian
 counts the rejections of its likelihood-ratio test against ii (the twin has theta_G = 0:
 the test's size), the cross-amplitude comparison's (iii predicting the other amplitude
 better than ii, Wilcoxon on the subjects' means) and the report's verdict "iii fits
-better" (:func:`headsway.report.variant_verdict`).  A test "rejects" in a seed
+better" (:func:`headsway.report.verdict.variant_verdict`).  A test "rejects" in a seed
 when any parameter is significant after Holm at ``statistics.alpha``; the rate over seeds
 must stay within alpha plus two binomial standard errors.  Per seed, for each way of
 handling the unusable fits: ``*`` a test rejected, ``-`` it did not, ``.`` no test was
@@ -29,12 +29,12 @@ from pathlib import Path
 import yaml
 
 from headsway.adapters.config import settings
-from headsway.model.simulation import time_domain_kernel
+from headsway.model.time_domain import time_domain_kernel
 from headsway.numerics.parallel import map_processes
-from headsway.report import variant_verdict
+from headsway.report.verdict import variant_verdict
 from headsway.statistics.tables import TESTS, cohort_tables
-from headsway.twin.cohort import CohortSpec
 from headsway.twin.recovery import refit_subject
+from headsway.twin.spec import CohortSpec
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -40,14 +40,15 @@ from headsway.data.ingest import QualityError, ingest
 from headsway.data.raw import RawTrial
 from headsway.experiment.frf import FRFPlan
 from headsway.formats.names import trial_id
-from headsway.model.simulation import time_domain_kernel
+from headsway.model.time_domain import time_domain_kernel
 from headsway.numerics.parallel import map_processes
 from headsway.statistics.frfbetween import between_frf_tables
 from headsway.statistics.frfstats import paired_test
 from headsway.statistics.frftables import cohort_frf_tables
 from headsway.statistics.frftrials import assemble
 from headsway.statistics.pir import generator, pir, pir_grid
-from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
+from headsway.twin.cohort import synthetic_raw_trial
+from headsway.twin.spec import CohortSpec
 
 REPO = Path(__file__).resolve().parents[1]
 SEGS = ("legs", "trunk", "head", "head_trunk")

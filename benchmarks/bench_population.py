@@ -40,7 +40,7 @@ from dataclasses import replace
 import numpy as np
 from bench_false_positives import config_and_twin
 
-from headsway.model.simulation import time_domain_kernel
+from headsway.model.time_domain import time_domain_kernel
 from headsway.numerics.parallel import map_processes
 from headsway.statistics.contrasts import contrast_weights
 from headsway.statistics.coordinates import PopulationTrial, quantity_scale, true_condition_values

@@ -46,8 +46,10 @@ def main() -> None:
     t0 = time.perf_counter()
     from headsway.experiment.stimulus import lab_stimulus
     from headsway.model.analysis import fit_variants, prepare_trial
-    from headsway.model.parameters import BUILTIN_VARIANTS, NeckParams
-    from headsway.model.simulation import FrequencyDomainModel, simulate_td
+    from headsway.model.parameters import NeckParams
+    from headsway.model.simulation import FrequencyDomainModel
+    from headsway.model.time_domain import simulate_td
+    from headsway.model.variants import BUILTIN_VARIANTS
     from headsway.twin.synthetic import synthetic_trial
 
     t_import = time.perf_counter() - t0

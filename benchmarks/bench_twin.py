@@ -12,16 +12,16 @@
 3. The default cohort's coverage of the true values by the intervals with ``BAND``, per
    parameter (target 90-97%).
 4. With ``--spread`` (variant ii): the re-calibration of the twin's true between-subject
-   spread (``headsway.twin.cohort.TWIN_SPREAD``).  The calibration cohorts with every subject
+   spread (``headsway.twin.spread.TWIN_SPREAD``).  The calibration cohorts with every subject
    at its condition's Table 2 mean (``spread: none``): the coefficient of variation
    ``cv_n`` of the converged fits per condition and parameter is estimation noise
    alone; the true spread is ``cv_t^2 = (1 + cv_p^2) / (1 + cv_n^2) - 1`` (``cv_p``
-   Table 2's), floored at ``headsway.twin.cohort.SPREAD_FLOOR_CV``.  Then the same cohorts
+   Table 2's), floored at ``headsway.twin.spread.SPREAD_FLOOR_CV``.  Then the same cohorts
    with the twin's spread (``spread: calibrated``): the fitted coefficients of
    variation against the paper's, and the mean variant-ii error.
 5. With ``--laplace`` (variant ii): the alternative the intervals were measured against,
    a Laplace interval from each fit's own local covariance (the Jacobian of the weighted
-   residuals, :class:`headsway.model.fitting.Identifiability`) on the scale ``log(x + s)``,
+   residuals, :class:`headsway.model.identifiability.Identifiability`) on the scale ``log(x + s)``,
    with a multiplier per parameter calibrated on the calibration cohorts (95% quantile
    of ``|u_hat - u| / sd_u``); its coverage and median widths on this cohort.  Run it
    with ``--noise 3 --corner-hz 0.3`` to see whether the multipliers carry over.
@@ -39,18 +39,13 @@ import yaml
 
 from headsway.adapters.config import settings
 from headsway.model.intervals import CALIBRATION_SEEDS, band_error, trial_intervals
-from headsway.model.simulation import time_domain_kernel
+from headsway.model.time_domain import time_domain_kernel
 from headsway.numerics.parallel import map_processes
 from headsway.statistics.trials import with_combinations
-from headsway.twin.cohort import (
-    ESTIMATION_NOISE_CV,
-    TABLE2,
-    TWIN_SPREAD,
-    CohortSpec,
-    synthetic_raw_trial,
-    twin_spread,
-)
+from headsway.twin.cohort import TABLE2, synthetic_raw_trial
 from headsway.twin.recovery import refit_subject
+from headsway.twin.spec import CohortSpec
+from headsway.twin.spread import ESTIMATION_NOISE_CV, TWIN_SPREAD, twin_spread
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = {"i": 2.7, "ii": 2.1}
@@ -210,14 +205,14 @@ def spread_calibration(spec: CohortSpec, cfg) -> None:
     noise, _ = fitted_cv(replace(spec, spread="none"), cfg)
     took = time.perf_counter() - t0
     print(f"estimation noise alone (spread: none, cohorts {CALIBRATION_SEEDS}, {took:.0f} s):")
-    print("headsway.twin.cohort.ESTIMATION_NOISE_CV = {")
+    print("headsway.twin.spread.ESTIMATION_NOISE_CV = {")
     for cond in TABLE2:
         cv_n = {k: round(noise[(*cond, k)], 3) for k in TABLE2[cond]}
         print(f"    {cond!r}: {{{', '.join(f'{k!r}: {v}' for k, v in cv_n.items())}}},")
         ESTIMATION_NOISE_CV[cond].update(cv_n)
     # the forked workers of the next pass see the new spread
     TWIN_SPREAD.update(twin_spread(ESTIMATION_NOISE_CV))
-    print("}\ntrue spread (headsway.twin.cohort.TWIN_SPREAD), paper, noise alone:")
+    print("}\ntrue spread (headsway.twin.spread.TWIN_SPREAD), paper, noise alone:")
     for cond in TABLE2:
         print(f"  {cond[0]} {cond[1]:g} deg: " + ", ".join(
             f"{k} {TWIN_SPREAD[cond][k]:.2f}/{sd / m:.2f}/{ESTIMATION_NOISE_CV[cond][k]:.2f}"

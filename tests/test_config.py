@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from headsway.adapters import config as hcfg
-from headsway.model.parameters import BUILTIN_VARIANTS, PARAM_NAMES
+from headsway.model.parameters import PARAM_NAMES
+from headsway.model.variants import BUILTIN_VARIANTS
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((REPO / "workflow/schemas/config.schema.yaml").read_text())
@@ -153,7 +154,7 @@ def test_defaults_of_low_level_functions_are_the_settings():
 
 
 def test_schema_lists_every_synthetic_cohort_setting():
-    from headsway.twin.cohort import CohortSpec
+    from headsway.twin.spec import CohortSpec
 
     props = SCHEMA["properties"]["cohorts"]["additionalProperties"]["properties"]["synthetic"]
     fields = {f.name for f in dataclasses.fields(CohortSpec)}

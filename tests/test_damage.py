@@ -18,7 +18,8 @@ from headsway.data.ingest import ingest
 from headsway.data.raw import read_raw_trial, write_raw_trial
 from headsway.experiment.frf import frf
 from headsway.experiment.stimulus import lab_stimulus
-from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
+from headsway.twin.cohort import synthetic_raw_trial
+from headsway.twin.spec import CohortSpec
 
 AMP = 1.0
 SEGS = ("legs_deg", "trunk_deg", "head_deg")

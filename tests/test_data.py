@@ -14,7 +14,8 @@ from headsway.experiment.frf import frf
 from headsway.experiment.stimulus import lab_stimulus
 from headsway.formats.angles_table import read_angles_table
 from headsway.formats.sheets import read_sample_sheet
-from headsway.twin.cohort import CohortSpec, generate_cohort, synthetic_raw_trial
+from headsway.twin.cohort import generate_cohort, synthetic_raw_trial
+from headsway.twin.spec import CohortSpec
 
 # the data stage against exact geometry: the clean twin (an ideal platform, light noise)
 SPEC = CohortSpec(n_subjects=4, seed=11).as_clean()
@@ -166,7 +167,8 @@ def test_differences_shift_the_parameter_means():
     assert np.mean(b) / np.mean(a) == pytest.approx(2.0, rel=1e-9)
     # marginal mean and std of the log-normal draws: Table 2's mean (6.9293), and its
     # std (4.6557) as true spread with ``spread: table2``, the twin's by default
-    from headsway.twin.cohort import TABLE2, TWIN_SPREAD
+    from headsway.twin.cohort import TABLE2
+    from headsway.twin.spread import TWIN_SPREAD
 
     for spread, cv in (
         ("table2", 4.6557 / 6.9293),
@@ -186,13 +188,8 @@ def test_the_twins_spread_is_table_2s_less_the_estimation_noise():
     """A fitted value as the truth (log-normal, the twin's spread) times an independent
     estimation factor (log-normal, the measured noise alone) has Table 2's coefficient of
     variation wherever the noise leaves room, and the floor holds elsewhere."""
-    from headsway.twin.cohort import (
-        ESTIMATION_NOISE_CV,
-        SPREAD_FLOOR_CV,
-        TABLE2,
-        TWIN_SPREAD,
-        true_cv,
-    )
+    from headsway.twin.cohort import TABLE2
+    from headsway.twin.spread import ESTIMATION_NOISE_CV, SPREAD_FLOOR_CV, TWIN_SPREAD, true_cv
 
     rng = np.random.default_rng(0)
     z = rng.standard_normal((2, 400_000))
@@ -576,7 +573,8 @@ def test_the_direction_check_on_the_labs_real_trial(comtest):
     mapped onto ours (MODEL_NOTES section 1) it passes, at +33 deg.  Without a frontal
     signal the swap test makes no decision."""
     from headsway.data.angles import LOW_HARMONICS, check_sagittal_response
-    from headsway.experiment.frf import LabWindows, cycle_windows_lab, harmonic_spectra, pooled_frf
+    from headsway.experiment.frf import harmonic_spectra, pooled_frf
+    from headsway.experiment.windows import LabWindows, cycle_windows_lab
 
     st, lab = lab_stimulus(1.0), LabWindows()
     x, y = comtest["stimulus"], comtest["response"]

@@ -7,14 +7,11 @@ import pytest
 
 from headsway.experiment.stimulus import lab_stimulus
 from headsway.model.analysis import fit_variants, prepare_trial
-from headsway.model.fitting import UNSTABLE_COST, FitSettings, fit_trial
-from headsway.model.parameters import (
-    BUILTIN_VARIANTS,
-    NeckParams,
-    Variant,
-    builtin_variant,
-    variant_order,
-)
+from headsway.model.fit_settings import FitSettings
+from headsway.model.fitting import fit_trial
+from headsway.model.objective import UNSTABLE_COST
+from headsway.model.parameters import NeckParams
+from headsway.model.variants import BUILTIN_VARIANTS, Variant, builtin_variant, variant_order
 from headsway.twin.synthetic import synthetic_trial
 from table2 import MEAN, PARAMS, STD, condition
 
@@ -254,7 +251,7 @@ def test_the_dead_zone_predicts_across_amplitudes_when_it_is_real():
 
     from scipy.stats import wilcoxon
 
-    from headsway.twin.cohort import CohortSpec
+    from headsway.twin.spec import CohortSpec
 
     # one neck per subject across amplitudes (the paper's premise: the amplitude changes
     # the response through the dead zone, not the neck): no condition effects, nearly all

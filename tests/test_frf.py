@@ -181,7 +181,7 @@ def test_each_bands_noise_estimate_against_the_twins_known_noise(factor, corner_
     and in the top band)."""
     from dataclasses import replace
 
-    from headsway.twin.cohort import CohortSpec
+    from headsway.twin.spec import CohortSpec
 
     spec = replace(CohortSpec(n_subjects=19, seed=2024).scaled_noise(factor),
                    neck_noise_corner_hz=corner_hz)  # fmt: skip
@@ -197,7 +197,7 @@ def test_band_noise_var_of_known_gaussian_noise_with_a_regressor_removed():
     """Closed form: complex Gaussian noise of variance s2 at every harmonic and cycle,
     plus a regressor's effect (not noise) and a stimulus-locked part at the odd harmonics
     (the same in every cycle): the estimate is s2 / the band's stimulus power."""
-    from headsway.experiment.frf import band_noise_var
+    from headsway.experiment.noise import band_noise_var
 
     rng = np.random.default_rng(4)
     n_cyc, m = 3, 2 * ST.n_odd_harmonics + 3

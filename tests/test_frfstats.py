@@ -324,7 +324,8 @@ def test_each_role_is_tested_apart_so_the_body_cannot_make_a_head_finding():
 
 # ------------------------------------------------------------------ the report's words
 def test_the_reports_words_follow_the_test_rows():
-    from headsway.report import _peq, frf_test_sentence, trial_score_sentence
+    from headsway.report.format import _peq
+    from headsway.report.sentences import frf_test_sentence, trial_score_sentence
 
     pop = Population()
     rng = np.random.default_rng(14)
@@ -435,7 +436,7 @@ def _twin_records(spec, subjects, vision="EC", amp=1.0):
 @pytest.fixture(scope="module")
 def twin_reference():
     """The default twin's 19 subjects at EC 1 deg, as the reference cohort."""
-    from headsway.twin.cohort import CohortSpec
+    from headsway.twin.spec import CohortSpec
 
     spec = CohortSpec()
     return assemble(_twin_records(spec, range(spec.n_subjects)), SEGS)
@@ -457,7 +458,7 @@ def test_a_stiff_neck_is_flagged_against_a_reference_cohort_of_the_default_size(
     the 19-subject reference: by the head atypical (conformal p = 1/20, beyond every
     reference trial), by the body segments (the same generator's legs and trunk) not;
     trials of another cohort of the default generator are typical by both."""
-    from headsway.twin.cohort import CohortSpec
+    from headsway.twin.spec import CohortSpec
 
     stiff = CohortSpec(seed=77, differences={"K_PP": 10.0, "K_PD": 10.0})
     recs = _twin_records(stiff, range(3))

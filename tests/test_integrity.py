@@ -23,7 +23,8 @@ from headsway.formats.exclusion import read_exclusion, write_exclusion
 from headsway.formats.files import atomic_write
 from headsway.formats.fingerprint import fingerprint
 from headsway.formats.sheets import read_sample_sheet
-from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
+from headsway.twin.cohort import synthetic_raw_trial
+from headsway.twin.spec import CohortSpec
 
 SPEC = CohortSpec(n_subjects=2, seed=11).as_clean()
 SHEET_HEAD = "subject\tvision\tamplitude_deg\tpath\ttrial\texclude\n"

@@ -15,13 +15,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from headsway.model.parameters import BUILTIN_VARIANTS, COMBINATIONS
+from headsway.model.parameters import COMBINATIONS
+from headsway.model.variants import BUILTIN_VARIANTS
 from headsway.statistics import population as pop
 from headsway.statistics.contrasts import CONTRASTS
 from headsway.statistics.coordinates import PopulationTrial, coordinates, true_condition_values
 from headsway.statistics.hierarchical import hierarchical
 from headsway.statistics.two_stage import two_stage
-from headsway.twin.cohort import CohortSpec, draw_parameters
+from headsway.twin.cohort import draw_parameters
+from headsway.twin.spec import CohortSpec
 
 VARIANT = BUILTIN_VARIANTS["ii"]
 CO = coordinates(VARIANT)
@@ -285,11 +287,8 @@ def test_effect_scale_scales_the_condition_differences():
 
 
 def test_the_reports_tables_show_both_methods_and_the_twins_coverage():
-    from headsway.report import (
-        population_contrasts_table,
-        population_table,
-        unreliable_population_sentence,
-    )
+    from headsway.report.sentences import unreliable_population_sentence
+    from headsway.report.tables import population_contrasts_table, population_table
 
     trials, _, _ = linear_cohort(2, n_subjects=8)
     h = _fit(trials)
@@ -360,7 +359,7 @@ def _twin_fits(spec, subjects=None):
     """The variant-ii fits of a noiseless twin cohort through the workflow's chain in
     memory, each with its prepared trial and its truth."""
     from headsway.adapters.config import settings
-    from headsway.model.simulation import time_domain_kernel
+    from headsway.model.time_domain import time_domain_kernel
     from headsway.numerics.parallel import map_processes
 
     cfg = settings({})

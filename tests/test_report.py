@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from headsway.experiment.stimulus import lab_stimulus
-from headsway.model.fitting import FitSettings
-from headsway.model.parameters import builtin_variant
-from headsway.twin.cohort import CohortSpec, synthetic_raw_trial
+from headsway.model.fit_settings import FitSettings
+from headsway.model.variants import builtin_variant
+from headsway.twin.cohort import synthetic_raw_trial
+from headsway.twin.spec import CohortSpec
 
 SIX = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s")
 REPO = Path(__file__).resolve().parents[1]
@@ -196,18 +197,15 @@ def _contrast_rows():
 
 def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
     from headsway.experiment.frf import FRFPlan
-    from headsway.figures.core import (
+    from headsway.figures.frf import (
         cohort_frf_figure,
         difference_band_figure,
-        paired_error_figure,
-        parameter_figure,
-        population_contrast_figure,
-        population_figure,
         prts_figure,
-        recovery_figure,
-        save,
         trial_fit_figure,
     )
+    from headsway.figures.parameters import paired_error_figure, parameter_figure, recovery_figure
+    from headsway.figures.population import population_contrast_figure, population_figure
+    from headsway.figures.style import save
 
     st = lab_stimulus()
     rt = synthetic_raw_trial(CohortSpec(), 0, "EC", 0.5, stimulus=st)
@@ -285,7 +283,7 @@ def test_figures_are_deterministic_and_their_text_does_not_overlap(tmp_path):
 def test_parameter_plots_box_the_used_fits_and_mark_bounds_and_left_out_ones():
     """The boxes are of the fits Table 2 uses; a fit with the panel's parameter on a
     bound is an open point (kept); a left-out fit a cross in no box."""
-    from headsway.figures.core import parameter_figure
+    from headsway.figures.parameters import parameter_figure
 
     rows = _cohort_rows(6)
     for r in rows[:5]:
@@ -308,7 +306,7 @@ def test_parameter_plots_box_the_used_fits_and_mark_bounds_and_left_out_ones():
 
 
 def test_recovery_plots_mark_fits_at_a_bound_and_not_converged():
-    from headsway.figures.core import recovery_figure
+    from headsway.figures.parameters import recovery_figure
 
     t = {"K_G": np.linspace(0.1, 2, 6)}
     marks = {"own": {"K_G": ["bound", "bound", "", "left out", "", ""]}}
@@ -327,7 +325,7 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     """One subject; a parameter constant across trials; every trial of a condition
     excluded: the tables carry messages and the report says why a test is missing."""
     from headsway.formats.rows import write_rows
-    from headsway.report import write_report
+    from headsway.report.render import write_report
     from headsway.statistics.tables import COLUMNS, cohort_tables
 
     one = [r for r in _cohort_rows(1)]
@@ -337,7 +335,7 @@ def test_tables_and_report_survive_degenerate_input(tmp_path):
     ]
     specs = {"ii": builtin_variant("ii")}
     png = tmp_path / "x.png"
-    from headsway.figures.core import _figure, save
+    from headsway.figures.style import _figure, save
 
     save(_figure(1, 1), tmp_path / "x")
     fits, stats = {}, {}
@@ -491,7 +489,7 @@ def test_a_nesting_variant_is_not_called_better_for_its_in_sample_gain():
     """Data made by ii: iii (which nests it) fits lower in sample in almost every trial,
     significantly, but AICc and the prediction of the other amplitude prefer ii: not
     "better"."""
-    from headsway.report import variant_verdict
+    from headsway.report.verdict import variant_verdict
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
     iii = _audit("iii", 2.05, 12.5, 1e-8, -0.02, 70, cross_d=0.03, nests="ii")
@@ -507,7 +505,7 @@ def test_the_oversized_likelihood_ratio_test_does_not_decide_the_verdict():
     """The chi-bar-square LRT of theta_G rejected in null cohorts (#20): a tiny lrt_p with
     a subject-level test that finds nothing is no significant difference, and the text
     says the LRT was not used."""
-    from headsway.report import variant_verdict
+    from headsway.report.verdict import variant_verdict
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
     iii = {
@@ -525,7 +523,7 @@ def test_the_oversized_likelihood_ratio_test_does_not_decide_the_verdict():
 
 
 def test_a_variant_is_called_better_when_every_criterion_agrees():
-    from headsway.report import variant_verdict
+    from headsway.report.verdict import variant_verdict
 
     base = _audit("ii", 2.08, 10.0, "nan", "nan", 0)
     iii = _audit("iii", 1.20, -20.0, 1e-9, -0.5, 74, cross_d=-0.4, nests="ii")
@@ -545,8 +543,8 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
     """Made by iii with theta_G = 0.3 deg (the clean twin, 6 subjects: the paired test
     on subjects' means that decides can reach p < 0.05 from six on): the fits, the audit
     and the sentence agree that iii fits better; made by ii, they do not."""
-    from headsway.model.parameters import BUILTIN_VARIANTS
-    from headsway.report import variant_verdict
+    from headsway.model.variants import BUILTIN_VARIANTS
+    from headsway.report.verdict import variant_verdict
     from headsway.statistics.tables import cohort_tables
     from headsway.twin.recovery import refit_subject
 
@@ -579,7 +577,7 @@ def test_iii_is_called_better_on_data_with_a_gravity_dead_zone():
 
 def test_every_fitted_parameter_gets_an_interval_a_users_variant_a_borrowed_one():
     from headsway.model.intervals import trial_intervals
-    from headsway.model.parameters import BUILTIN_VARIANTS, Variant
+    from headsway.model.variants import BUILTIN_VARIANTS, Variant
 
     params = {"K_P": 5.0, "K_D": 1.0, "K_PP": 10.0, "K_PD": 2.0, "K_G": 0.8,
               "delay_s": 0.05, "theta_G_deg": 0.1}  # fmt: skip
@@ -600,7 +598,8 @@ def test_every_fitted_parameter_gets_an_interval_a_users_variant_a_borrowed_one(
 
 
 def test_a_long_table_comes_folded_with_its_row_count():
-    from headsway.report import LONG_TABLE_ROWS, Table, _environment
+    from headsway.report.format import Table
+    from headsway.report.render import LONG_TABLE_ROWS, _environment
 
     m = _environment().get_template("macros.html.j2").module
     long = Table(["a"], [[str(i)] for i in range(LONG_TABLE_ROWS + 1)])
@@ -617,7 +616,8 @@ def test_fig5_puts_the_harmonics_on_the_band_averages_phase_branch():
     band averages (+600 deg against -250 deg); now every one lies within half a turn of
     the band curve, which starts within (-180, 180]."""
     from headsway.experiment.frf import FRFPlan
-    from headsway.figures.core import _unwrap_deg, prts_figure
+    from headsway.figures.frf import prts_figure
+    from headsway.figures.style import _unwrap_deg
 
     st = lab_stimulus()
     rt = synthetic_raw_trial(CohortSpec(), 0, "EC", 0.5, stimulus=st)

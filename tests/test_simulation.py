@@ -11,14 +11,9 @@ from hypothesis import strategies as st
 from headsway.experiment.frf import FRFPlan
 from headsway.experiment.stimulus import PiecewiseLinear, lab_stimulus
 from headsway.model.parameters import Anthropometrics, NeckParams
-from headsway.model.simulation import (
-    FrequencyDomainModel,
-    TrialInputs,
-    prepare_inputs,
-    simulate_fd,
-    simulate_td,
-)
+from headsway.model.simulation import FrequencyDomainModel, TrialInputs, prepare_inputs, simulate_fd
 from headsway.model.stability import _crossings, _families, _unstable_since, instability, is_stable
+from headsway.model.time_domain import simulate_td
 from headsway.twin.synthetic import synthetic_trial
 from reference_solver import simulate_reference
 from table2 import condition, spanning_sets
@@ -271,7 +266,7 @@ def test_the_scipy_hook_still_matters_and_still_works():
         check=True,
     )
     assert plain.stdout.strip() == "True", (
-        "numba's first dispatch no longer imports SciPy: headsway.model.simulation._NoSciPy is "
+        "numba's first dispatch no longer imports SciPy: headsway.model.time_domain._NoSciPy is "
         "no longer needed; remove it"
     )
     hooked = subprocess.run(

@@ -340,7 +340,7 @@ def test_mixed_model_degenerate_input_gives_a_message():
 
 
 def test_an_interval_is_informative_only_when_narrower_than_the_cohorts_spread():
-    from headsway.model.parameters import builtin_variant
+    from headsway.model.variants import builtin_variant
     from headsway.statistics.recovery_rows import _interval_rows
 
     v = builtin_variant("ii")

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from headsway.report import _peq
+from headsway.report.format import _peq
 from headsway.report.summary import (
     MAX_FINDINGS,
     first_screen,

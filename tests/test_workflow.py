@@ -80,7 +80,8 @@ def small_run(tmp_path_factory):
     wd = _copy_repo(tmp_path_factory.mktemp("wf"))
     sys.path.insert(0, str(REPO / "src"))
     from headsway.data.raw import read_raw_trial, write_raw_trial
-    from headsway.twin.cohort import CohortSpec, generate_cohort
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
 
     ext = wd / "lab"
     # the clean twin: its fits converge, so the degenerate statistics below are about
@@ -280,7 +281,7 @@ def _unfolded_long_tables(html: str, limit: int) -> list[int]:
 
 
 def test_no_long_table_of_the_report_is_unfolded(small_run):
-    from headsway.report import LONG_TABLE_ROWS
+    from headsway.report.render import LONG_TABLE_ROWS
 
     wd, _, _ = small_run
     html = (wd / "results/report.html").read_text()
@@ -303,7 +304,7 @@ def test_the_reports_first_screen_answers(small_run):
     import re
 
     from headsway.formats.rows import read_rows
-    from headsway.report import _key_findings
+    from headsway.report.render import _key_findings
     from headsway.report.summary import MAX_FINDINGS, first_screen
 
     wd, _, _ = small_run
@@ -972,7 +973,8 @@ def test_a_raw_format_that_does_not_fit_the_files_stops_before_any_job(tmp_path,
     instead of failing or excluding every trial one job at a time."""
     sys.path.insert(0, str(REPO / "src"))
     from headsway.data.raw import read_raw_trial, write_raw_trial
-    from headsway.twin.cohort import CohortSpec, generate_cohort
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
 
     wd = _copy_repo(tmp_path / "wf")
     sheet = generate_cohort(CohortSpec(n_subjects=1, seed=3).as_clean(), wd / "lab")
@@ -1003,7 +1005,8 @@ def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
     reported as "'1' is not one of ['EO','EC']"; a spreadsheet's byte-order mark hid the
     first column."""
     sys.path.insert(0, str(REPO / "src"))
-    from headsway.twin.cohort import CohortSpec, generate_cohort
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
 
     wd = _copy_repo(tmp_path / "wf")
     sheet = generate_cohort(CohortSpec(n_subjects=1, seed=3).as_clean(), wd / "lab")

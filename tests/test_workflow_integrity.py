@@ -26,7 +26,8 @@ pytestmark = [
 def lab(tmp_path_factory):
     """A recorded cohort of one subject (the clean twin's files): its sheet and raw/."""
     sys.path.insert(0, str(REPO / "src"))
-    from headsway.twin.cohort import CohortSpec, generate_cohort
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
 
     d = tmp_path_factory.mktemp("lab") / "lab"
     generate_cohort(CohortSpec(n_subjects=1, seed=99).as_clean(), d)

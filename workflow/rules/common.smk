@@ -30,7 +30,7 @@ sys.path.insert(0, str(SRC.parent))
 from headsway.adapters import config as hcfg  # noqa: E402
 from headsway.formats import provenance  # noqa: E402
 from headsway.model import parameters as hmodel  # noqa: E402
-from headsway.twin.cohort import CohortSpec  # noqa: E402
+from headsway.twin.spec import CohortSpec  # noqa: E402
 from headsway.formats.angles_table import (  # noqa: E402
     check_unique_recordings,
     read_sample_sheet,

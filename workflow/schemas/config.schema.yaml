@@ -17,7 +17,7 @@ properties:
           description: path of the cohort's trials.tsv (relative to the working directory)
         synthetic:
           type: object
-          description: settings of headsway.twin.cohort.CohortSpec
+          description: settings of headsway.twin.spec.CohortSpec
           additionalProperties: false
           properties:
             n_subjects: {type: integer, minimum: 1}
@@ -144,12 +144,12 @@ properties:
       td_substeps: {type: integer, minimum: 1, default: 1}
       practical_rel_std: {type: number, exclusiveMinimum: 0, default: 0.5}
       structural_rel_sv: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
-      optimality_tol: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05, description: "converged: no single parameter's move lowers chi^2 by more than about this squared (headsway.model.fitting.kkt_violations)"}
+      optimality_tol: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05, description: "converged: no single parameter's move lowers chi^2 by more than about this squared (headsway.model.identifiability.kkt_violations)"}
   variants:
     type: object
     minProperties: 1
     propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
-    description: "variant name -> headsway.model.parameters.Variant settings (default: the built-in i, ii, iii, ii_ht)"
+    description: "variant name -> headsway.model.variants.Variant settings (default: the built-in i, ii, iii, ii_ht)"
     additionalProperties:
       type: object
       additionalProperties: false

@@ -11,8 +11,8 @@ readers, and a test checks that they agree):
 ``ingest``          :class:`headsway.data.ingest.IngestSettings`
 ``frf``             :class:`headsway.experiment.frf.FRFSettings`
 ``anthropometrics`` :class:`headsway.model.parameters.Anthropometrics`
-``fit``             :class:`headsway.model.fitting.FitSettings`
-``variants``        name -> :class:`headsway.model.parameters.Variant`
+``fit``             :class:`headsway.model.fit_settings.FitSettings`
+``variants``        name -> :class:`headsway.model.variants.Variant`
 ``recovery``        :class:`headsway.statistics.settings.RecoverySettings`
 ``statistics``      :class:`headsway.statistics.settings.StatisticsSettings`
 ``frf_statistics``  :class:`headsway.statistics.settings.FRFStatisticsSettings`
@@ -61,7 +61,7 @@ def _classes() -> dict[str, type]:
     from ..data.raw import RawFormat
     from ..experiment.frf import FRFSettings
     from ..experiment.stimulus import PRTSStimulus
-    from ..model.fitting import FitSettings
+    from ..model.fit_settings import FitSettings
     from ..model.parameters import Anthropometrics
     from ..statistics.settings import (
         FRFStatisticsSettings,
@@ -175,7 +175,7 @@ def _plain(v: Any) -> Any:
 def section(name: str, obj) -> dict:
     """Section ``name``'s settings object as plain data (every configurable field, lists
     for tuples), the inverse of :func:`build`; for ``"variants"``, a
-    :class:`~headsway.model.parameters.Variant` without its name."""
+    :class:`~headsway.model.variants.Variant` without its name."""
     drop = {"name"} if name == "variants" else set(NOT_CONFIGURED.get(name, ()))
     return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj) if f.name not in drop}
 
@@ -183,7 +183,7 @@ def section(name: str, obj) -> dict:
 def variants(spec: Mapping | None) -> dict:
     """Variants by name from ``config["variants"]``, nesting checked."""
     from ..formats.names import check_name, check_unique_names
-    from ..model.parameters import Variant, variant_order
+    from ..model.variants import Variant, variant_order
 
     if not spec:
         raise ConfigError("config key variants: at least one variant is needed")
@@ -259,9 +259,9 @@ def settings(config: Mapping) -> Settings:
     """All settings of a config mapping (``cohorts`` aside: see :func:`cohorts`).
 
     A missing section takes its class's defaults; a missing ``variants`` section the
-    built-in variants (:data:`headsway.model.parameters.BUILTIN_VARIANTS`).
+    built-in variants (:data:`headsway.model.variants.BUILTIN_VARIANTS`).
     """
-    from ..model.parameters import BUILTIN_VARIANTS
+    from ..model.variants import BUILTIN_VARIANTS
 
     for k in config:
         if k not in (*SECTIONS, "variants", "cohorts", "reference_cohort"):
@@ -437,8 +437,8 @@ class CohortConfig:
 
 def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortConfig]:
     """Cohorts by name; an external cohort's sheet must exist, a synthetic one's settings
-    must build a :class:`~headsway.twin.cohort.CohortSpec`."""
-    from ..twin.cohort import CohortSpec
+    must build a :class:`~headsway.twin.spec.CohortSpec`."""
+    from ..twin.spec import CohortSpec
 
     if not spec:
         raise ConfigError("config key cohorts: at least one cohort is needed")

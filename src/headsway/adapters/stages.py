@@ -81,7 +81,8 @@ def simulate_cohort(
     (:func:`headsway.twin.cohort.generate_cohort`) into the workflow's layout: ``trials.tsv``,
     ``truth.tsv`` and ``raw/`` in one directory."""
     from ..experiment.stimulus import PRTSStimulus
-    from ..twin.cohort import CohortSpec, generate_cohort
+    from ..twin.cohort import generate_cohort
+    from ..twin.spec import CohortSpec
     from .config import build
 
     out = Path(out_sheet).parent
@@ -208,7 +209,7 @@ def fit(
     from ..formats.angles_table import read_angles_table
     from ..formats.fits import read_fit_json, write_fit_json
     from ..model.analysis import fit_record
-    from ..model.fitting import FitSettings
+    from ..model.fit_settings import FitSettings
     from ..model.parameters import Anthropometrics
     from .config import build
     from .config import variants as build_variants
@@ -242,7 +243,7 @@ def collect_fits(
     from ..formats.fits import fit_row, read_fit_json, write_fit_table
     from ..formats.rows import write_rows
     from ..model.intervals import CI_COLUMNS, trial_intervals
-    from ..model.parameters import Variant
+    from ..model.variants import Variant
 
     v = Variant.from_mapping(variant, variants[variant])
     rows, cis = [], []
@@ -317,11 +318,11 @@ def recovery_fit(
     from ..experiment.frf import FRFSettings
     from ..experiment.stimulus import PRTSStimulus
     from ..formats.rows import write_rows
-    from ..model.fitting import FitSettings
+    from ..model.fit_settings import FitSettings
     from ..model.parameters import Anthropometrics
-    from ..model.simulation import time_domain_kernel
+    from ..model.time_domain import time_domain_kernel
     from ..numerics.parallel import map_processes
-    from ..twin.cohort import CohortSpec
+    from ..twin.spec import CohortSpec
     from .config import build
     from .config import variants as build_variants
 
@@ -378,7 +379,7 @@ def statistics(
 
     own = None
     if synthetic is not None:
-        from ..twin.cohort import CohortSpec
+        from ..twin.spec import CohortSpec
 
         own = CohortSpec.from_mapping(synthetic).marker_noise_mm
     tabs = cohort_tables(
@@ -674,7 +675,8 @@ def figure_prts(
     excluded."""
     from ..experiment.frf import FRFPlan, FRFSettings
     from ..experiment.stimulus import PRTSStimulus
-    from ..figures.core import prts_figure, save
+    from ..figures.frf import prts_figure
+    from ..figures.style import save
     from ..formats.angles_table import read_angles_table
     from .config import build
 
@@ -713,7 +715,8 @@ def figure_frf(
     """Rule ``figure_frf``: a cohort's Fig. 6 analogue from its trials' FRF tables
     (excluded ones skipped) with the confidence bands of its means (``frf_bands``), and
     the difference bands of its paired comparisons (``frf_differences``)."""
-    from ..figures.core import cohort_frf_figure, difference_band_figure, save
+    from ..figures.frf import cohort_frf_figure, difference_band_figure
+    from ..figures.style import save
     from ..formats.frf_table import read_frf_table
     from ..formats.rows import read_table
     from ..statistics.frftables import COLUMNS
@@ -754,7 +757,8 @@ def figure_frf(
 
 def figure_frf_between(differences: str, out_stem: str) -> None:
     """Rule ``figure_frf_between``: the between-cohort PIR difference bands."""
-    from ..figures.core import difference_band_figure, save
+    from ..figures.frf import difference_band_figure
+    from ..figures.style import save
     from ..formats.rows import read_table
     from ..statistics.frftables import COLUMNS
 
@@ -776,7 +780,8 @@ def figure_parameters(
     (marked) beside them.  The boxes are of the fits Table 2 uses
     (:func:`headsway.statistics.tables.usable_fits`, all with ``include_unconverged``), the others
     marked as left out."""
-    from ..figures.core import parameter_figure, save
+    from ..figures.parameters import parameter_figure
+    from ..figures.style import save
     from ..formats.fits import read_fit_table
     from ..statistics.tables import usable_fits
     from ..statistics.trials import with_combinations
@@ -795,7 +800,8 @@ def figure_parameters(
 
 def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
     """Rule ``figure_errors``: each trial's fit error under every variant."""
-    from ..figures.core import paired_error_figure, save
+    from ..figures.parameters import paired_error_figure
+    from ..figures.style import save
     from ..formats.fits import read_fit_table
     from ..statistics.trials import trial_key
 
@@ -816,8 +822,9 @@ def figure_population(
     alpha: float,
 ) -> None:
     """Rule ``figure_population``: forest plots of a cohort's population values and
-    contrasts of one variant (:func:`headsway.figures.core.population_figure`)."""
-    from ..figures.core import population_contrast_figure, population_figure, save
+    contrasts of one variant (:func:`headsway.figures.population.population_figure`)."""
+    from ..figures.population import population_contrast_figure, population_figure
+    from ..figures.style import save
     from ..formats.rows import read_rows
 
     title = f"Cohort {cohort}, variant {variant}: population values"
@@ -838,7 +845,8 @@ def figure_recovery(
     """Rule ``figure_recovery``: true against fitted parameters of every variant
     (``fits``, ``out_stems`` and ``variants`` keyed by variant) at every noise level it
     was fitted at (the cohort's own fits are level x1)."""
-    from ..figures.core import recovery_figure, save
+    from ..figures.parameters import recovery_figure
+    from ..figures.style import save
     from ..formats.fits import converged, on_bound, read_fit_table
     from ..formats.rows import read_rows
     from ..formats.sheets import read_truth_table
@@ -878,7 +886,8 @@ def _trial_figure(args) -> None:
     """One trial's figure (a worker of :func:`figures_trials`)."""
     import numpy as np
 
-    from ..figures.core import save, trial_fit_figure
+    from ..figures.frf import trial_fit_figure
+    from ..figures.style import save
     from ..formats.fits import read_fit_json
     from ..formats.frf_table import read_frf_table
 
@@ -939,11 +948,11 @@ def report(
     population: Mapping[str, Mapping[str, Mapping[str, str]]] | None = None,
     population_between: str | None = None,
 ) -> None:
-    """Rule ``report``: the self-contained HTML report (:func:`headsway.report.write_report`).
+    """Rule ``report``: the self-contained HTML report (:func:`headsway.report.render.write_report`).
 
     ``figures`` are the cohorts' summary PNGs (``results/figures/{cohort}/{name}.png``),
     ``trial_figures`` the cohorts' per-trial figure folders."""
-    from ..report import write_report
+    from ..report.render import write_report
     from .config import settings
 
     by_cohort: dict[str, dict[str, str]] = {}

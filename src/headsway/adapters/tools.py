@@ -153,7 +153,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
     from ..formats.angles_table import read_angles_table
     from ..formats.fits import write_fit_json
     from ..model.analysis import fit_record
-    from ..model.fitting import MAX_STARTS
+    from ..model.fit_settings import MAX_STARTS
     from .config import load_yaml, settings
 
     cfg = settings(load_yaml(a.config) if a.config else {})

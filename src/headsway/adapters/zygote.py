@@ -257,12 +257,12 @@ def _preload(stages) -> list[str]:
     names.discard(f"{__package__}.zygote")
     for m in sorted(names):
         importlib.import_module(m)
-    if "headsway.model.simulation" in sys.modules:
+    if "headsway.model.time_domain" in sys.modules:
         # numba loads a compiled function on its first call, not at import
-        sys.modules["headsway.model.simulation"].time_domain_kernel()
-    if "headsway.figures.core" in sys.modules:
+        sys.modules["headsway.model.time_domain"].time_domain_kernel()
+    if "headsway.figures.style" in sys.modules:
         # matplotlib loads its fonts and backends on the first figure, not at import
-        sys.modules["headsway.figures.core"].warm()
+        sys.modules["headsway.figures.style"].warm()
     return sorted(names)
 
 

@@ -17,14 +17,8 @@ from itertools import pairwise
 
 import numpy as np
 
-from .raw import (
-    MARKERS,
-    MIN_RECORD_S,
-    TIME_RATE_RANGE_HZ,
-    RawTrial,
-    check_time_unit,
-    short_record_hint,
-)
+from .raw import MARKERS, RawTrial
+from .time_units import MIN_RECORD_S, TIME_RATE_RANGE_HZ, check_time_unit, short_record_hint
 
 __all__ = [
     "DataError",

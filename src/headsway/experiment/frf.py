@@ -30,7 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .noise import NOISE_REACH, band_noise_var
 from .stimulus import PRTSStimulus
+from .windows import LabWindows, _check_signal, cycle_windows_lab, cycle_windows_onset
 
 _rfft = np.fft.rfft
 
@@ -38,12 +40,8 @@ __all__ = [
     "FRFPlan",
     "FRFResult",
     "FRFSettings",
-    "LabWindows",
     "band_matrix",
-    "band_noise_var",
     "band_power",
-    "cycle_windows_lab",
-    "cycle_windows_onset",
     "frf",
     "harmonic_spectra",
     "pooled_frf",
@@ -74,21 +72,6 @@ class FRFSettings:
             raise ValueError(f"discard_cycles must be >= 0, got {self.discard_cycles}")
         if not (isinstance(self.lowpass_hz, int | float) and self.lowpass_hz > 0):
             raise ValueError(f"lowpass_hz must be a positive number, got {self.lowpass_hz!r}")
-
-
-@dataclass(frozen=True)
-class LabWindows:
-    """The lab's fixed window positions (1-based sample indices in its code).
-
-    ``hop`` = 80 * 25 - 3 = 1997 samples between cycles, windows of ``length`` = 2000,
-    response windows start at ``start + (k-1) hop``, stimulus windows ``shift`` samples
-    earlier (the platform lags its command by 40 ms at 100 Hz).
-    """
-
-    hop: int = 1997
-    start: int = 200
-    shift: int = -4
-    length: int = 2000
 
 
 @dataclass(frozen=True)
@@ -148,91 +131,6 @@ class FRFResult:
     def phase_rad(self) -> np.ndarray:
         """Phase unwrapped from low to high frequency."""
         return np.unwrap(np.angle(self.H))
-
-
-def _check_signal(name: str, x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1:
-        raise ValueError(f"{name} must be one-dimensional, got shape {x.shape}")
-    bad = ~np.isfinite(x)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"{name} has {int(bad.sum())} NaN or infinite samples (first at index {i}); "
-            "fill or exclude them before computing an FRF"
-        )
-    return x
-
-
-def cycle_windows_onset(
-    n_samples: int, fs_hz: float, onset_s: float, stimulus: PRTSStimulus, discard: int = 1
-) -> np.ndarray:
-    """Start indices of whole cycles cut from the stimulus onset (``onset`` mode).
-
-    The first window starts at the first sample at or after ``onset_s``; stimulus and
-    response share the windows, so a sub-sample onset is carried by the stimulus
-    samples themselves.  At most ``stimulus.n_cycles`` cycles are used.
-
-    Raises
-    ------
-    ValueError
-        If the cycle is not a whole number of samples at ``fs_hz`` or fewer than two
-        whole cycles (``discard + 1``) follow the onset.
-    """
-    if not np.isfinite(fs_hz) or fs_hz <= 0:
-        raise ValueError(f"sampling rate must be positive, got fs_hz = {fs_hz}")
-    n_per = stimulus.period_s * fs_hz
-    if abs(n_per - round(n_per)) > 1e-6:
-        raise ValueError(
-            f"the stimulus cycle ({stimulus.period_s} s) is not a whole number of samples "
-            f"at fs_hz = {fs_hz}"
-        )
-    n_per = round(n_per)
-    i0 = int(np.ceil(onset_s * fs_hz - 1e-9))
-    if i0 < 0:
-        raise ValueError(f"onset_s = {onset_s} lies before the first sample")
-    n_avail = min(stimulus.n_cycles, (n_samples - i0) // n_per)
-    need = discard + 1
-    if n_avail < need:
-        raise ValueError(
-            f"only {max(n_avail, 0)} whole stimulus cycle(s) of {stimulus.period_s} s follow "
-            f"the onset at {onset_s:.4f} s in {n_samples} samples at {fs_hz} Hz; at least "
-            f"{need} are needed ({discard} discarded)"
-        )
-    return i0 + n_per * np.arange(discard, n_avail)
-
-
-def cycle_windows_lab(
-    n_stimulus: int, n_response: int, lab: LabWindows = LabWindows(), discard: int = 1
-) -> tuple[np.ndarray, np.ndarray]:
-    """0-based start indices of the lab's stimulus and response windows (``lab`` mode).
-
-    Cycles ``k = discard + 1 .. floor(n_stimulus / hop)`` as in the lab's code.
-
-    Raises
-    ------
-    ValueError
-        If the stimulus gives fewer than ``discard + 1`` cycles or either signal is too
-        short for the windows.
-    """
-    n_cyc = n_stimulus // lab.hop
-    if n_cyc < discard + 1:
-        raise ValueError(
-            f"lab windows need at least {(discard + 1) * lab.hop} stimulus samples for "
-            f"{discard + 1} cycles of {lab.hop}, got {n_stimulus}"
-        )
-    k = np.arange(discard + 1, n_cyc + 1)
-    resp0 = lab.start + (k - 1) * lab.hop - 1
-    stim0 = resp0 + lab.shift
-    for name, starts, n in (("stimulus", stim0, n_stimulus), ("response", resp0, n_response)):
-        end = int(starts[-1]) + lab.length
-        if starts[0] < 0 or end > n:
-            raise ValueError(
-                f"{name} has {n} samples but the lab's windows for {n_cyc} cycles need "
-                f"samples {int(starts[0]) + 1}..{end} (1-based); the response is too short "
-                "for the lab's fixed windows: use method 'onset'"
-            )
-    return stim0, resp0
 
 
 def harmonic_spectra(
@@ -299,78 +197,6 @@ def pooled_frf(X: np.ndarray, Y: np.ndarray, n_harmonics: int) -> tuple[complex,
         np.array([coh]), np.array([sxx]), np.array([syy]), np.array([H]), np.array([2.0 * x.size])
     )
     return complex(H), float(r[0])
-
-
-#: How far (in harmonic numbers) on each side of a band its noise samples reach: the
-#: even harmonics and cycle deviations from ``2 lo - 1 - NOISE_REACH`` to
-#: ``2 hi - 1 + NOISE_REACH`` (``lo, hi`` the band's odd-harmonic indices).  Wider
-#: averages more samples; narrower follows the noise's spectrum and the regression's
-#: frequency dependence closer (tests/test_frf.py measures both against the twin).
-NOISE_REACH = 4
-
-
-def band_noise_var(
-    Y: np.ndarray,
-    regressors: Sequence[np.ndarray],
-    stimulus_power: np.ndarray,
-    stimulus: PRTSStimulus,
-    reach: int = NOISE_REACH,
-) -> np.ndarray:
-    """Complex variance of each band's FRF value from the response's own noise.
-
-    Parameters
-    ----------
-    Y
-        Per-cycle spectra of the response at harmonics ``1 .. M`` (cycles x M, scaled as
-        :func:`harmonic_spectra`; ``M >= 2 n_odd - 1 + reach``).
-    regressors
-        Spectra of the same shape of recorded signals whose effect on the response is not
-        noise (for the head: the legs' and trunk's angles); regressed out per band, each
-        with one complex coefficient, from the noise samples.
-    stimulus_power
-        ``sum_{c, j in b} |X_cj|^2`` per band: the stimulus' power the band value is
-        normalised by.
-    stimulus
-        The PRTS (its band groups).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``sigma_b^2 / stimulus_power_b`` per band: ``sigma_b^2`` the mean squared residual
-        of the band's noise samples (even harmonics in every cycle; the cycles'
-        deviations from their mean at the odd harmonics, ``cycles - 1`` orthonormal
-        contrasts each) after the regression, divided by their number less the
-        regressors'.  NaN where fewer than two samples remain.
-    """
-    C, M = Y.shape
-    Q = np.linalg.svd(np.eye(C) - 1.0 / C)[0][:, : C - 1] if C > 1 else np.zeros((1, 0))
-    out = np.full(len(stimulus.band_groups), np.nan)
-    for b, (lo, hi) in enumerate(stimulus.band_groups):
-        h = np.arange(max(1, 2 * lo - 1 - reach), min(M, 2 * hi - 1 + reach) + 1)
-        even, odd = h[h % 2 == 0] - 1, h[h % 2 == 1] - 1  # column indices
-
-        y = _noise_samples(Y, even, odd, Q)
-        n = y.size
-        A = (
-            np.column_stack([_noise_samples(R, even, odd, Q) for R in regressors])
-            if regressors
-            else None
-        )
-        k = 0 if A is None else A.shape[1]
-        if A is not None and n - k >= 2:
-            coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-            y = y - A @ coef
-        else:
-            k = 0
-        if n - k >= 2 and stimulus_power[b] > 0:
-            out[b] = float(np.sum(np.abs(y) ** 2)) / (n - k) / stimulus_power[b]
-    return out
-
-
-def _noise_samples(S: np.ndarray, even: np.ndarray, odd: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """A spectrum's noise samples: its values at the even harmonics (every cycle) and the
-    cycles' orthonormal deviations from their mean at the odd ones."""
-    return np.concatenate([S[:, even].ravel(), (Q.T @ S[:, odd]).ravel()])
 
 
 def frf_from_spectra(

@@ -47,7 +47,7 @@ def write_frf_table(path: str | os.PathLike, meta: Mapping, frfs: Mapping) -> No
     segment -> :class:`headsway.experiment.frf.FRFResult`, in :data:`SEGMENTS` order) one row per
     band with the 95% bounds of gain and phase and the standard deviation of the complex
     band value from the record's own noise (``noise_sd``, the FRF's unit:
-    :func:`headsway.experiment.frf.band_noise_var`; its real and imaginary parts each have
+    :func:`headsway.experiment.noise.band_noise_var`; its real and imaginary parts each have
     ``noise_sd / sqrt(2)``)."""
     with atomic_write(path) as f:
         write_header(f, meta)

@@ -15,9 +15,12 @@ import numpy as np
 
 from ..experiment.frf import FRFPlan, FRFResult, FRFSettings
 from ..experiment.stimulus import PiecewiseLinear, PRTSStimulus
-from .fitting import FitResult, FitSettings, TrialObjective, fit_trial
-from .parameters import Anthropometrics, Variant, variant_order
+from .fit_settings import FitSettings
+from .fitting import FitResult, fit_trial
+from .objective import TrialObjective
+from .parameters import Anthropometrics
 from .simulation import TrialInputs, prepare_inputs
+from .variants import Variant, variant_order
 
 __all__ = [
     "PreparedTrial",
@@ -45,7 +48,7 @@ class PreparedTrial:
         self, variant: Variant, anthro: Anthropometrics = Anthropometrics(), td_substeps: int = 1
     ) -> TrialObjective:
         """The weighted least-squares objective of a variant: the head FRF with the
-        record's own noise in each band (:func:`headsway.experiment.frf.band_noise_var`)."""
+        record's own noise in each band (:func:`headsway.experiment.noise.band_noise_var`)."""
         return TrialObjective(
             self.inputs,
             self.plan,

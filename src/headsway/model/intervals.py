@@ -6,7 +6,7 @@ its errors there are tiny while the estimates are far off.  The interval used he
 an error band measured on the twin instead.  On calibration cohorts of the realistic
 twin (other seeds than the default cohort's; ``benchmarks/bench_twin.py``) the error of
 each parameter, on the scale ``u = log(x + s_k)`` (``s_k`` a small per-parameter shift,
-:meth:`headsway.model.parameters.Variant.zero_step`, so that a gain at 0 has a place), divided by
+:meth:`headsway.model.variants.Variant.zero_step`, so that a gain at 0 has a place), divided by
 the fit's own error ``E`` (the noise of the trial shows in it), has a 95% quantile
 ``q_k`` (:data:`BAND`).  A trial's interval is then
 
@@ -24,7 +24,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from .parameters import COMBINATIONS, Variant
+from .parameters import COMBINATIONS
+from .variants import Variant
 
 __all__ = [
     "BAND",

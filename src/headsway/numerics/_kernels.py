@@ -1,6 +1,6 @@
 """Compiled inner loop of the time-domain neck simulator (numba, cached on disk).
 
-Imported lazily by :func:`headsway.model.simulation.simulate_td`, so jobs that never run the
+Imported lazily by :func:`headsway.model.time_domain.simulate_td`, so jobs that never run the
 time-domain path do not pay numba's import.  See that module for the equations.
 """
 

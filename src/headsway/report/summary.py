@@ -7,7 +7,7 @@ as such; the population values' contrasts (the hierarchical estimator, with the 
 word on which quantities it estimates reliably); the variant verdict; what the data
 cannot tell (the recovery audit, the ANOVA of the fits against what was built in); for
 a cohort that is not the reference, how many of its trials are atypical of the
-reference.  Every :class:`~headsway.report.Sentence` carries the values it states, so
+reference.  Every :class:`~headsway.report.format.Sentence` carries the values it states, so
 that a test holds the words against its table.
 """
 
@@ -18,19 +18,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from html.parser import HTMLParser
 
-from . import (
-    ROLE_WORDS,
-    Sentence,
-    _effects,
-    _f,
-    _num,
-    _p,
-    _peq,
-    _recovery_level,
-    _true,
-    trial_score_sentence,
-    variant_verdict,
-)
+from .format import ROLE_WORDS, Sentence, _effects, _f, _num, _p, _peq, _recovery_level, _true
+from .sentences import trial_score_sentence
+from .verdict import variant_verdict
 
 __all__ = [
     "CONTRAST_WORDS",
@@ -182,7 +172,7 @@ def population_finding(
 
 def variant_finding(audit: Sequence[Mapping], alpha: float) -> Sentence | None:
     """Each variant's verdict against the reference variant
-    (:func:`headsway.report.variant_verdict`) in one sentence with its paired p."""
+    (:func:`headsway.report.verdict.variant_verdict`) in one sentence with its paired p."""
     by = {r["variant"]: r for r in audit}
     verdicts = [
         variant_verdict(r, by[r["reference"]], alpha)

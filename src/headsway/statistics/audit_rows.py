@@ -7,10 +7,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from ..model.parameters import (
-    REFERENCE_VARIANT,
-    Variant,
-)
+from ..model.parameters import REFERENCE_VARIANT
+from ..model.variants import Variant
 from .audit import variant_audit
 from .trials import trial_key
 
@@ -96,7 +94,7 @@ def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping
     rejects in null cohorts, the ``clean`` twin's too; the per-trial statistic is 0 in a
     quarter of the trials, not half: theta_G's effect is mostly collinear with K_G's, and
     at this information the chi-bar-square asymptotics do not hold), so the report shows
-    it without letting it decide (:func:`headsway.report.variant_verdict`)."""
+    it without letting it decide (:func:`headsway.report.verdict.variant_verdict`)."""
     from .audit import chi_bar_square_p
 
     var = variants[v]

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..model.parameters import Variant
+from ..model.variants import Variant
 from .anova import holm
 from .coordinates import (
     Scale,

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.fitting import TrialObjective
-from ..model.parameters import COMBINATIONS, Variant
+from ..model.objective import TrialObjective
+from ..model.parameters import COMBINATIONS
+from ..model.variants import Variant
 from .trials import with_combinations
 
 __all__ = [
@@ -122,7 +123,7 @@ def quantity_scale(variant: Variant, name: str) -> Scale:
     """A reported quantity's :class:`Scale`: the delay linear (its information hardly
     depends on its value, where a log's falls to nothing at a delay of 0), a gain or
     combination ``log(x + s)`` with ``s`` its zero step
-    (:meth:`headsway.model.parameters.Variant.zero_step`; a combination's
+    (:meth:`headsway.model.variants.Variant.zero_step`; a combination's
     :data:`headsway.model.intervals.BAND_SHIFT`), so that a gain at its bound of 0 has a finite
     place where the trial's likelihood still has a slope."""
     from ..model.intervals import log_shift
@@ -180,7 +181,7 @@ class PopulationTrial:
 
 def _quantities(variant: Variant) -> list[str]:
     """The reported quantities of a variant's population values, in table order: its
-    reported parameters (:meth:`headsway.model.parameters.Variant.reported_parameters`)."""
+    reported parameters (:meth:`headsway.model.variants.Variant.reported_parameters`)."""
     return list(variant.reported_parameters()[0])
 
 

@@ -13,8 +13,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..model.fitting import TrialObjective
-from ..model.parameters import COMBINATIONS, Variant
+from ..model.objective import TrialObjective
+from ..model.parameters import COMBINATIONS
+from ..model.variants import Variant
 from .coordinates import (
     Coordinates,
     PopulationTrial,

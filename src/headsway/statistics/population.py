@@ -11,7 +11,7 @@ the delay in seconds; :func:`quantity_scale`), as
 
 (condition mean, subject effect, trial effect; ``T`` and ``Sigma`` full covariances), and
 the data enter through each trial's own weighted likelihood
-``exp(-chi^2_t(u_t) / (2 d))`` (:class:`headsway.model.fitting.TrialObjective`, each band
+``exp(-chi^2_t(u_t) / (2 d))`` (:class:`headsway.model.objective.TrialObjective`, each band
 weighted by its noise from the record; ``d`` the cohort's pooled ``chi^2 / dof`` at the
 per-trial fits, a quasi-likelihood dispersion).  Estimation alternates, as Lindstrom and
 Bates' algorithm for such models does, (1) a linearisation of every trial's residuals at

@@ -6,10 +6,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from ..model.parameters import (
-    COMBINATIONS,
-    Variant,
-)
+from ..model.parameters import COMBINATIONS
+from ..model.variants import Variant
 from .recovery_audit import recovery
 from .settings import RecoverySettings
 from .trials import trial_key, with_combinations

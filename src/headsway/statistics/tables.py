@@ -38,8 +38,8 @@ from ..model.parameters import (
     PARAM_NAMES,
     REFERENCE_VARIANT,
     UNITS,
-    Variant,
 )
+from ..model.variants import Variant
 from .anova import amplitude_effect, holm, rm_anova
 from .audit_rows import _audit_rows
 from .mixed import mixed_model
@@ -256,7 +256,7 @@ def usable_fits(
     value at a bound (K_G = 0, a delay of 0) is the constrained estimate, and leaving
     such fits out would select trials by their outcome.  Left out are only the fits that
     do not meet their first-order conditions after the search's extra effort
-    (:func:`headsway.model.fitting.kkt_violations`)."""
+    (:func:`headsway.model.identifiability.kkt_violations`)."""
     used, out = [], []
     for r in rows:
         if not converged(r):
@@ -286,7 +286,7 @@ def cohort_tables(
     fits
         variant -> fit-table rows (``results/fits/{cohort}/{variant}.tsv``).
     variants
-        variant name -> :class:`headsway.model.parameters.Variant` (every key of ``fits``).
+        variant name -> :class:`headsway.model.variants.Variant` (every key of ``fits``).
     truth, own_noise_mm
         A synthetic cohort's true parameters and its own marker noise.
     refits

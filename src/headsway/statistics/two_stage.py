@@ -11,7 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..model.parameters import Variant
+from ..model.variants import Variant
 from .contrasts import (
     _boot_ci_p,
     _condition_row,

@@ -7,7 +7,7 @@ and the unmodelled neck torque scaled by a factor, and run through the same chai
 memory: ingestion (:func:`headsway.data.ingest.ingest`), angles
 (:func:`headsway.data.angles.trial_angles`), the data FRF and the fits
 (:func:`headsway.model.analysis.fit_variants`).  Factor 0 is the noiseless trial of the
-``clean`` twin (:meth:`~headsway.twin.cohort.CohortSpec.as_clean`: the model's own
+``clean`` twin (:meth:`~headsway.twin.spec.CohortSpec.as_clean`: the model's own
 anthropometrics, an ideal platform; no marker or platform noise, no dropouts, no
 time-stamp jitter, no neck torque): what the design can recover in principle.
 
@@ -29,9 +29,11 @@ from ..experiment.frf import FRFSettings
 from ..experiment.stimulus import PRTSStimulus
 from ..formats.names import trial_id
 from ..model.analysis import fit_variants, prediction_error, prepare_trial
-from ..model.fitting import FitSettings
-from ..model.parameters import PARAM_NAMES, Anthropometrics, Variant
-from .cohort import CohortSpec, synthetic_raw_trial
+from ..model.fit_settings import FitSettings
+from ..model.parameters import PARAM_NAMES, Anthropometrics
+from ..model.variants import Variant
+from .cohort import synthetic_raw_trial
+from .spec import CohortSpec
 
 __all__ = ["refit_subject"]
 

@@ -33,7 +33,8 @@ import numpy as np
 
 from ..experiment.stimulus import PiecewiseLinear, PRTSStimulus
 from ..model.parameters import Anthropometrics, NeckParams
-from ..model.simulation import prepare_inputs, simulate_td
+from ..model.simulation import prepare_inputs
+from ..model.time_domain import simulate_td
 
 __all__ = [
     "EYES_CLOSED",
