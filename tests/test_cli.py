@@ -227,7 +227,7 @@ def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsy
     """``headsway stage frf JSON`` writes what ``headsway.adapters.stages.frf`` writes (the shell
     rules' adapter adds nothing), the first line of its log is the command itself, and an
     ``@FILE`` argument is the same as the JSON inline."""
-    from headsway.adapters.stages import frf
+    from headsway.adapters.stages.frf import frf
 
     table = tmp_path / "a.tsv.gz"
     _angles_table(table)
@@ -293,7 +293,7 @@ def test_the_stage_command_as_a_process_ends_with_its_status_and_all_it_printed(
     import subprocess
     import sys
 
-    from headsway.adapters.stages import frf
+    from headsway.adapters.stages.frf import frf
 
     cmd = [sys.executable, "-m", "headsway", "stage"]
     buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}

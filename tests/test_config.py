@@ -116,7 +116,7 @@ def test_file_columns_name_the_models_parameters():
 
     assert FIT_COLUMNS[4:11] == PARAM_NAMES  # io may not import the model layer
     assert TRUTH_COLUMNS[4:11] == PARAM_NAMES
-    from headsway.adapters.stages import RECOVERY_COLUMNS
+    from headsway.formats.fits import RECOVERY_COLUMNS
 
     assert RECOVERY_COLUMNS[3:-1] == FIT_COLUMNS
 

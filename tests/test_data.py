@@ -456,7 +456,7 @@ def test_a_file_of_another_trial_is_a_quality_failure(tmp_path):
 def test_a_time_column_not_in_seconds_stops_with_a_unit_error(tmp_path, clean_trial, factor, hint):
     """ms read as s looked like every marker missing (the trial excluded, and a whole
     cohort could be so); it is a unit error naming the file, which stops the run."""
-    from headsway.adapters.stages import ingest as ingest_stage
+    from headsway.adapters.stages.ingest import ingest as ingest_stage
 
     rt = clean_trial
     p = tmp_path / "ms.tsv.gz"

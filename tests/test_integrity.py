@@ -160,7 +160,8 @@ def test_a_config_mapping_with_names_that_are_not_strings_is_refused():
 
 # ----------------------------------------------------------------- 4: a raw header is data
 def test_a_raw_header_line_cannot_exclude_a_trial(tmp_path, trial):
-    from headsway.adapters.stages import angles, ingest
+    from headsway.adapters.stages.angles import angles
+    from headsway.adapters.stages.ingest import ingest
 
     meta = {"excluded": "no", "stage": "x", **trial.meta}
     raw = _write(tmp_path / "r.tsv.gz", trial, meta=meta)

@@ -4,7 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.adapters.stages import frf_statistics  # noqa: E402
+from headsway.adapters.stages.frf_statistics import frf_statistics  # noqa: E402
 
 sm = snakemake  # noqa: F821
 p = sm.params

@@ -4,7 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
-from headsway.adapters.stages import report  # noqa: E402
+from headsway.adapters.stages.report import report  # noqa: E402
 
 sm = snakemake  # noqa: F821
 i = sm.input

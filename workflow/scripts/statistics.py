@@ -6,7 +6,7 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
 from pathlib import Path  # noqa: E402
 
-from headsway.adapters.stages import statistics  # noqa: E402
+from headsway.adapters.stages.statistics import statistics  # noqa: E402
 
 sm = snakemake  # noqa: F821
 p = sm.params

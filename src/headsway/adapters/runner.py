@@ -200,14 +200,20 @@ def main(argv: Sequence[str]) -> int:
 
 def _stage(name: str):
     import importlib
+    import pkgutil
 
-    # the only import by name in the package: the stage's code is what the rule's hash
-    # covers (provenance.stage_entries), not the whole stages module's
-    stages = importlib.import_module(f"{__package__}.stages")
-    if name.startswith("_") or name not in stages.__all__ or not callable(getattr(stages, name)):
-        known = ", ".join(n for n in stages.__all__ if callable(getattr(stages, n)))
-        raise _Refused(f"no stage {name!r}; the stages are: {known}")
-    return getattr(stages, name)
+    from . import stages
+
+    # a stage is a module of headsway.adapters.stages with a function of its name; the
+    # only import by name in the package, of the stage's module alone: its code is what
+    # the rule's hash covers (provenance.stage_entries)
+    known = sorted(m.name for m in pkgutil.iter_modules(stages.__path__) if m.name != "common")
+    if name not in known:
+        raise _Refused(f"no stage {name!r}; the stages are: {', '.join(known)}")
+    fn = getattr(importlib.import_module(f"{stages.__name__}.{name}"), name, None)
+    if not callable(fn):
+        raise _Refused(f"no stage {name!r}; the stages are: {', '.join(known)}")
+    return fn
 
 
 def _bind(fn, name: str, kwargs: dict) -> None:
@@ -217,10 +223,12 @@ def _bind(fn, name: str, kwargs: dict) -> None:
     unknown = sorted(set(kwargs) - set(sig.parameters))
     if unknown:
         raise _Refused(
-            f"unknown argument(s) {', '.join(unknown)}; headsway.adapters.stages.{name} takes "
+            f"unknown argument(s) {', '.join(unknown)}; headsway.adapters.stages.{name}.{name} takes "
             f"{', '.join(sig.parameters)}"
         )
     try:
         sig.bind(**kwargs)
     except TypeError as exc:
-        raise _Refused(f"arguments do not fit headsway.adapters.stages.{name}: {exc}") from None
+        raise _Refused(
+            f"arguments do not fit headsway.adapters.stages.{name}.{name}: {exc}"
+        ) from None

@@ -13,6 +13,7 @@ from .rows import read_table, write_rows
 
 __all__ = [
     "FIT_COLUMNS",
+    "RECOVERY_COLUMNS",
     "converged",
     "fit_row",
     "on_bound",
@@ -46,6 +47,11 @@ FIT_COLUMNS: tuple[str, ...] = (
     "at_bound",
     "cross_amplitude_error",
 )
+
+
+#: Columns of a recovery table (``results/recovery/{cohort}/x{noise}.tsv``): the fit
+#: table's, with the noise level and the variant in front.
+RECOVERY_COLUMNS = ("noise_factor", "marker_noise_mm", "variant", *FIT_COLUMNS, "excluded")
 
 
 def _write_json(path: str | os.PathLike, obj: Mapping) -> None:

@@ -331,7 +331,7 @@ def stage_entries(stage: str) -> set[tuple[str, str]]:
         (f"{PACKAGE}.adapters.cli", _IMPORT),
         (f"{PACKAGE}.adapters.zygote", "*"),
         (f"{PACKAGE}.adapters.runner", "main"),
-        (f"{PACKAGE}.adapters.stages", stage),
+        (f"{PACKAGE}.adapters.stages.{stage}", stage),
     }
 
 

@@ -1,0 +1,21 @@
+"""What every stage shares: an input that is an exclusion record, and a list of paths from
+a command line's ``NAME=PATH`` words."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ...formats.exclusion import read_exclusion
+
+
+def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
+    for p in paths:
+        rec = read_exclusion(p)
+        if rec is not None:
+            return rec
+    return None
+
+
+def _paths(paths: str | Sequence[str]) -> list[str]:
+    """A list of paths from a command line's ``NAME=PATH`` words (one word: a string)."""
+    return [paths] if isinstance(paths, str) else list(paths)

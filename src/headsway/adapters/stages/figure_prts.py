@@ -1,0 +1,44 @@
+"""The workflow rule ``figure_prts``: :func:`figure_prts`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from ...experiment.frf import FRFPlan, FRFSettings
+from ...experiment.stimulus import PRTSStimulus
+from ...figures.frf import prts_figure
+from ...figures.style import save
+from ...formats.angles_table import read_angles_table
+from ...formats.exclusion import read_exclusion
+from ..config import build
+from .common import _paths
+
+
+def figure_prts(
+    angles_paths: str | Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping
+) -> None:
+    """Rule ``figure_prts``: the Fig. 5 analogue from the first trial that was not
+    excluded."""
+
+    st = build(PRTSStimulus, stimulus, "stimulus")
+    for p in _paths(angles_paths):
+        if read_exclusion(p) is None:
+            tab = read_angles_table(p)
+            break
+    else:  # the stimulus alone: the report says why
+        fig = prts_figure(st, st.pp_deg, None, "Stimulus (no trial of the reference cohort "
+                          "is usable: every one is excluded)")  # fmt: skip
+        save(fig, out_stem)
+        return
+    s = st.with_amplitude(tab.amplitude_deg)
+    plan = FRFPlan.onset(
+        tab["stimulus_deg"],
+        tab.fs_hz,
+        tab.onset_s(),
+        s,
+        build(FRFSettings, frf, "frf").discard_cycles,
+    )
+    res = plan.frf(tab["head_deg"])
+    who = " ".join(str(tab.meta.get(k, "")) for k in ("cohort", "subject", "vision"))
+    fig = prts_figure(st, tab.amplitude_deg, res, f"Stimulus and FRF method ({who.strip()})")
+    save(fig, out_stem)
