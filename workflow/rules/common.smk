@@ -29,15 +29,12 @@ sys.path.insert(0, str(SRC.parent))
 
 from headsway.adapters import config as hcfg  # noqa: E402
 from headsway.formats import provenance  # noqa: E402
+from headsway.formats.fingerprint import check_unique_recordings  # noqa: E402
+from headsway.formats.names import subject_id, trial_id  # noqa: E402
+from headsway.formats.sheets import read_sample_sheet  # noqa: E402
 from headsway.model import parameters as hmodel  # noqa: E402
-from headsway.twin.spec import CohortSpec  # noqa: E402
-from headsway.formats.angles_table import (  # noqa: E402
-    check_unique_recordings,
-    read_sample_sheet,
-    subject_id,
-    trial_id,
-)
 from headsway.statistics.tables import COHORT_TABLES  # noqa: E402
+from headsway.twin.spec import CohortSpec  # noqa: E402
 
 
 def _coalesce_scheduler_wakeups():
