@@ -1,6 +1,7 @@
 """Speed of a clean workflow run (prints; not a timed test).
 
     python benchmarks/bench_workflow.py [--subjects N] [--scale K] [--cores 2]
+        [--keep DIR] [--compare DIR]
 
 Runs ``snakemake -c2`` on the default config with N synthetic subjects (default 19, the
 paper's study) in a temporary copy of the repository, then with K x N subjects
@@ -8,11 +9,13 @@ paper's study) in a temporary copy of the repository, then with K x N subjects
 <= 180 s for the default config, stretch 120 s), the time per rule from the ``benchmark:``
 files, the share spent starting processes and importing modules (measured with
 ``headsway stage fit`` shell jobs on an exclusion record: every import of a fit job, no
-science; and the same jobs forked from a stage server, ``headsway.adapters.zygote``, as the
-workflow runs them), Snakemake's own CPU time per job, their sum as the per-job fixed cost
-(target <= 0.15 s), and the scaling ratio (target <= 4.5 x for 4 x the subjects).  Run it
-in the README's virtual environment; ``HEADSWAY_ZYGOTE=off`` measures the workflow with
-every job a process of its own.
+science; and the same jobs forked from a stage server, ``headsway.adapters.zygote``, as
+the workflow runs them), Snakemake's own CPU time per job, their sum as the per-job fixed
+cost (target <= 0.15 s), and the scaling ratio (target <= 4.5 x for 4 x the subjects).
+``--compare DIR`` checks that every table of the run is byte-identical to an earlier
+run's (``--keep DIR`` of another checkout: a refactoring must not change a number).  Run
+it in the README's virtual environment; ``HEADSWAY_ZYGOTE=off`` measures the workflow
+with every job a process of its own.
 """
 
 from __future__ import annotations
@@ -181,6 +184,30 @@ def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float,
     return times[n // 2], times[n // 4], times[(3 * n) // 4]
 
 
+#: The results that are tables (the report, the figures and the job benchmarks hold
+#: versions, times or pixels, not the science's numbers).
+TABLES = ("*.tsv", "*.tsv.gz", "*.json", "*.csv")
+
+
+def compare_tables(new: Path, old: Path) -> tuple[int, list[str], list[str]]:
+    """Byte-for-byte comparison of every table of two runs' ``results/`` (benchmarks
+    aside): the number identical, those that differ, those only in one run."""
+
+    def tables(root: Path) -> dict[str, Path]:
+        out = {}
+        for pat in TABLES:
+            for p in root.rglob(pat):
+                rel = p.relative_to(root).as_posix()
+                if not rel.startswith("benchmarks/"):
+                    out[rel] = p
+        return out
+
+    a, b = tables(new), tables(old)
+    differ = sorted(k for k in a.keys() & b.keys() if a[k].read_bytes() != b[k].read_bytes())
+    missing = sorted(a.keys() ^ b.keys())
+    return len(a.keys() & b.keys()) - len(differ), differ, missing
+
+
 def _read(path: Path) -> str:
     try:
         return path.read_text()
@@ -194,6 +221,12 @@ def main() -> None:
     ap.add_argument("--scale", type=int, default=4)
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--keep", help="copy the first run's results/ to this directory")
+    ap.add_argument(
+        "--compare",
+        metavar="DIR",
+        help="compare the first run's tables with those of an earlier run's results/ "
+        "(--keep of another checkout): byte for byte",
+    )
     a = ap.parse_args()
     sys.path.insert(0, str(REPO / "src"))
     from headsway.adapters.zygote import (
@@ -207,7 +240,15 @@ def main() -> None:
     start, start_q1, start_q3 = (
         startup_cost(a.cores, server=True) if served else (own, own_q1, own_q3)
     )
-    wall, per_rule, n_jobs, main_cpu = run(a.subjects, a.cores, a.keep)
+    keep = a.keep or (tempfile.mkdtemp(prefix="hs-bench-keep-") if a.compare else None)
+    wall, per_rule, n_jobs, main_cpu = run(a.subjects, a.cores, keep)
+    if a.compare:
+        same, differ, missing = compare_tables(Path(keep), Path(a.compare))
+        print(
+            f"tables against {a.compare}: {same} byte-identical, {len(differ)} differ "
+            f"{differ[:10]}, {len(missing)} only in one run {missing[:10]}: "
+            + ("met" if not differ and not missing else "NOT MET")
+        )
     busy = sum(sum(v) for v in per_rule.values())
     print(
         f"clean snakemake -c{a.cores}, {a.subjects} subjects ({4 * a.subjects} trials): "

@@ -1,4 +1,4 @@
-"""Model-free FRF statistics (headsway.statistics.frfstats, headsway.statistics.frftables): against closed
+"""Model-free FRF statistics (headsway.statistics: frfstats, bands, pir, frftables): against closed
 forms, exact enumerations and a generator whose population mean is known."""
 
 from __future__ import annotations

@@ -122,7 +122,8 @@ def test_the_tree_is_the_map():
         for path in sorted((PKG / sub).rglob("*.py")):
             if path.name == "__init__.py":
                 continue
-            name = path.relative_to(PKG / sub).with_suffix("").as_posix().replace("/", ".")
+            # a module of a nested folder (adapters/stages/) is named by its folder
+            name = path.relative_to(PKG / sub).parts[0].removesuffix(".py")
             assert re.search(rf"`({sub}\.)?{re.escape(name)}`", owns[sub]), (
                 f"{sub}/{path.name} is not named in ARCHITECTURE.md's row of {sub}/"
             )

@@ -268,7 +268,8 @@ def test_a_figure_stage_is_preloaded_warm():
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True"] * 4
     cold = subprocess.run(
-        [sys.executable, "-c", "import sys; from headsway.adapters import zygote; zygote._preload(['frf']);"
+        [sys.executable, "-c", "import sys; from headsway.adapters import zygote; "
+         "zygote._preload(['frf']);"
          " print('matplotlib' in sys.modules)"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip

@@ -223,7 +223,8 @@ def _bind(fn, name: str, kwargs: dict) -> None:
     unknown = sorted(set(kwargs) - set(sig.parameters))
     if unknown:
         raise _Refused(
-            f"unknown argument(s) {', '.join(unknown)}; headsway.adapters.stages.{name}.{name} takes "
+            f"unknown argument(s) {', '.join(unknown)}; "
+            f"headsway.adapters.stages.{name}.{name} takes "
             f"{', '.join(sig.parameters)}"
         )
     try:

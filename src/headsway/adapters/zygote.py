@@ -5,9 +5,9 @@ numpy, the package and, in the fits, numba's compiled kernel: 0.2-0.3 s of impor
 job that computes for 0.3-1.6 s, in each of the default run's 500-odd jobs.  A *zygote*
 pays them once: a server that has imported the modules of the workflow's shell stages
 forks one child per job, and the child runs the stage exactly as the command would
-(:func:`headsway.adapters.runner.main`, as :func:`headsway.adapters.cli.main` does), in the job's working
-directory, with the job's environment, umask and standard input, output and error
-(passed over the socket as file descriptors).
+(:func:`headsway.adapters.runner.main`, as :func:`headsway.adapters.cli.main` does), in the job's
+working directory, with the job's environment, umask and standard input, output and error (passed
+over the socket as file descriptors).
 
 * ``headsway stage ...`` asks the server named by ``HEADSWAY_ZYGOTE`` (:func:`delegate`).
   When no server answers, or it serves another Python or another copy of the package, the

@@ -92,7 +92,8 @@ def read_fit_json(path: str | os.PathLike) -> dict:
 
 
 def write_population_model(path: str | os.PathLike, model: Mapping) -> None:
-    """Write a fitted population model (:meth:`headsway.statistics.hierarchical.Hierarchical.to_json_dict`
+    """Write a fitted population model
+    (:meth:`headsway.statistics.hierarchical.Hierarchical.to_json_dict`
     and the two-stage reference's values), strict JSON (no NaN: a missing cell is null)."""
     _write_json(path, model)
 

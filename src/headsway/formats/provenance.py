@@ -17,10 +17,12 @@ every rule that can reach anything in it, and nothing else.  A subpackage (a fol
 ``__init__.py``) is a module of its own: its ``__init__.py`` and the data files beside
 it (templates and style sheets, not its modules or subpackages), so folders cost
 nothing: importing ``headsway.model.fitting`` runs ``headsway/__init__.py`` and
-``headsway/model/__init__.py`` first, which count, and nothing else of the folder.  The analysis cannot see imports built from strings
-(``importlib.import_module(name)``); the package has one, the stage runner's import of
-:mod:`headsway.adapters.stages`, which :func:`stage_entries` states, and the workflow's test
-records what each job really imported and checks it against this closure.
+``headsway/model/__init__.py`` first, which count, and nothing else of the folder.  The
+analysis cannot see imports built from strings (``importlib.import_module(name)``); the
+package has one, the stage runner's import of a stage's module
+(``headsway.adapters.stages.<stage>``), which :func:`stage_entries` states, and the
+workflow's test records what each job really imported and checks it against this
+closure.
 
 :func:`data_fingerprints` does the same for data: each raw file's content, hashed once
 per version of the file and cached, so that data rerun by content, not by date.
@@ -351,7 +353,8 @@ def data_fingerprints(
     compute=None,
     threads: int = 2,
 ) -> dict:
-    """The content fingerprints (:class:`headsway.formats.fingerprint.Fingerprint`) of data files, each
+    """The content fingerprints (:class:`headsway.formats.fingerprint.Fingerprint`) of data
+    files, each
     computed once per version of the file and kept in the ``cache`` file.
 
     A version is the file's size, modification and status-change times, inode and
@@ -359,9 +362,9 @@ def data_fingerprints(
     modification time restored (``cp -p``, ``tar x``, ``rsync -a``, an unzip), has a new
     status-change time, which only the kernel sets; a touched file is read again and
     keeps its fingerprint.  So a warm start costs a ``stat`` per file.  ``compute``
-    (default :func:`headsway.formats.fingerprint.fingerprint`) reads a file; files missing from the cache
-    are read by ``threads`` threads (decompression and hashing release the GIL).  Keys
-    of the result are the paths as given.
+    (default :func:`headsway.formats.fingerprint.fingerprint`) reads a file; files missing from the
+    cache are read by ``threads`` threads (decompression and hashing release the GIL).  Keys of the
+    result are the paths as given.
     """
     import os
     from concurrent.futures import ThreadPoolExecutor

@@ -1,7 +1,7 @@
 """One trial from its angles to fitted model variants.
 
-Glue between the angles table (:mod:`headsway.formats.angles_table`) and the science modules, shared by
-the command line and the workflow scripts.  Pure functions of arrays and settings.
+Glue between the angles table (:mod:`headsway.formats.angles_table`) and the science modules, shared
+by the command line and the workflow scripts.  Pure functions of arrays and settings.
 """
 
 from __future__ import annotations
@@ -114,7 +114,8 @@ def prepare_trial(
 
 
 def prepare_table(tab, stimulus: PRTSStimulus, frf: FRFSettings = FRFSettings()) -> PreparedTrial:
-    """:func:`prepare_trial` for an angles table (:class:`headsway.formats.angles_table.AnglesTable`)."""
+    """:func:`prepare_trial` for an angles table
+    (:class:`headsway.formats.angles_table.AnglesTable`)."""
     return prepare_trial(
         tab.fs_hz,
         tab.amplitude_deg,
@@ -181,7 +182,8 @@ def fit_record(
     nested: Mapping | None = None,
     partners: Sequence = (),
 ) -> dict:
-    """Fit one variant to an angles table (:class:`headsway.formats.angles_table.AnglesTable`): the record
+    """Fit one variant to an angles table
+    (:class:`headsway.formats.angles_table.AnglesTable`): the record
     that :func:`headsway.formats.fits.write_fit_json` writes.
 
     A nesting variant is warm-started from ``nested``, the record of the variant it

@@ -69,9 +69,9 @@ def refit_subject(
     records
         Add each fit's whole record (``record``, as the fit JSON) to its row.
     prepared
-        Add the trial ready for fitting (``prepared``, :class:`headsway.model.analysis.PreparedTrial`)
-        and its true parameters (``truth``) to its rows (the population estimator's
-        harness builds objectives from them).
+        Add the trial ready for fitting (``prepared``,
+        :class:`headsway.model.analysis.PreparedTrial`) and its true parameters (``truth``) to its
+        rows (the population estimator's harness builds objectives from them).
 
     Returns
     -------

@@ -26,7 +26,8 @@ def report(
     population: Mapping[str, Mapping[str, Mapping[str, str]]] | None = None,
     population_between: str | None = None,
 ) -> None:
-    """Rule ``report``: the self-contained HTML report (:func:`headsway.report.render.write_report`).
+    """Rule ``report``: the self-contained HTML report
+    (:func:`headsway.report.render.write_report`).
 
     ``figures`` are the cohorts' summary PNGs (``results/figures/{cohort}/{name}.png``),
     ``trial_figures`` the cohorts' per-trial figure folders."""
