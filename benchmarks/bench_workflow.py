@@ -124,7 +124,7 @@ def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float,
     compileall.compile_dir(str(wd / "src"), quiet=2)
     env = dict(os.environ, PYTHONPATH=str(wd / "src"))
     subprocess.run(
-        [sys.executable, "-c", "from headsway.formats.angles_table import write_exclusion as w; "
+        [sys.executable, "-c", "from headsway.formats.exclusion import write_exclusion as w; "
          "w('excluded.tsv.gz', 'ingest', 'benchmark input')"],
         check=True, cwd=wd, env=env,
     )  # fmt: skip

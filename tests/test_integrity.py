@@ -440,7 +440,7 @@ def test_a_killed_writers_temporary_file_is_removed_by_the_next_write(tmp_path):
     out = tmp_path / "o.json"
     code = (
         "import os, sys, time\n"
-        "from headsway.formats.angles_table import atomic_write\n"
+        "from headsway.formats.files import atomic_write\n"
         "with atomic_write(sys.argv[1]) as f:\n"
         "    f.write('partial'); f.flush(); print('writing', flush=True); time.sleep(60)\n"
     )

@@ -273,7 +273,7 @@ def test_the_scipy_hook_still_matters_and_still_works():
         [
             sys.executable,
             "-c",
-            "import sys, numpy as np\nfrom headsway.model.simulation import time_domain_kernel\n"
+            "import sys, numpy as np\nfrom headsway.model.time_domain import time_domain_kernel\n"
             "k = time_domain_kernel()\nout = np.zeros(4)\n"
             "k(out, out, out, out, True, 1.0, 0.0, 0, 0, 0, 0, 0, 0, 0, 0.01, 1, 1.0, out)\n"
             "print('scipy' in sys.modules)",

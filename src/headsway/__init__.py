@@ -2,16 +2,11 @@
 
 The package holds the science (Lippi, Maurer and Kammermeier, "A Dynamic Computational
 Model of Head Sway Responses in Human Upright Stance Postural Control During Support
-Surface Tilt"); the Snakemake workflow only calls it.  Modules, lowest layer first:
-
-``stimulus``    PRTS generator, profiles, stimulated frequencies and bands
-``frf``         frequency response functions against the PRTS
-``model``       anthropometrics, neck parameters, model variants
-``simulation``  time-domain and frequency-domain simulators, stability
-``fitting``     per-trial fits and local identifiability
-``synthetic``   a digital twin of the experiment (whole-body and head sway)
-``io``          readers and writers of the interchange formats
-``cli``         the ``headsway`` command
+Surface Tilt"); the Snakemake workflow only calls it.  Its subpackages are layers, lowest
+first: ``formats``, ``numerics``, ``experiment``, ``model``, ``data``, ``twin``,
+``statistics``, ``figures`` and ``report``, ``adapters``; a module imports only from its
+own layer and those below.  ARCHITECTURE.md (in the repository) is the map: what each
+module owns, how a workflow rule reaches the science, where a new thing goes.
 
 Importing the package imports nothing heavy; submodules load what they need.
 """

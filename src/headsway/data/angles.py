@@ -148,13 +148,8 @@ def check_sagittal_response(
     a phase near zero in the conventions of MODEL_NOTES section 1 (both positive forward,
     toes down).  Each argument is ``(H, r)``, that FRF pooled over the
     :data:`LOW_HARMONICS` lowest stimulated harmonics and the radius of its 95%
-    confidence disc (:func:`headsway.experiment.frf.pooled_frf`).  Measured: on the realistic twin
-    (160 trials, the default cohort's spec with 40 subjects) the phase is -18..+20 deg
-    with ``|H| > 1.06 r`` in every trial, and every one of them with x flipped or x and y
-    swapped is found (``tests/test_data.py``); the lab's real trial
-    (``tests/data/comtest``, 1 deg, the first cycle discarded as ours are) has +33 deg
-    once its own opposite sign convention is mapped onto ours, and in the lab's raw sign
-    it is found reversed (``Re H + r = -0.11``).
+    confidence disc (:func:`headsway.experiment.frf.pooled_frf`).  The margins on the
+    twin and on the lab's trial are in README, "Reliability: bad input and faults tried".
 
     Two mistakes in a raw export keep every height, length and lean plausible (the
     checks of :func:`headsway.data.ingest.ingest`) and are seen only here:
