@@ -227,17 +227,18 @@ def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsy
     """``headsway stage frf JSON`` writes what ``headsway.adapters.stages.frf`` writes (the shell
     rules' adapter adds nothing), the first line of its log is the command itself, and an
     ``@FILE`` argument is the same as the JSON inline."""
+    from headsway.adapters.plain import call
     from headsway.adapters.stages.frf import frf
 
     table = tmp_path / "a.tsv.gz"
     _angles_table(table)
     p = _plain()
-    frf(str(table), str(tmp_path / "direct.tsv"), stimulus=p["stimulus"], settings=p["frf"])
+    call(frf, str(table), str(tmp_path / "direct.tsv"), stimulus=p["stimulus"], frf=p["frf"])
     args = {
         "angles_path": str(table),
         "out_frf": str(tmp_path / "cmd.tsv"),
         "stimulus": p["stimulus"],
-        "settings": p["frf"],
+        "frf": p["frf"],
     }
     assert main(["stage", "frf", json.dumps(args)]) == 0
     err = capsys.readouterr().err.splitlines()
@@ -247,7 +248,7 @@ def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsy
     assert main(["stage", "frf", f"@{tmp_path / 'args.json'}"]) == 0
     assert (tmp_path / "f.tsv").read_bytes() == (tmp_path / "direct.tsv").read_bytes()
     # paths as NAME=PATH words, as the workflow's shell rules pass them
-    words = {k: v for k, v in args.items() if k in ("stimulus", "settings")}
+    words = {k: v for k, v in args.items() if k in ("stimulus", "frf")}
     out = tmp_path / "words.tsv"
     assert main(["stage", "frf", json.dumps(words), f"angles_path={table}", f"out_frf={out}"]) == 0
     assert out.read_bytes() == (tmp_path / "direct.tsv").read_bytes()
@@ -272,7 +273,7 @@ def test_stage_runs_the_stage_function_and_logs_its_command_line(tmp_path, capsy
         (["stage", "frf", "{}", "out frf=x"], "NAME=PATH"),
         (
             ["stage", "frf", '{"angles_path": "/nonexistent/a.tsv", "out_frf": "o.tsv", '
-             '"stimulus": {}, "settings": {}}'],
+             '"stimulus": {}, "frf": {}}'],
             "/nonexistent/a.tsv",
         ),
     ],
@@ -293,6 +294,7 @@ def test_the_stage_command_as_a_process_ends_with_its_status_and_all_it_printed(
     import subprocess
     import sys
 
+    from headsway.adapters.plain import call
     from headsway.adapters.stages.frf import frf
 
     cmd = [sys.executable, "-m", "headsway", "stage"]
@@ -302,9 +304,9 @@ def test_the_stage_command_as_a_process_ends_with_its_status_and_all_it_printed(
     table = tmp_path / "a.tsv.gz"
     _angles_table(table)
     p = _plain()
-    frf(str(table), str(tmp_path / "direct.tsv"), stimulus=p["stimulus"], settings=p["frf"])
+    call(frf, str(table), str(tmp_path / "direct.tsv"), stimulus=p["stimulus"], frf=p["frf"])
     words = [f"angles_path={table}", f"out_frf={tmp_path / 'cmd.tsv'}"]
-    args = json.dumps({"stimulus": p["stimulus"], "settings": p["frf"]})
+    args = json.dumps({"stimulus": p["stimulus"], "frf": p["frf"]})
     r = subprocess.run([*cmd, "frf", args, *words], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stderr.startswith("headsway stage frf ") and len(r.stderr.splitlines()) == 1
@@ -599,7 +601,7 @@ _JSON = st.recursive(
 @given(
     name=st.sampled_from(["frf", "frf", "frf", "fit", "angles", "nosuch", ""]),
     threads=st.one_of(st.none(), st.integers(-2, 3).map(str), st.just("x")),
-    where=st.sampled_from(["stimulus", "settings", "angles_path", "out_dir", "bogus", None]),
+    where=st.sampled_from(["stimulus", "frf", "angles_path", "out_dir", "bogus", None]),
     value=_JSON,
     as_word=st.booleans(),
 )
@@ -617,7 +619,7 @@ def test_fuzz_stage_gives_its_output_or_one_line(files, name, threads, where, va
     out = files / "fz_frf.tsv"
     out.unlink(missing_ok=True)
     shutil.rmtree(files / "nodir", ignore_errors=True)
-    args = {"stimulus": _plain()["stimulus"], "settings": _plain()["frf"]}
+    args = {"stimulus": _plain()["stimulus"], "frf": _plain()["frf"]}
     paths = {"angles_path": str(files / "a.tsv"), "out_frf": str(out)}
     if where in args:
         args[where] = value

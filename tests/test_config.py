@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from headsway.adapters import config as hcfg
+from headsway.adapters.plain import NOT_CONFIGURED
 from headsway.model.parameters import PARAM_NAMES
 from headsway.model.variants import BUILTIN_VARIANTS
 
@@ -34,7 +35,7 @@ def _norm(v):
 def _defaults(cls, section):
     out = {}
     for f in dataclasses.fields(cls):
-        if f.name in hcfg.NOT_CONFIGURED.get(section, ()):
+        if f.name in NOT_CONFIGURED.get(section, ()):
             continue
         if f.default is not dataclasses.MISSING:
             out[f.name] = f.default

@@ -456,6 +456,7 @@ def test_a_file_of_another_trial_is_a_quality_failure(tmp_path):
 def test_a_time_column_not_in_seconds_stops_with_a_unit_error(tmp_path, clean_trial, factor, hint):
     """ms read as s looked like every marker missing (the trial excluded, and a whole
     cohort could be so); it is a unit error naming the file, which stops the run."""
+    from headsway.adapters.plain import call
     from headsway.adapters.stages.ingest import ingest as ingest_stage
 
     rt = clean_trial
@@ -468,8 +469,8 @@ def test_a_time_column_not_in_seconds_stops_with_a_unit_error(tmp_path, clean_tr
     # exclusion record that would let the cohort go on without the trial
     out = tmp_path / "u.tsv.gz"
     with pytest.raises(DataError, match="not in seconds"):
-        ingest_stage(str(p), str(out), str(tmp_path / "q.json"), raw_format={},
-                     settings={}, meta={})  # fmt: skip
+        call(ingest_stage, str(p), str(out), str(tmp_path / "q.json"), raw_format={},
+             ingest={}, meta={})  # fmt: skip
     assert not out.exists()
     # a clean record at its own rates passes
     ingest(read_raw_trial(_write(tmp_path, rt, "ok.tsv.gz")))

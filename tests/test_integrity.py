@@ -160,15 +160,16 @@ def test_a_config_mapping_with_names_that_are_not_strings_is_refused():
 
 # ----------------------------------------------------------------- 4: a raw header is data
 def test_a_raw_header_line_cannot_exclude_a_trial(tmp_path, trial):
+    from headsway.adapters.plain import call
     from headsway.adapters.stages.angles import angles
     from headsway.adapters.stages.ingest import ingest
 
     meta = {"excluded": "no", "stage": "x", **trial.meta}
     raw = _write(tmp_path / "r.tsv.gz", trial, meta=meta)
     uni, ang = tmp_path / "u.tsv.gz", tmp_path / "a.tsv.gz"
-    ingest(str(raw), str(uni), str(tmp_path / "q.json"), raw_format={}, settings={}, meta={})
+    call(ingest, str(raw), str(uni), str(tmp_path / "q.json"), raw_format={}, ingest={}, meta={})
     assert read_exclusion(uni) is None
-    angles(str(uni), str(ang), stimulus={}, amplitude_deg=1.0, meta={})
+    call(angles, str(uni), str(ang), stimulus={}, amplitude_deg=1.0, meta={})
     assert read_exclusion(ang) is None
     # an exclusion record is exactly that: two lines, nothing after
     rec = tmp_path / "x.tsv.gz"
@@ -298,7 +299,7 @@ def test_the_stage_command_refuses_outputs_onto_inputs_links_pipes_and_devices(
             os.mknod(out, stat.S_IFCHR | 0o666, os.makedev(1, 3))
         except PermissionError:
             pytest.skip("no permission to make a device node here")
-    args = json.dumps({"raw_path": str(raw), "raw_format": {}, "settings": {}, "meta": {}})
+    args = json.dumps({"raw_path": str(raw), "raw_format": {}, "ingest": {}, "meta": {}})
     rc, err = _stage(["ingest", args, f"out_uniform={out}", f"out_quality={d / 'q.json'}"], capsys)
     assert rc == 2 and len(err) == 1, err
     assert str(out) in err[0]

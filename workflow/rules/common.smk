@@ -370,6 +370,12 @@ def _check_first_raw_files():
 
 _check_first_raw_files()
 SYNTHETIC = [n for n, c in COHORTS.items() if c.synthetic is not None]
+#: Each synthetic cohort's generator settings as plain data, every key filled in (a rule's
+#: param, as PLAIN's sections are; a job reads it back with CohortSpec.from_mapping)
+SYNTHETIC_PLAIN = {
+    n: hcfg.section("synthetic", CohortSpec.from_mapping(COHORTS[n].synthetic))
+    for n in SYNTHETIC
+}
 
 
 def _alt(names):

@@ -16,7 +16,7 @@ rule fit:
         args=lambda w: stage_args(
             variant=w.variant,
             variants=variant_chain(w.variant),
-            settings=PLAIN["fit"],
+            fit=PLAIN["fit"],
             anthropometrics=PLAIN["anthropometrics"],
             stimulus=PLAIN["stimulus"],
             frf=PLAIN["frf"],

@@ -15,7 +15,7 @@ rule frf:
     params:
         args=stage_args(
             stimulus=PLAIN["stimulus"],
-            settings=PLAIN["frf"],
+            frf=PLAIN["frf"],
         ),
         code=stage_code("frf"),
     shell:

@@ -29,7 +29,7 @@ rule frf_statistics:
         records=lambda w: frf_records(w.cohort),
         reference_records=lambda w: frf_records(config["reference_cohort"]),
         reference=config["reference_cohort"],
-        settings=PLAIN["frf_statistics"],
+        frf_statistics=PLAIN["frf_statistics"],
         statistics=PLAIN["statistics"],
         code=code_of("frf_statistics"),
     script:
@@ -52,7 +52,7 @@ rule frf_between:
     params:
         records={c: frf_records(c) for c in COHORTS},
         reference=config["reference_cohort"],
-        settings=PLAIN["frf_statistics"],
+        frf_statistics=PLAIN["frf_statistics"],
         statistics=PLAIN["statistics"],
         code=code_of("frf_between"),
     script:

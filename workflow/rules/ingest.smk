@@ -17,7 +17,7 @@ rule ingest:
         args=lambda w: stage_args(
             raw_path=trial_row(w)["path"],
             raw_format=PLAIN["raw_format"],
-            settings=PLAIN["ingest"],
+            ingest=PLAIN["ingest"],
             meta=trial_meta(w),
             exclude=trial_row(w)["exclude"],
         ),

@@ -25,7 +25,7 @@ rule population:
             stimulus=PLAIN["stimulus"],
             frf=PLAIN["frf"],
             statistics=PLAIN["statistics"],
-            settings=PLAIN["population"],
+            population=PLAIN["population"],
         ),
         angles=angles_words,
         code=stage_code("population"),

@@ -22,11 +22,11 @@ rule recovery_fit:
     threads: 2
     params:
         args=lambda w: stage_args(
-            synthetic=COHORTS[w.cohort].synthetic,
+            synthetic=SYNTHETIC_PLAIN[w.cohort],
             noise_factor=float(w.noise),
             variants=recovery_variant_chain(),
             names=list(SETTINGS.recovery.variants),
-            settings=PLAIN["fit"],
+            fit=PLAIN["fit"],
             anthropometrics=PLAIN["anthropometrics"],
             stimulus=PLAIN["stimulus"],
             ingest=PLAIN["ingest"],

@@ -19,7 +19,7 @@ rule simulate_cohort:
     threads: 2
     params:
         args=lambda w: stage_args(
-            synthetic=COHORTS[w.cohort].synthetic, stimulus=PLAIN["stimulus"]
+            synthetic=SYNTHETIC_PLAIN[w.cohort], stimulus=PLAIN["stimulus"]
         ),
         code=stage_code("simulate_cohort"),
     shell:

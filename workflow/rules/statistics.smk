@@ -17,9 +17,9 @@ rule statistics:
         fits=cohort_fit_tables,
         intervals=lambda w: {v: f"results/fits/{w.cohort}/{v}.ci.tsv" for v in VARIANTS},
         variants=PLAIN["variants"],
-        synthetic=lambda w: COHORTS[w.cohort].synthetic,
+        synthetic=lambda w: SYNTHETIC_PLAIN.get(w.cohort),
         recovery=PLAIN["recovery"],
-        settings=PLAIN["statistics"],
+        statistics=PLAIN["statistics"],
         code=code_of("statistics"),
     script:
         "../scripts/statistics.py"
@@ -40,7 +40,7 @@ rule between_cohorts:
         fits={c: {v: f"results/fits/{c}/{v}.tsv" for v in VARIANTS} for c in COHORTS},
         variants=PLAIN["variants"],
         reference=config["reference_cohort"],
-        settings=PLAIN["statistics"],
+        statistics=PLAIN["statistics"],
         code=code_of("between_cohorts"),
     script:
         "../scripts/between_cohorts.py"

@@ -4,10 +4,16 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.between_cohorts import between_cohorts  # noqa: E402
 
 sm = snakemake  # noqa: F821
 p = sm.params
-between_cohorts(
-    p.fits, sm.output[0], variants=p.variants, reference=p.reference, settings=p.settings
+call(
+    between_cohorts,
+    p.fits,
+    sm.output[0],
+    variants=p.variants,
+    reference=p.reference,
+    statistics=p.statistics,
 )

@@ -4,10 +4,12 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.collect_fits import collect_fits  # noqa: E402
 
 sm = snakemake  # noqa: F821
-collect_fits(
+call(
+    collect_fits,
     list(sm.input),
     sm.output.fits,
     sm.output.ci,

@@ -4,6 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.excluded import excluded  # noqa: E402
 
-excluded(snakemake.params.records, snakemake.output[0])  # noqa: F821
+call(excluded, snakemake.params.records, snakemake.output[0])  # noqa: F821

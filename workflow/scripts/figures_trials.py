@@ -7,7 +7,8 @@ from headsway.numerics.parallel import one_blas_thread  # noqa: E402
 
 one_blas_thread()  # before numpy: the job's threads are worker processes
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.figures_trials import figures_trials  # noqa: E402
 
 sm = snakemake  # noqa: F821
-figures_trials(sm.params.trials, sm.params.frfs, sm.output[0], threads=sm.threads)
+call(figures_trials, sm.params.trials, sm.params.frfs, sm.output[0], threads=sm.threads)

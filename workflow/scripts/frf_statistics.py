@@ -4,16 +4,18 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.frf_statistics import frf_statistics  # noqa: E402
 
 sm = snakemake  # noqa: F821
 p = sm.params
-frf_statistics(
+call(
+    frf_statistics,
     p.records,
     p.reference_records,
     dict(sm.output.items()),
     cohort=sm.wildcards.cohort,
     reference=p.reference,
-    settings=p.settings,
+    frf_statistics=p.frf_statistics,
     statistics=p.statistics,
 )

@@ -4,13 +4,16 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.report import report  # noqa: E402
 
 sm = snakemake  # noqa: F821
 i = sm.input
-report(
+call(
+    report,
     sm.output[0],
     config=sm.params.config,
+    settings=sm.params.config,
     data=sm.params.data,
     fits=sm.params.fits,
     excluded=i.excluded,

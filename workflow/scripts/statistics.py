@@ -6,11 +6,13 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
 
 from pathlib import Path  # noqa: E402
 
+from headsway.adapters.plain import call  # noqa: E402
 from headsway.adapters.stages.statistics import statistics  # noqa: E402
 
 sm = snakemake  # noqa: F821
 p = sm.params
-statistics(
+call(
+    statistics,
     p.fits,
     str(Path(sm.output[0]).parent),
     variants=p.variants,
@@ -19,5 +21,5 @@ statistics(
     refits=sm.input.get("refits"),
     intervals=p.intervals,
     recovery=p.recovery,
-    settings=p.settings,
+    statistics=p.statistics,
 )

@@ -31,10 +31,30 @@ rule's ``params`` must be plain data for Snakemake to notice a change).
 
 from __future__ import annotations
 
+import datetime
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import yaml
+
+from ..data.ingest import IngestSettings
+from ..data.raw import RawFormat
+from ..experiment.frf import FRFSettings
+from ..experiment.stimulus import PRTSStimulus
+from ..formats.names import check_name, check_unique_names
+from ..model.fit_settings import FitSettings
+from ..model.parameters import Anthropometrics
+from ..model.variants import BUILTIN_VARIANTS, Variant, Variants, variant_order
+from ..statistics.settings import (
+    FRFStatisticsSettings,
+    PopulationSettings,
+    RecoverySettings,
+    StatisticsSettings,
+)
+from ..twin.spec import CohortSpec
+from .plain import ConfigError, build, section
 
 __all__ = [
     "SECTIONS",
@@ -51,25 +71,8 @@ __all__ = [
 ]
 
 
-class ConfigError(ValueError):
-    """A configuration error; the message names the key."""
-
-
 def _classes() -> dict[str, type]:
-    """Section name -> its settings class (imported here, when a section is built)."""
-    from ..data.ingest import IngestSettings
-    from ..data.raw import RawFormat
-    from ..experiment.frf import FRFSettings
-    from ..experiment.stimulus import PRTSStimulus
-    from ..model.fit_settings import FitSettings
-    from ..model.parameters import Anthropometrics
-    from ..statistics.settings import (
-        FRFStatisticsSettings,
-        PopulationSettings,
-        RecoverySettings,
-        StatisticsSettings,
-    )
-
+    """Section name -> its settings class."""
     return {
         "stimulus": PRTSStimulus,
         "raw_format": RawFormat,
@@ -99,92 +102,9 @@ SECTIONS = (
     "population",
 )
 
-#: Fields of a settings class that are not configuration (set per trial).
-NOT_CONFIGURED = {"stimulus": ("pp_deg",)}
 
-
-def _tuples(v: Any) -> Any:
-    """Lists (YAML's sequences) as tuples, recursively: settings are immutable."""
-    if isinstance(v, list | tuple):
-        return tuple(_tuples(x) for x in v)
-    return v
-
-
-def build(cls: type, spec: Mapping | None, key: str):
-    """Settings object ``cls`` of config section ``key`` from its mapping (missing keys
-    take the class's defaults).  Stages import the class they need and call this, so a
-    stage's code closure holds only that class's module.
-
-    Raises
-    ------
-    ConfigError
-        Naming ``key`` and the entry for an unknown entry or an invalid value.
-    """
-    if spec is not None and not isinstance(spec, Mapping):
-        raise ConfigError(
-            f"config key {key}: expected a mapping of settings, got {type(spec).__name__} {spec!r}"
-        )
-    spec = dict(spec or {})
-    names = {f.name for f in fields(cls)} - set(NOT_CONFIGURED.get(key, ()))
-    unknown = sorted(set(spec) - names)
-    if unknown:
-        raise ConfigError(
-            f"config key {key}: unknown entr(y/ies) {unknown}; allowed {sorted(names)}"
-        )
-    for f in fields(cls):
-        if f.name in spec:
-            _check_type(f"{key}.{f.name}", f.default, spec[f.name])
-    try:
-        if hasattr(cls, "from_mapping"):
-            return cls.from_mapping(spec)
-        return cls(**{k: _tuples(v) for k, v in spec.items()})
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"config key {key}: {exc}") from exc
-
-
-def _check_type(key: str, default: Any, value: Any) -> None:
-    """A value of the kind of the field's default (a number for a number, a list for a
-    tuple), or ConfigError naming the key: a wrong type would otherwise fail deep inside
-    a job, or compare a string with a number."""
-    want = None
-    if isinstance(default, bool):
-        ok, want = isinstance(value, bool), "true or false"
-    elif isinstance(default, int):
-        ok, want = isinstance(value, int) and not isinstance(value, bool), "a whole number"
-    elif isinstance(default, float):
-        ok = isinstance(value, int | float) and not isinstance(value, bool)
-        want = "a number"
-    elif isinstance(default, str):
-        ok, want = isinstance(value, str), "a string"
-    elif isinstance(default, tuple):
-        ok, want = isinstance(value, list | tuple), "a list"
-    else:
-        return
-    if not ok:
-        raise ConfigError(f"config key {key}: expected {want}, got {value!r}")
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, Mapping):
-        return {str(k) if not isinstance(k, int) else k: _plain(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    return v
-
-
-def section(name: str, obj) -> dict:
-    """Section ``name``'s settings object as plain data (every configurable field, lists
-    for tuples), the inverse of :func:`build`; for ``"variants"``, a
-    :class:`~headsway.model.variants.Variant` without its name."""
-    drop = {"name"} if name == "variants" else set(NOT_CONFIGURED.get(name, ()))
-    return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj) if f.name not in drop}
-
-
-def variants(spec: Mapping | None) -> dict:
-    """Variants by name from ``config["variants"]``, nesting checked."""
-    from ..formats.names import check_name, check_unique_names
-    from ..model.variants import Variant, variant_order
-
+def variants(spec: Mapping | None) -> Variants:
+    """Variants by name from ``config["variants"]``, names and nesting checked."""
     if not spec:
         raise ConfigError("config key variants: at least one variant is needed")
     check_names({"variants": spec})
@@ -203,7 +123,7 @@ def variants(spec: Mapping | None) -> dict:
         variant_order(out)
     except ValueError as exc:
         raise ConfigError(f"config key variants: {exc}") from exc
-    return out
+    return Variants(out)
 
 
 @dataclass(frozen=True)
@@ -221,6 +141,11 @@ class Settings:
     statistics: Any
     frf_statistics: Any
     population: Any
+
+    @classmethod
+    def from_mapping(cls, config: Mapping) -> Settings:
+        """From a config mapping: :func:`settings`."""
+        return settings(config)
 
     def plain(self, name: str) -> dict:
         """Section ``name`` as plain data (:func:`section`); ``variants`` by name."""
@@ -261,7 +186,6 @@ def settings(config: Mapping) -> Settings:
     A missing section takes its class's defaults; a missing ``variants`` section the
     built-in variants (:data:`headsway.model.variants.BUILTIN_VARIANTS`).
     """
-    from ..model.variants import BUILTIN_VARIANTS
 
     for k in config:
         if k not in (*SECTIONS, "variants", "cohorts", "reference_cohort"):
@@ -270,7 +194,7 @@ def settings(config: Mapping) -> Settings:
     if "variants" in config:
         vs = variants(config["variants"])
     else:
-        vs = dict(BUILTIN_VARIANTS)
+        vs = Variants(BUILTIN_VARIANTS)
     classes = _classes()
     return Settings(
         **{name: build(classes[name], config.get(name), name) for name in SECTIONS}, variants=vs
@@ -283,8 +207,6 @@ def load_yaml(path: str | Path) -> dict:
     text (``yes``, ``2024``, ``010``, a date), is a ConfigError naming the file, the line
     and the key (PyYAML would keep the last duplicate, and turn ``010`` into ``8``,
     without a word); so is a file that is not a YAML mapping."""
-    import yaml
-
     try:
         with open(path, encoding="utf-8-sig") as f:
             text = f.read()
@@ -315,8 +237,6 @@ _STR_TAG = "tag:yaml.org,2002:str"
 
 
 def _check_duplicate_keys(root, loader, source) -> None:
-    import yaml
-
     stack = [root]
     while stack:
         node = stack.pop()
@@ -342,8 +262,6 @@ def _check_duplicate_keys(root, loader, source) -> None:
 
 
 def _yaml_child(node, key: str):
-    import yaml
-
     if isinstance(node, yaml.MappingNode):
         for k, v in node.value:
             if isinstance(k, yaml.ScalarNode) and k.value == key:
@@ -353,11 +271,9 @@ def _yaml_child(node, key: str):
 
 def _check_yaml_names(root, source) -> None:
     """Names (cohorts, variants and the places that name them) must be YAML text."""
-    import yaml
-
     named: list[tuple[str, object]] = []  # (what, scalar node)
-    for section, what in (("cohorts", "cohort name"), ("variants", "variant name")):
-        sec = _yaml_child(root, section)
+    for part, what in (("cohorts", "cohort name"), ("variants", "variant name")):
+        sec = _yaml_child(root, part)
         if isinstance(sec, yaml.MappingNode):
             named += [(what, k) for k, _ in sec.value]
     ref = _yaml_child(root, "reference_cohort")
@@ -382,7 +298,6 @@ def _check_yaml_names(root, source) -> None:
 
 
 def _shown(value) -> str:
-    import datetime
 
     if isinstance(value, bool):
         return f"{'true' if value else 'false'} (a boolean)"
@@ -401,9 +316,9 @@ def check_names(config: Mapping) -> None:
     number or date is a ConfigError with the advice to quote it (the workflow checks what
     Snakemake parsed; :func:`load_yaml` says the same with the line)."""
     named: list[tuple[str, Any]] = []
-    for section, what in (("cohorts", "cohort name"), ("variants", "variant name")):
-        if isinstance(config.get(section), Mapping):
-            named += [(what, k) for k in config[section]]
+    for part, what in (("cohorts", "cohort name"), ("variants", "variant name")):
+        if isinstance(config.get(part), Mapping):
+            named += [(what, k) for k in config[part]]
     if "reference_cohort" in config:
         named.append(("reference_cohort", config["reference_cohort"]))
     rec = config.get("recovery")
@@ -438,12 +353,10 @@ class CohortConfig:
 def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortConfig]:
     """Cohorts by name; an external cohort's sheet must exist, a synthetic one's settings
     must build a :class:`~headsway.twin.spec.CohortSpec`."""
-    from ..twin.spec import CohortSpec
 
     if not spec:
         raise ConfigError("config key cohorts: at least one cohort is needed")
     out = {}
-    from ..formats.names import check_name, check_unique_names
 
     check_names({"cohorts": spec})
     try:

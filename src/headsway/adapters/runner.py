@@ -21,17 +21,29 @@ Exit status: 0 done; 2 refused or failed with one line ``headsway stage NAME: er
 naming the argument or file (a wrong argument, an unreadable input, a wrong setting);
 any other exception is a bug and ends in its traceback.
 
-The module imports nothing at module level but the standard library: the stage's own
-imports are those of its function (:mod:`headsway.adapters.stages`), which is what the rule's
-code hash follows (:func:`headsway.formats.provenance.stage_entries`).
+The stage's plain arguments become the settings objects its annotations name here, once
+(:func:`headsway.adapters.plain.from_plain`); the stage's module is imported by name, and
+its imports are what the rule's code hash follows
+(:func:`headsway.formats.provenance.stage_entries`).
 """
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
+import os
+import pkgutil
+import re
 import shlex
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+
+from ..formats.files import check_output_path
+from ..numerics.parallel import one_blas_thread
+from . import stages
+from .plain import from_plain
 
 __all__ = ["main", "parse"]
 
@@ -113,7 +125,6 @@ MAX_JSON_DEPTH = 32
 
 
 def _read_arguments_file(where: str) -> str:
-    import os
 
     try:
         st = os.stat(where)
@@ -131,7 +142,6 @@ def _read_arguments_file(where: str) -> str:
 
 def _json_depth(text: str) -> int:
     """Deepest nesting of brackets outside strings (no recursion, linear in the text)."""
-    import re
 
     brackets = re.sub(r"[^\[\]{}]", "", re.sub(r'"(?:[^"\\]|\\.)*"', "", text))
     depth = deepest = 0
@@ -145,9 +155,6 @@ def _check_outputs(kwargs: dict, words: Sequence[str]) -> None:
     """Outputs (``out_*`` words; ``out_*_dir`` a folder) are checked as the tools' ``-o``
     (:func:`headsway.formats.files.check_output_path`): none is an input named among the arguments,
     a symbolic link, a pipe or a device."""
-    from pathlib import Path
-
-    from ..formats.files import check_output_path
 
     outs = [k for k in words if k.startswith("out_")]
     inputs = [
@@ -178,7 +185,6 @@ def main(argv: Sequence[str]) -> int:
     # every stage job is a process of its own: one BLAS thread, so that numbers do not
     # depend on the core count (multi-threaded stages use worker processes); before
     # anything imports numpy (the argument checks do)
-    from ..numerics.parallel import one_blas_thread
 
     one_blas_thread()
     try:
@@ -187,7 +193,7 @@ def main(argv: Sequence[str]) -> int:
         if threads is not None:
             kwargs["threads"] = threads
         _bind(fn, name, kwargs)
-        fn(**kwargs)
+        fn(**from_plain(fn, kwargs))
     except _Refused as exc:
         print(f"headsway stage {name}: error: {exc}", file=sys.stderr)
         return 2
@@ -199,10 +205,6 @@ def main(argv: Sequence[str]) -> int:
 
 
 def _stage(name: str):
-    import importlib
-    import pkgutil
-
-    from . import stages
 
     # a stage is a module of headsway.adapters.stages with a function of its name; the
     # only import by name in the package, of the stage's module alone: its code is what
@@ -217,7 +219,6 @@ def _stage(name: str):
 
 
 def _bind(fn, name: str, kwargs: dict) -> None:
-    import inspect
 
     sig = inspect.signature(fn)
     unknown = sorted(set(kwargs) - set(sig.parameters))

@@ -12,17 +12,32 @@ problem and exit with status 2.  (``headsway stage`` runs a workflow stage:
 from __future__ import annotations
 
 import argparse
+import gzip
 import math
+import os
 import sys
+import zlib
 from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
+
+from ..experiment.frf import frf
+from ..experiment.stimulus import MAX_CYCLES, lab_stimulus, peterka242_stimulus
+from ..formats.angles_table import read_angles_table
+from ..formats.files import check_input_file, check_output_path
+from ..formats.fits import write_fit_json
+from ..formats.frf_table import write_response_frf
+from ..formats.two_column import read_two_column_csv, write_two_column_csv
+from ..model.analysis import fit_record
+from ..model.fit_settings import MAX_STARTS
+from .config import load_yaml, settings
 
 __all__ = ["main"]
 
 
 def _stimulus(states: int, pp_deg: float, cycles: int | None):
-    from ..experiment.stimulus import MAX_CYCLES, lab_stimulus, peterka242_stimulus
 
     if not 0 < pp_deg <= MAX_PP_DEG:
         raise ValueError(f"--pp-deg must be in (0, {MAX_PP_DEG:g}] deg, got {pp_deg:g}")
@@ -35,14 +50,12 @@ def _stimulus(states: int, pp_deg: float, cycles: int | None):
     if cycles is not None:
         if not 1 <= cycles <= MAX_CYCLES:
             raise ValueError(f"--cycles must be 1-{MAX_CYCLES}, got {cycles}")
-        from dataclasses import replace
 
         st = replace(st, n_cycles=cycles)
     return st
 
 
 def _cmd_prts(a: argparse.Namespace) -> None:
-    from ..formats.two_column import write_two_column_csv
 
     st = _stimulus(a.states, a.pp_deg, a.cycles)
     if a.profile == "lab":
@@ -78,7 +91,6 @@ def _check_fs(fs: float) -> None:
 
 
 def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
-    from ..formats.two_column import read_two_column_csv
 
     try:
         t, v = read_two_column_csv(path)
@@ -103,8 +115,6 @@ def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
 
 
 def _cmd_frf(a: argparse.Namespace) -> None:
-    from ..experiment.frf import frf
-    from ..formats.frf_table import write_response_frf
 
     x, fs_x = _read_signal(a.stimulus, a.fs)
     y, fs_y = _read_signal(a.response, a.fs)
@@ -148,13 +158,6 @@ def _check_angles(path: str, tab) -> None:
 def _cmd_fit(a: argparse.Namespace) -> None:
     """Fit one variant (and the variants it nests, first) with the settings of a config
     file, the workflow's by default: the same record as the workflow's ``fit`` rule."""
-    from dataclasses import replace
-
-    from ..formats.angles_table import read_angles_table
-    from ..formats.fits import write_fit_json
-    from ..model.analysis import fit_record
-    from ..model.fit_settings import MAX_STARTS
-    from .config import load_yaml, settings
 
     cfg = settings(load_yaml(a.config) if a.config else {})
     variants = cfg.variants
@@ -285,9 +288,6 @@ def _check_files(a: argparse.Namespace) -> None:
     """The inputs are regular files (``/dev/zero`` would be read for ever) and ``-o`` is
     none of them, nor a link, a pipe or a device (:func:`headsway.formats.files.check_output_path`),
     in a folder that exists."""
-    from pathlib import Path
-
-    from ..formats.files import check_input_file, check_output_path
 
     for i in _inputs(a):
         check_input_file(i)
@@ -299,15 +299,12 @@ def _check_files(a: argparse.Namespace) -> None:
 
 #: Errors of reading damaged input that Python raises as other types (named in one line).
 def _read_errors() -> tuple[type[BaseException], ...]:
-    import gzip
-    import zlib
 
     return (EOFError, gzip.BadGzipFile, zlib.error, UnicodeDecodeError)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run a tool; 0 with a valid output, or 2 with one line naming the input."""
-    import os
 
     args = _parser().parse_args(argv)
     try:

@@ -16,7 +16,13 @@ from .parameters import (
     PARAM_NAMES,
 )
 
-__all__ = ["BUILTIN_VARIANTS", "Variant", "builtin_variant", "variant_order"]
+__all__ = [
+    "BUILTIN_VARIANTS",
+    "Variant",
+    "Variants",
+    "builtin_variant",
+    "variant_order",
+]
 
 
 _DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
@@ -279,6 +285,30 @@ def builtin_variant(name: str) -> Variant:
         raise ValueError(
             f"unknown variant {name!r}; built-in variants are {sorted(BUILTIN_VARIANTS)}"
         ) from None
+
+
+class Variants(dict):
+    """Variants by name (``name -> Variant``), every nested variant among them: the
+    ``variants`` config section as a stage takes it.  :meth:`from_mapping` builds it
+    from the section's plain form (each variant without its name)."""
+
+    @classmethod
+    def from_mapping(cls, spec: Mapping) -> Variants:
+        """From ``{name: variant settings}``; the nesting checked (:func:`variant_order`).
+
+        Raises
+        ------
+        ValueError
+            Naming the variant whose settings are wrong, or the nesting.
+        """
+        out = cls()
+        for name, v in spec.items():
+            try:
+                out[str(name)] = Variant.from_mapping(str(name), v or {})
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"variant {name}: {exc}") from exc
+        variant_order(out)
+        return out
 
 
 def variant_order(variants: Mapping[str, Variant]) -> list[str]:

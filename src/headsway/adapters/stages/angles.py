@@ -8,15 +8,13 @@ from ...data.angles import angles_file
 from ...data.ingest import QualityError
 from ...experiment.stimulus import PRTSStimulus
 from ...formats.exclusion import write_exclusion
-from ..config import build
 from .common import _excluded_inputs
 
 
 def angles(
-    uniform: str, out_angles: str, *, stimulus: Mapping, amplitude_deg: float, meta: Mapping
+    uniform: str, out_angles: str, *, stimulus: PRTSStimulus, amplitude_deg: float, meta: Mapping
 ) -> None:
     """Rule ``angles``: the angles table of one ingested trial (or its exclusion)."""
-
     rec = _excluded_inputs(uniform)
     if rec is not None:
         write_exclusion(out_angles, *rec)
@@ -25,7 +23,7 @@ def angles(
         angles_file(
             uniform,
             out_angles,
-            build(PRTSStimulus, stimulus, "stimulus"),
+            stimulus,
             float(amplitude_deg),
             extra_meta=dict(meta),
         )

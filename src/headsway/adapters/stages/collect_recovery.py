@@ -11,6 +11,5 @@ from ...formats.rows import read_table, write_rows
 def collect_recovery(paths: Sequence[str], out_tsv: str) -> None:
     """Rule ``collect_recovery``: the recovery tables of every noise level in one
     (inputs' order); their columns must agree."""
-
     rows = [r for p in paths for r in read_table(p, RECOVERY_COLUMNS)]
     write_rows(out_tsv, RECOVERY_COLUMNS, rows)

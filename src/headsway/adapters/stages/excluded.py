@@ -13,7 +13,6 @@ def excluded(records: Sequence[Mapping], out_tsv: str) -> None:
     reason of every excluded trial.  ``records`` hold ``cohort, subject, vision,
     amplitude_deg, trial`` and ``path`` (the trial's last per-trial output, an exclusion
     record or not)."""
-
     cols = ("cohort", "subject", "vision", "amplitude_deg", "trial", "stage", "reason")
     rows = []
     for r in records:

@@ -12,7 +12,6 @@ from ...statistics.trials import trial_key
 
 def figure_errors(cohort: str, fits: Mapping[str, str], out_stem: str) -> None:
     """Rule ``figure_errors``: each trial's fit error under every variant."""
-
     errors = {
         v: {trial_key(r): float(r["error"]) for r in read_fit_table(p)} for v, p in fits.items()
     }

@@ -24,7 +24,6 @@ def figure_frf(
     """Rule ``figure_frf``: a cohort's Fig. 6 analogue from its trials' FRF tables
     (excluded ones skipped) with the confidence bands of its means (``frf_bands``), and
     the difference bands of its paired comparisons (``frf_differences``)."""
-
     trials = []
     for p in _paths(frfs):
         if read_exclusion(p) is not None:

@@ -10,6 +10,5 @@ from ...statistics.frftables import COLUMNS
 
 def figure_frf_between(differences: str, out_stem: str) -> None:
     """Rule ``figure_frf_between``: the between-cohort PIR difference bands."""
-
     rows = read_table(differences, COLUMNS["frf_differences"])
     save(difference_band_figure(rows, "Between cohorts: PIR differences (95% bands)"), out_stem)

@@ -7,9 +7,9 @@ from collections.abc import Mapping
 from ...figures.parameters import parameter_figure
 from ...figures.style import save
 from ...formats.fits import read_fit_table
+from ...model.variants import Variants
 from ...statistics.tables import usable_fits
 from ...statistics.trials import with_combinations
-from ..config import variants as build_variants
 
 
 def figure_parameters(
@@ -17,7 +17,7 @@ def figure_parameters(
     fits: Mapping[str, str],
     out_stems: Mapping[str, str],
     *,
-    variants: Mapping,
+    variants: Variants,
     include_unconverged: bool,
 ) -> None:
     """Rule ``figure_parameters``: parameter distributions per condition of every variant
@@ -26,8 +26,7 @@ def figure_parameters(
     (marked) beside them.  The boxes are of the fits Table 2 uses
     (:func:`headsway.statistics.tables.usable_fits`, all with ``include_unconverged``), the others
     marked as left out."""
-
-    vs = build_variants(variants)
+    vs = variants
     for variant, path in fits.items():
         rows = read_fit_table(path)
         used, gone = (rows, []) if include_unconverged else usable_fits(rows, vs[variant], vs)

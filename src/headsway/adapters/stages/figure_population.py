@@ -19,7 +19,6 @@ def figure_population(
 ) -> None:
     """Rule ``figure_population``: forest plots of a cohort's population values and
     contrasts of one variant (:func:`headsway.figures.population.population_figure`)."""
-
     title = f"Cohort {cohort}, variant {variant}: population values"
     save(population_figure(read_rows(values), title), out_stem)
     title = f"Cohort {cohort}, variant {variant}: contrasts"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 from ...experiment.frf import FRFPlan, FRFSettings
 from ...experiment.stimulus import PRTSStimulus
@@ -10,17 +10,15 @@ from ...figures.frf import prts_figure
 from ...figures.style import save
 from ...formats.angles_table import read_angles_table
 from ...formats.exclusion import read_exclusion
-from ..config import build
 from .common import _paths
 
 
 def figure_prts(
-    angles_paths: str | Sequence[str], out_stem: str, *, stimulus: Mapping, frf: Mapping
+    angles_paths: str | Sequence[str], out_stem: str, *, stimulus: PRTSStimulus, frf: FRFSettings
 ) -> None:
     """Rule ``figure_prts``: the Fig. 5 analogue from the first trial that was not
     excluded."""
-
-    st = build(PRTSStimulus, stimulus, "stimulus")
+    st = stimulus
     for p in _paths(angles_paths):
         if read_exclusion(p) is None:
             tab = read_angles_table(p)
@@ -36,7 +34,7 @@ def figure_prts(
         tab.fs_hz,
         tab.onset_s(),
         s,
-        build(FRFSettings, frf, "frf").discard_cycles,
+        frf.discard_cycles,
     )
     res = plan.frf(tab["head_deg"])
     who = " ".join(str(tab.meta.get(k, "")) for k in ("cohort", "subject", "vision"))

@@ -9,8 +9,8 @@ from ...figures.style import save
 from ...formats.fits import converged, on_bound, read_fit_table
 from ...formats.rows import read_rows
 from ...formats.sheets import read_truth_table
+from ...model.variants import Variants
 from ...statistics.trials import trial_key, with_combinations
-from ..config import variants as build_variants
 
 
 def figure_recovery(
@@ -20,13 +20,12 @@ def figure_recovery(
     refits: str,
     out_stems: Mapping[str, str],
     *,
-    variants: Mapping,
+    variants: Variants,
 ) -> None:
     """Rule ``figure_recovery``: true against fitted parameters of every variant
     (``fits``, ``out_stems`` and ``variants`` keyed by variant) at every noise level it
     was fitted at (the cohort's own fits are level x1)."""
-
-    vs = build_variants(variants)
+    vs = variants
     true_by = {trial_key(r): r for r in with_combinations(read_truth_table(truth))}
     refit_rows = read_rows(refits)
     for variant, path in fits.items():

@@ -17,7 +17,6 @@ from ...numerics.parallel import map_processes
 
 def _trial_figure(args) -> None:
     """One trial's figure (a worker of :func:`figures_trials`)."""
-
     name, jsons, frf_path, stem = args
     H_models, errors, chi2_dof, H_data, f = {}, {}, {}, None, None
     for v, p in jsons.items():
@@ -49,7 +48,6 @@ def figures_trials(
     """Rule ``figures_trials``: one figure per fitted trial (``{out_dir}/{trial}.png``),
     the data FRF against every variant's fit.  ``trials``: trial ->
     variant -> fit JSON."""
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(t, js, frfs.get(t), str(out / t)) for t, js in trials.items()]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 from ...experiment.frf import FRFSettings
 from ...experiment.stimulus import PRTSStimulus
@@ -12,8 +12,7 @@ from ...formats.fits import read_fit_json, write_fit_json
 from ...model.analysis import fit_record
 from ...model.fit_settings import FitSettings
 from ...model.parameters import Anthropometrics
-from ..config import build
-from ..config import variants as build_variants
+from ...model.variants import Variants
 from .common import _excluded_inputs
 
 
@@ -22,11 +21,11 @@ def fit(
     out_json: str,
     *,
     variant: str,
-    variants: Mapping,
-    settings: Mapping,
-    anthropometrics: Mapping,
-    stimulus: Mapping,
-    frf: Mapping,
+    variants: Variants,
+    fit: FitSettings,
+    anthropometrics: Anthropometrics,
+    stimulus: PRTSStimulus,
+    frf: FRFSettings,
     nested_json: str | None = None,
     partner_angles: str | Sequence[str] = (),
 ) -> None:
@@ -34,7 +33,6 @@ def fit(
     a nesting variant is warm-started from the nested variant's fit (``nested_json``);
     the fit predicts the trials ``partner_angles`` (the same subject and vision at the
     other amplitudes; excluded ones are skipped)."""
-
     rec = _excluded_inputs(angles_path, *([nested_json] if nested_json else []))
     if rec is not None:
         write_exclusion(out_json, *rec)
@@ -44,11 +42,11 @@ def fit(
     record = fit_record(
         read_angles_table(angles_path),
         variant,
-        build_variants(variants),
-        stimulus=build(PRTSStimulus, stimulus, "stimulus"),
-        frf=build(FRFSettings, frf, "frf"),
-        settings=build(FitSettings, settings, "fit"),
-        anthro=build(Anthropometrics, anthropometrics, "anthropometrics"),
+        variants,
+        stimulus=stimulus,
+        frf=frf,
+        settings=fit,
+        anthro=anthropometrics,
         nested=read_fit_json(nested_json) if nested_json else None,
         partners=partners,
     )

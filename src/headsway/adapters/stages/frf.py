@@ -2,28 +2,24 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 from ...experiment.frf import FRFPlan, FRFSettings
 from ...experiment.stimulus import PRTSStimulus
 from ...formats.angles_table import read_angles_table
 from ...formats.exclusion import write_exclusion
 from ...formats.frf_table import write_frf_table
-from ..config import build
 from .common import _excluded_inputs
 
 
-def frf(angles_path: str, out_frf: str, *, stimulus: Mapping, settings: Mapping) -> None:
+def frf(angles_path: str, out_frf: str, *, stimulus: PRTSStimulus, frf: FRFSettings) -> None:
     """Rule ``frf``: FRFs of legs, trunk, head and head-to-trunk with coherence and 95%
     bounds (:func:`headsway.formats.frf_table.write_frf_table`)."""
-
     rec = _excluded_inputs(angles_path)
     if rec is not None:
         write_exclusion(out_frf, *rec)
         return
     tab = read_angles_table(angles_path)
-    st = build(PRTSStimulus, stimulus, "stimulus").with_amplitude(tab.amplitude_deg)
-    fs = build(FRFSettings, settings, "frf")
+    st = stimulus.with_amplitude(tab.amplitude_deg)
+    fs = frf
     plan = FRFPlan.onset(tab["stimulus_deg"], tab.fs_hz, tab.onset_s(), st, fs.discard_cycles)
     sig = {
         "legs": tab["legs_deg"],

@@ -9,7 +9,6 @@ from ...statistics.frfbetween import between_frf_tables, final_tests
 from ...statistics.frftables import COHORT_TEST_COLUMNS, COLUMNS
 from ...statistics.frftrials import assemble
 from ...statistics.settings import FRFStatisticsSettings, StatisticsSettings
-from ..config import build
 from .frf_statistics import _frf_records
 
 
@@ -20,15 +19,14 @@ def frf_between(
     out_differences: str,
     *,
     reference: str,
-    settings: Mapping,
-    statistics: Mapping,
+    frf_statistics: FRFStatisticsSettings,
+    statistics: StatisticsSettings,
 ) -> None:
     """Rule ``frf_between``: ``results/statistics/frf_tests.tsv`` (every cohort's tests
     and the between-cohort ones, Holm-corrected together) and
     ``results/statistics/frf_differences.tsv`` (the between-cohort difference bands)."""
-
-    st = build(FRFStatisticsSettings, settings, "frf_statistics")
-    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    st = frf_statistics
+    alpha = statistics.alpha
     rows = [r for p in cohort_tests for r in read_table(p, COHORT_TEST_COLUMNS)]
     trials = {c: assemble(_frf_records(rs), st.segments) for c, rs in records.items()}
     tests, diffs = between_frf_tables(trials, reference, st, alpha)

@@ -10,13 +10,11 @@ from ...formats.rows import write_rows
 from ...statistics.frftables import COLUMNS, cohort_frf_tables
 from ...statistics.frftrials import assemble
 from ...statistics.settings import FRFStatisticsSettings, StatisticsSettings
-from ..config import build
 
 
 def _frf_records(records: Sequence[Mapping]) -> list[dict]:
     """Per trial (``trial, subject, vision, amplitude_deg, path`` of its FRF table): the
     band FRFs, or ``excluded`` with the reason."""
-
     out = []
     for r in records:
         ident = {
@@ -42,15 +40,14 @@ def frf_statistics(
     *,
     cohort: str,
     reference: str,
-    settings: Mapping,
-    statistics: Mapping,
+    frf_statistics: FRFStatisticsSettings,
+    statistics: StatisticsSettings,
 ) -> None:
     """Rule ``frf_statistics``: a cohort's model-free FRF statistics
     (:func:`headsway.statistics.frftables.cohort_frf_tables`): ``out`` maps ``frf_bands``,
     ``frf_differences``, ``frf_cohort_tests`` and ``trial_scores`` to their TSVs."""
-
-    st = build(FRFStatisticsSettings, settings, "frf_statistics")
-    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    st = frf_statistics
+    alpha = statistics.alpha
     own = assemble(_frf_records(records), st.segments)
     ref = own if cohort == reference else assemble(_frf_records(reference_records), st.segments)
     tabs = cohort_frf_tables(own, cohort, ref, reference, st, alpha)

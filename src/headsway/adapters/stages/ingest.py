@@ -8,7 +8,6 @@ from ...data.ingest import IngestSettings, QualityError, ingest_file
 from ...data.raw import RawFormat
 from ...formats.exclusion import write_exclusion
 from ...formats.sheets import exclusion_of
-from ..config import build
 
 
 def ingest(
@@ -16,14 +15,13 @@ def ingest(
     out_uniform: str,
     out_quality: str,
     *,
-    raw_format: Mapping,
-    settings: Mapping,
+    raw_format: RawFormat,
+    ingest: IngestSettings,
     meta: Mapping,
     exclude: str = "",
 ) -> None:
     """Rule ``ingest``: one raw trial onto a uniform time base (or its exclusion
     records)."""
-
     exclude = exclusion_of(exclude)  # a boolean or a reason, as in the sheet
     if exclude:
         reason = "excluded in the sample sheet" + ("" if exclude == "yes" else f": {exclude}")
@@ -35,8 +33,8 @@ def ingest(
             raw_path,
             out_uniform,
             out_quality,
-            build(RawFormat, raw_format, "raw_format"),
-            build(IngestSettings, settings, "ingest"),
+            raw_format,
+            ingest,
             extra_meta=dict(meta),
         )
     except QualityError as exc:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from ...experiment.frf import FRFSettings
@@ -13,6 +13,7 @@ from ...formats.names import trial_id
 from ...formats.rows import write_rows
 from ...model.analysis import prepare_table
 from ...model.parameters import PARAM_NAMES, Anthropometrics
+from ...model.variants import Variants
 from ...statistics.coordinates import PopulationTrial
 from ...statistics.hierarchical import hierarchical
 from ...statistics.population import (
@@ -20,16 +21,13 @@ from ...statistics.population import (
     POPULATION_COLUMNS,
     SUBJECT_COLUMNS,
     UNDEFINED_RATIO,
-    PopulationSettings,
     condition_rows,
     contrast_rows,
     subject_rows,
 )
-from ...statistics.settings import StatisticsSettings
+from ...statistics.settings import PopulationSettings, StatisticsSettings
 from ...statistics.tables import usable_fits
 from ...statistics.two_stage import two_stage
-from ..config import build
-from ..config import variants as build_variants
 from .common import _paths
 
 
@@ -41,12 +39,12 @@ def population(
     out_model: str,
     *,
     variant: str,
-    variants: Mapping,
-    anthropometrics: Mapping,
-    stimulus: Mapping,
-    frf: Mapping,
-    statistics: Mapping,
-    settings: Mapping,
+    variants: Variants,
+    anthropometrics: Anthropometrics,
+    stimulus: PRTSStimulus,
+    frf: FRFSettings,
+    statistics: StatisticsSettings,
+    population: PopulationSettings,
     angles: str | Sequence[str] = (),
 ) -> None:
     """Rule ``population``: the population values of one cohort and variant, hierarchical
@@ -55,14 +53,13 @@ def population(
     likelihood enters the hierarchical model (its angles table among ``angles``); the
     two-stage reference averages the fits the statistics use
     (:func:`headsway.statistics.tables.usable_fits`)."""
-
-    vs = build_variants(variants)
+    vs = variants
     v = vs[variant]
-    st = build(PRTSStimulus, stimulus, "stimulus")
-    fr = build(FRFSettings, frf, "frf")
-    anthro = build(Anthropometrics, anthropometrics, "anthropometrics")
-    alpha = build(StatisticsSettings, statistics, "statistics").alpha
-    ps = build(PopulationSettings, settings, "population")
+    st = stimulus
+    fr = frf
+    anthro = anthropometrics
+    alpha = statistics.alpha
+    ps = population
     paths = _paths(angles)
     by_id = {Path(p).name.removesuffix(".tsv.gz"): p for p in paths}
     rows = read_fit_table(fits_tsv)

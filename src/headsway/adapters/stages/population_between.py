@@ -6,31 +6,29 @@ from collections.abc import Mapping
 
 from ...formats.fits import read_population_model
 from ...formats.rows import write_rows
+from ...model.variants import Variants
 from ...statistics.hierarchical import Hierarchical
 from ...statistics.population import BETWEEN_COLUMNS, UNDEFINED_RATIO, between_cohort_rows
 from ...statistics.settings import StatisticsSettings
 from ...statistics.two_stage import TwoStage
-from ..config import build
-from ..config import variants as build_variants
 
 
 def population_between(
     models: Mapping[str, Mapping[str, str]],
     out_tsv: str,
     *,
-    variants: Mapping,
+    variants: Variants,
     reference: str,
-    statistics: Mapping,
+    statistics: StatisticsSettings,
 ) -> None:
     """Rule ``population_between``: ``results/population/between_cohorts.tsv``, each
     cohort's population values against the reference cohort's, per variant
     (:func:`headsway.statistics.population.between_cohort_rows`)."""
-
     if len(models) < 2:
         write_rows(out_tsv, BETWEEN_COLUMNS, [], ["one cohort: no between-cohort comparison"])
         return
-    vs = build_variants(variants)
-    alpha = build(StatisticsSettings, statistics, "statistics").alpha
+    vs = variants
+    alpha = statistics.alpha
     rows = []
     for name in vs:
         loaded = {c: read_population_model(by[name]) for c, by in models.items() if name in by}

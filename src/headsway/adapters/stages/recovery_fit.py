@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 from ...data.ingest import IngestSettings
 from ...experiment.frf import FRFSettings
@@ -12,49 +12,46 @@ from ...formats.rows import write_rows
 from ...model.fit_settings import FitSettings
 from ...model.parameters import Anthropometrics
 from ...model.time_domain import time_domain_kernel
+from ...model.variants import Variants
 from ...numerics.parallel import map_processes
 from ...twin.recovery import refit_subject
 from ...twin.spec import CohortSpec
-from ..config import build
-from ..config import variants as build_variants
 
 
 def _refit(args) -> list[dict]:
     """One subject at one noise level (a worker of :func:`recovery_fit`)."""
-
     spec, subject, factor, kw = args
     return refit_subject(spec, subject, factor, **kw)
 
 
 def recovery_fit(
-    synthetic: Mapping,
+    synthetic: CohortSpec,
     noise_factor: float,
     out_tsv: str,
     *,
-    variants: Mapping,
+    variants: Variants,
     names: Sequence[str],
-    settings: Mapping,
-    anthropometrics: Mapping,
-    stimulus: Mapping,
-    ingest: Mapping,
-    frf: Mapping,
+    fit: FitSettings,
+    anthropometrics: Anthropometrics,
+    stimulus: PRTSStimulus,
+    ingest: IngestSettings,
+    frf: FRFSettings,
     threads: int = 1,
 ) -> None:
     """Rule ``recovery_fit``: refit every subject of a synthetic cohort at
     ``noise_factor`` x its marker noise (:func:`headsway.twin.recovery.refit_subject`); one
     row per trial and variant, in subject order whatever ``threads`` (worker
     processes)."""
-
-    spec = CohortSpec.from_mapping(synthetic)
+    spec = synthetic
     factor = float(noise_factor)
     kw = dict(
-        stimulus=build(PRTSStimulus, stimulus, "stimulus"),
-        variants=build_variants(variants),
+        stimulus=stimulus,
+        variants=variants,
         names=list(names),
-        settings=build(FitSettings, settings, "fit"),
-        anthro=build(Anthropometrics, anthropometrics, "anthropometrics"),
-        ingest_settings=build(IngestSettings, ingest, "ingest"),
-        frf=build(FRFSettings, frf, "frf"),
+        settings=fit,
+        anthro=anthropometrics,
+        ingest_settings=ingest,
+        frf=frf,
     )
     jobs = [(spec, s, factor, kw) for s in range(spec.n_subjects)]
     # the compiled simulator is loaded once, before the workers fork

@@ -6,13 +6,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ...report.render import write_report
-from ..config import settings
+from ..config import Settings
 
 
 def report(
     out_html: str,
     *,
     config: Mapping,
+    settings: Settings,
     fits: Mapping[str, Mapping[str, str]],
     excluded: str,
     statistics: Mapping[str, Mapping[str, str]],
@@ -31,7 +32,6 @@ def report(
 
     ``figures`` are the cohorts' summary PNGs (``results/figures/{cohort}/{name}.png``),
     ``trial_figures`` the cohorts' per-trial figure folders."""
-
     by_cohort: dict[str, dict[str, str]] = {}
     for f in figures:
         p = Path(f)
@@ -39,7 +39,7 @@ def report(
     write_report(
         out_html,
         config=config,
-        settings=settings(config),
+        settings=settings,
         fits=fits,
         excluded=excluded,
         statistics=statistics,

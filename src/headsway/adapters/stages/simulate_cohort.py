@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
 
 from ...experiment.stimulus import PRTSStimulus
 from ...twin.cohort import generate_cohort
 from ...twin.spec import CohortSpec
-from ..config import build
 
 
 def simulate_cohort(
-    synthetic: Mapping,
-    stimulus: Mapping,
+    synthetic: CohortSpec,
+    stimulus: PRTSStimulus,
     out_sheet: str,
     out_truth: str,
     out_raw_dir: str,
@@ -22,13 +20,12 @@ def simulate_cohort(
     """Rule ``simulate_cohort``: generate a synthetic cohort
     (:func:`headsway.twin.cohort.generate_cohort`) into the workflow's layout: ``trials.tsv``,
     ``truth.tsv`` and ``raw/`` in one directory."""
-
     out = Path(out_sheet).parent
     if (Path(out_truth), Path(out_raw_dir)) != (out / "truth.tsv", out / "raw"):
         raise ValueError(f"cohort outputs must be {out}/trials.tsv, truth.tsv and raw/")
     generate_cohort(
-        CohortSpec.from_mapping(synthetic),
+        synthetic,
         out,
-        stimulus=build(PRTSStimulus, stimulus, "stimulus"),
+        stimulus=stimulus,
         threads=threads,
     )
