@@ -263,3 +263,21 @@ def test_the_dead_zone_predicts_across_amplitudes_when_it_is_real():
     lin = _cross_amplitude_errors(replace(spec, head_variant="i"), 6)
     assert not np.mean(lin["ii"]) < 0.9 * np.mean(lin["i"])
     assert wilcoxon(lin["ii"] - lin["i"], alternative="less").pvalue > 0.05
+
+
+def test_the_nesting_chain_is_written_once():
+    """``model.variants.nesting_chain``: a variant and those it nests, outermost first
+    (the fit stage, the ``headsway fit`` command and the workflow's rule inputs use it);
+    an unknown nested variant and a cycle are named."""
+    from dataclasses import replace
+
+    from headsway.model.variants import BUILTIN_VARIANTS, nesting_chain
+
+    vs = dict(BUILTIN_VARIANTS)
+    assert nesting_chain(vs, "iii") == ["iii", "ii"] and nesting_chain(vs, "ii") == ["ii"]
+    vs["iv"] = replace(vs["iii"], name="iv", nests="iii")
+    assert nesting_chain(vs, "iv") == ["iv", "iii", "ii"]
+    with pytest.raises(ValueError, match="nests unknown variant 'v'"):
+        nesting_chain({**vs, "iv": replace(vs["iv"], nests="v")}, "iv")
+    with pytest.raises(ValueError, match="cycle: ii -> iii -> ii"):
+        nesting_chain({**vs, "ii": replace(vs["ii"], nests="iii")}, "ii")

@@ -33,6 +33,7 @@ from headsway.formats.fingerprint import check_unique_recordings  # noqa: E402
 from headsway.formats.names import subject_id, trial_id  # noqa: E402
 from headsway.formats.sheets import read_sample_sheet  # noqa: E402
 from headsway.model import parameters as hmodel  # noqa: E402
+from headsway.model import variants as hvariants  # noqa: E402
 from headsway.statistics.tables import COHORT_TABLES  # noqa: E402
 from headsway.twin.spec import CohortSpec  # noqa: E402
 
@@ -418,11 +419,7 @@ def raw_content(wildcards):
 
 def variant_chain(variant):
     """Settings of a variant and of the variants it nests (all its fit depends on)."""
-    out, v = {}, variant
-    while v is not None:
-        out[v] = PLAIN["variants"][v]
-        v = VARIANTS[v].nests
-    return out
+    return {v: PLAIN["variants"][v] for v in hvariants.nesting_chain(VARIANTS, variant)}
 
 
 def partner_angles(wildcards):

@@ -21,12 +21,12 @@ readers, and a test checks that they agree):
 ==================  ==============================================
 
 :func:`settings` builds them all from a config mapping (the workflow does, once, at
-start-up), :func:`build` one section (a job does, from the plain data its rule passes);
-both check what a schema cannot (a variant that frees a parameter it also fixes,
+start-up), checking what a schema cannot (a variant that frees a parameter it also fixes,
 nesting, a missing sample sheet), with messages that name the config key.
-:func:`section` turns a section back into plain
-data, complete with every default, which is what a workflow rule passes to its job (a
-rule's ``params`` must be plain data for Snakemake to notice a change).
+:func:`headsway.adapters.plain.section` turns a section back into plain data, complete
+with every default, which is what a workflow rule passes to its job (a rule's ``params``
+must be plain data for Snakemake to notice a change), and
+:func:`headsway.adapters.plain.from_plain` turns it into the stage's objects again.
 """
 
 from __future__ import annotations

@@ -2,11 +2,12 @@
 
 The workflow's per-trial and per-cohort rules run their stage as a shell command::
 
-    headsway stage fit '{"variant": "ii", "settings": {...}, ...}' \\
+    headsway stage fit '{"variant": "ii", "fit": {...}, "frf": {...}, ...}' \\
         angles_path=results/trials/... out_json=results/trials/...
 
-``ARGS`` is one JSON object of the keyword arguments of :func:`headsway.adapters.stages.NAME`
-(settings as plain data), or ``@FILE`` naming a file that holds it, followed by
+``ARGS`` is one JSON object of the keyword arguments of
+``headsway.adapters.stages.NAME.NAME`` (settings as plain data, each under its config
+section's name), or ``@FILE`` naming a file that holds it, followed by
 ``NAME=PATH`` words for the input and output paths (a NAME given again makes a list
 of paths).  (The workflow keeps the two apart:
 a rule's JSON is a param, which Snakemake compares with the last run's to decide a rerun,

@@ -32,6 +32,7 @@ from ..formats.frf_table import write_response_frf
 from ..formats.two_column import read_two_column_csv, write_two_column_csv
 from ..model.analysis import fit_record
 from ..model.fit_settings import MAX_STARTS
+from ..model.variants import nesting_chain
 from .config import load_yaml, settings
 
 __all__ = ["main"]
@@ -176,9 +177,7 @@ def _cmd_fit(a: argparse.Namespace) -> None:
     tab = read_angles_table(a.trial)
     _check_angles(a.trial, tab)
     partners = [read_angles_table(p) for p in a.partner or ()]
-    chain = [a.variant]
-    while variants[chain[-1]].nests is not None:
-        chain.append(variants[chain[-1]].nests)
+    chain = nesting_chain(variants, a.variant)
     record = None
     for name in reversed(chain):
         try:

@@ -327,6 +327,21 @@ class FRFPlan:
         object.__setattr__(self, "_harmonics", self.stimulus.odd_harmonics())
 
     @classmethod
+    def of_table(
+        cls, table, stimulus: PRTSStimulus, discard_cycles: int = FRFSettings.discard_cycles
+    ) -> FRFPlan:
+        """The plan of an angles table (:class:`headsway.formats.angles_table.AnglesTable`):
+        its ``stimulus_deg`` column from its onset, against the configured PRTS at the
+        table's amplitude."""
+        return cls.onset(
+            table["stimulus_deg"],
+            table.fs_hz,
+            table.onset_s(),
+            stimulus.with_amplitude(table.amplitude_deg),
+            discard_cycles,
+        )
+
+    @classmethod
     def onset(
         cls,
         stimulus_samples: np.ndarray,

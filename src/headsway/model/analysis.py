@@ -20,7 +20,7 @@ from .fitting import FitResult, fit_trial
 from .objective import TrialObjective
 from .parameters import Anthropometrics
 from .simulation import TrialInputs, prepare_inputs
-from .variants import Variant, variant_order
+from .variants import Variant, nesting_chain, variant_order
 
 __all__ = [
     "PreparedTrial",
@@ -146,14 +146,7 @@ def fit_variants(
     for n in wanted:
         if n not in variants:
             raise ValueError(f"unknown variant {n!r}; configured: {sorted(variants)}")
-    needed: list[str] = []
-    for n in wanted:
-        v = variants[n]
-        chain = [n]
-        while v.nests is not None:
-            chain.append(v.nests)
-            v = variants[v.nests]
-        needed.extend(chain)
+    needed = [m for n in wanted for m in nesting_chain(variants, n)]
     out: dict[str, FitResult] = {}
     for n in variant_order({k: variants[k] for k in dict.fromkeys(needed)}):
         v = variants[n]

@@ -21,6 +21,7 @@ __all__ = [
     "Variant",
     "Variants",
     "builtin_variant",
+    "nesting_chain",
     "variant_order",
 ]
 
@@ -309,6 +310,26 @@ class Variants(dict):
                 raise ValueError(f"variant {name}: {exc}") from exc
         variant_order(out)
         return out
+
+
+def nesting_chain(variants: Mapping[str, Variant], name: str) -> list[str]:
+    """``name`` and the variants it nests, outermost first (``["iii", "ii"]``): every
+    variant whose fit the fit of ``name`` starts from.
+
+    Raises
+    ------
+    ValueError
+        For a variant that nests an unknown variant, or a cycle.
+    """
+    chain = [name]
+    while variants[chain[-1]].nests is not None:
+        inner = variants[chain[-1]].nests
+        if inner not in variants:
+            raise ValueError(f"variant {chain[-1]!r} nests unknown variant {inner!r}")
+        if inner in chain:
+            raise ValueError(f"variants nest each other in a cycle: {' -> '.join((*chain, inner))}")
+        chain.append(inner)
+    return chain
 
 
 def variant_order(variants: Mapping[str, Variant]) -> list[str]:

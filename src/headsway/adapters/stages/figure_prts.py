@@ -28,15 +28,7 @@ def figure_prts(
                           "is usable: every one is excluded)")  # fmt: skip
         save(fig, out_stem)
         return
-    s = st.with_amplitude(tab.amplitude_deg)
-    plan = FRFPlan.onset(
-        tab["stimulus_deg"],
-        tab.fs_hz,
-        tab.onset_s(),
-        s,
-        frf.discard_cycles,
-    )
-    res = plan.frf(tab["head_deg"])
+    res = FRFPlan.of_table(tab, st, frf.discard_cycles).frf(tab["head_deg"])
     who = " ".join(str(tab.meta.get(k, "")) for k in ("cohort", "subject", "vision"))
     fig = prts_figure(st, tab.amplitude_deg, res, f"Stimulus and FRF method ({who.strip()})")
     save(fig, out_stem)

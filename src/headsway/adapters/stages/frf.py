@@ -18,9 +18,7 @@ def frf(angles_path: str, out_frf: str, *, stimulus: PRTSStimulus, frf: FRFSetti
         write_exclusion(out_frf, *rec)
         return
     tab = read_angles_table(angles_path)
-    st = stimulus.with_amplitude(tab.amplitude_deg)
-    fs = frf
-    plan = FRFPlan.onset(tab["stimulus_deg"], tab.fs_hz, tab.onset_s(), st, fs.discard_cycles)
+    plan = FRFPlan.of_table(tab, stimulus, frf.discard_cycles)
     sig = {
         "legs": tab["legs_deg"],
         "trunk": tab["trunk_deg"],
