@@ -1,18 +1,10 @@
-"""Statistics of the fitted parameters: the paper's ANOVA and its within-vision contrasts.
+"""The variant audit: how each model variant fits a cohort against the reference variant.
 
-* :func:`rm_anova` -- two-way repeated-measures ANOVA, vision x amplitude within subjects
-  (the balanced design's sums of squares, each effect against its subject-by-effect
-  stratum: statsmodels ``AnovaRM``'s test, without its model fit), with partial eta
-  squared.  Subjects lacking a condition are
-  dropped from the test and named in the result.
-* :func:`amplitude_effect` -- the amplitude effect within one vision condition (a one-way
-  repeated-measures ANOVA with two levels, F = t^2 of the paired t-test), the paper's
-  "K_PP larger at 0.5 deg with EC, p = 0.04; EO p = 0.24".
-* :func:`holm` -- Holm's step-down adjustment across parameters.
-
-Degenerate input (fewer than two complete subjects, a parameter constant across trials)
-gives a result with a ``message`` and no statistics instead of an exception, so a report
-can say why a test is missing.
+Per variant: the in-sample and out-of-sample errors, AIC and AICc (of the weighted
+chi-square), paired Wilcoxon tests on subject means against the reference, the share of
+converged fits, the nesting check, and the chi-bar-square reference of a likelihood-ratio
+test on a bound (:func:`chi_bar_square_p`).  The rows of ``audit.tsv`` are made in
+:mod:`headsway.statistics.audit_rows`.
 """
 
 from __future__ import annotations

@@ -1,9 +1,41 @@
-"""The hierarchical estimator: a nonlinear mixed-effects model of the trials' pooling
-coordinates (condition mean + subject effect + trial effect, full covariances), each
-trial entering through its own weighted likelihood; Lindstrom and Bates' alternation of
-a linearisation of every trial's residuals and the exact maximum-likelihood (EM) fit of
-the linearised model, and the population values the fitted model implies (Gauss-Hermite
-over the population's spread)."""
+"""The hierarchical estimator of population values: partial pooling of the trials.
+
+At the paper's noise one trial pins down few of its parameters, but a cohort's trials
+together say much more about a *condition's* value.  The model (a nonlinear mixed-effects
+model) puts every trial's parameters, in the variant's pooling coordinates ``u``
+(:class:`Coordinates`: ``K_P(1+K_G)``, ``K_D(1+K_G)``, ``K_PP``, ``K_PD``, ``K_G`` where
+the variant identifies it and ``theta_G`` where it is fitted, each on ``log(x + s)``, and
+the delay in seconds; :func:`quantity_scale`), as
+
+    u_t = mu_c(t) + b_s(t) + e_t,      b_s ~ N(0, T),   e_t ~ N(0, Sigma)
+
+(condition mean, subject effect, trial effect; ``T`` and ``Sigma`` full covariances), and
+the data enter through each trial's own weighted likelihood
+``exp(-chi^2_t(u_t) / (2 d))`` (:class:`headsway.model.objective.TrialObjective`, each band
+weighted by its noise from the record; ``d`` the cohort's pooled ``chi^2 / dof`` at the
+per-trial fits, a quasi-likelihood dispersion).  Estimation alternates, as Lindstrom and
+Bates' algorithm for such models does, (1) a linearisation of every trial's residuals at
+its current estimate (``r_t(u) ~ r_t + J_t (u - u_t)``, a forward-difference Jacobian)
+and (2) the exact maximum-likelihood fit of the resulting linear-Gaussian mixed model by
+EM (each trial integrated out analytically, then each subject's effect), then moves every
+trial to its posterior mode under the new model (a step to the linearised posterior
+mean, halved until the trial's penalised objective decreases).
+
+A condition's **population value** of a quantity is its mean over subjects on its scale:
+the shifted geometric mean ``exp(mu_c) - s`` of a gain, the mean delay; ``K_P =
+K_P(1+K_G) / (1+K_G)`` and ``K_D`` likewise are the values the model implies (averaged
+over the population's normal spread of the two coordinates).  Their intervals are Wald
+intervals on the scale from the model's information for ``mu`` (the linearised model's,
+in precision form, so a trial whose own information is singular counts right) with
+Student's t on ``n_subjects - 1`` degrees of freedom; contrasts are ratios of
+condition values (the delta method to ``log x``), within subjects, with the same
+reference.
+
+The simple reference, the **two-stage** estimate, is :mod:`headsway.statistics.two_stage`.
+
+Validated on linear-Gaussian trials (``tests/test_population.py``) and measured on twin
+cohorts by ``benchmarks/bench_population.py`` (README, "Population values").
+"""
 
 from __future__ import annotations
 

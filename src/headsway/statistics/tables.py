@@ -22,7 +22,8 @@
   one trial's fit cannot tell apart);
 * ``between`` -- the between-cohort mixed models (all cohorts at once).
 
-Numbers only; no HTML, no files (see :mod:`headsway.adapters.stages` and :mod:`headsway.report`).
+Numbers only; no HTML, no files (see :mod:`headsway.adapters.stages.statistics` and
+:mod:`headsway.report`).
 """
 
 from __future__ import annotations
