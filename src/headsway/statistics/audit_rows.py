@@ -90,11 +90,9 @@ def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping
     ``(chi^2_nested - chi^2) / (chi^2 / dof)`` against the chi-bar-square mixture
     (:func:`headsway.statistics.audit.chi_bar_square_p`); NaN where it does not apply.
 
-    Measured too liberal for theta_G (``benchmarks/bench_false_positives.py --lrt``: it
-    rejects in null cohorts, the ``clean`` twin's too; the per-trial statistic is 0 in a
-    quarter of the trials, not half: theta_G's effect is mostly collinear with K_G's, and
-    at this information the chi-bar-square asymptotics do not hold), so the report shows
-    it without letting it decide (:func:`headsway.report.verdict.variant_verdict`)."""
+    Too liberal for theta_G at this information (README, "Statistics, audits and the
+    report"), so the report shows it without letting it decide
+    (:func:`headsway.report.verdict.variant_verdict`)."""
     from .audit import chi_bar_square_p
 
     var = variants[v]

@@ -111,14 +111,13 @@ def confidence_band(
     Resample ``b`` of the ``n`` units gives ``T_b = max_t |m_b(t) - m(t)| / se_b(t)``
     with ``se_b = sd_b / sqrt(n)`` its own standard error, and the band is
     ``m +- C sd / sqrt(n)`` with ``C`` a quantile of ``T_b``.  The plain bootstrap-t
-    (``C`` at ``1 - alpha``) covers too often with few subjects (measured: 97.9% for a
-    nominal 95% with 19 subjects, 99.3% with 12; a sign-flip of the residuals 90-94%,
-    too rarely under skewed gains), so the level is calibrated by a second
+    (``C`` at ``1 - alpha``) covers too often with few subjects (its coverage and this
+    one's are in README, "Statistics, audits and the report"), so the level is
+    calibrated by a second
     bootstrap (Beran's prepivoting): ``inner`` resamples of each resample ``b`` give the
     rank ``r_b`` of ``T_b`` among its own resamples' maxima (for the first
     ``calibration`` resamples), and ``C`` is the quantile of ``T_b`` at the ``1 - alpha``
-    quantile of ``r_b``.  Measured with 200 inner resamples of the first 125: 95.0-96.1%
-    over three seeds of 800 groups of 19 (``tests/test_frfstats.py`` holds 93-97%).
+    quantile of ``r_b`` (``tests/test_frfstats.py`` holds its coverage within 93-97%).
     ``X`` may hold ``blocks`` curves
     side by side (equal lengths, for example segments); each gets its own ``C`` from the
     same resamples.
