@@ -164,12 +164,12 @@ def test_outputs_of_a_small_run(small_run):
     import importlib.util
 
     for m in (
-        "adapters/stages",
+        "adapters/stages/fit",
         "model/fitting",
-        "model/simulation",
+        "model/time_domain",
         "data/ingest",
         "data/angles",
-        "figures/core",
+        "figures/style",
         "model/__init__",
     ):
         src = wd / "src" / "headsway" / f"{m}.py"
@@ -753,10 +753,12 @@ def _params_changed(wd: Path) -> set[str]:
     [
         "model/parameters.py",
         "model/__init__.py",
-        "statistics/core.py",
+        "statistics/anova.py",
         "report/__init__.py",
         "data/ingest.py",
         "model/fitting.py",
+        "statistics/hierarchical.py",
+        "adapters/stages/fit.py",
     ],
 )
 def test_a_change_to_a_module_reruns_exactly_the_rules_that_import_it(small_run, module):
@@ -774,6 +776,11 @@ def test_a_change_to_a_module_reruns_exactly_the_rules_that_import_it(small_run,
     assert changed == users, f"{module}: reruns {sorted(changed)}, imported by {sorted(users)}"
     if module == "report/__init__.py":
         assert changed == {"report"}
+    if module == "statistics/hierarchical.py":
+        # a module of a subpackage: the rules that import it, not the subpackage's others
+        assert "population" in changed and "statistics" not in changed, changed
+    if module == "adapters/stages/fit.py":
+        assert changed == {"fit"}, changed
     if module == "model/fitting.py":
         assert "ingest" not in changed and "angles" not in changed
 
