@@ -5,8 +5,9 @@ with the last run's, and a shell job's arguments are JSON): :func:`section` turn
 settings object into that form, every configurable field filled in, and
 :func:`from_plain` turns a stage function's plain arguments back into the objects its
 annotations name (a class's own ``from_mapping`` where it has one, such as
-:class:`headsway.model.variants.Variants`, else :func:`build`), once, in the command runner or
-the script adapter, so that stage functions take settings objects and never dicts.
+:class:`headsway.model.variants.Variants`, else :func:`build`), once, in the command
+runner or the script adapter, so that stage functions take settings objects and never
+dicts.
 
 Nothing here imports a settings class: the classes come from the stage's annotations,
 so a stage's code closure holds only the modules of the settings it uses.
@@ -114,9 +115,8 @@ def from_plain(fn: Callable, kwargs: Mapping) -> dict:
     from its plain form, by the parameter's annotation: by the class's own
     ``from_mapping`` where it has one (a cohort's settings, the variants), else by
     :func:`build` (the parameter is named after its config section, which an error
-    names).  An argument
-    already of its annotated type, ``None`` for an optional one, and every argument that
-    is not a setting pass as they are.
+    names).  An argument already of its annotated type, ``None`` for an optional one, and
+    every argument that is not a setting pass as they are.
 
     Raises
     ------
