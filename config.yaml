@@ -10,7 +10,7 @@ cohorts:
 
 reference_cohort: healthy
 
-# the lab's 80-state PRTS, 20 s cycle, 3 cycles (MODEL_NOTES section 5)
+# the lab's 80-state PRTS, 20 s cycle, 3 cycles (docs/conventions.md section 5)
 stimulus:
   n_stages: 4
   feedback: [0, 0, -1, 1]
@@ -43,7 +43,7 @@ fit:
   n_starts: 3
   seed: 0
 
-# model variants as data (paper section 2.4, MODEL_NOTES section 4)
+# model variants as data (paper section 2.4, docs/conventions.md section 4)
 variants:
   i:
     theta_fs_deg_s: 0.0

@@ -1,4 +1,4 @@
-"""The paper's Table 2 (variant ii, 19 healthy elderly subjects), MODEL_NOTES section 7.
+"""The paper's Table 2 (variant ii, 19 healthy elderly subjects), docs/conventions.md section 7.
 
 Used by tests as the range of realistic parameter sets; ``theta_G_deg`` is 0.
 """

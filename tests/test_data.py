@@ -112,7 +112,7 @@ def test_stimulus_is_placed_at_the_sub_sample_onset(tmp_path):
 
 
 def test_whole_body_sway_meets_the_realism_targets():
-    """MODEL_NOTES section 8 on the cohort's average FRFs (averaged in the complex
+    """docs/conventions.md section 8 on the cohort's average FRFs (averaged in the complex
     domain): eyes-closed gain above eyes-open at the lowest bands, 0.5 deg above 1 deg,
     coherence below 1, phase lag growing with frequency."""
     spec = CohortSpec(n_subjects=6, seed=5)
@@ -532,8 +532,8 @@ def test_a_flipped_or_swapped_horizontal_axis_is_a_quality_failure(tmp_path, sub
                                                                    amp):  # fmt: skip
     """Hostile input (#14 item 4): the anterior axis reversed, or x and y swapped, keeps
     every height, length and lean, and was fitted (x/y: K_P 3.2 against 8.3).  The legs'
-    answer to the tilt at the lowest frequencies (forward, in phase: MODEL_NOTES section
-    1) tells; realistic-twin trials, the clean file passes."""
+    answer to the tilt at the lowest frequencies (forward, in phase: docs/conventions.md
+    section 1) tells; realistic-twin trials, the clean file passes."""
     rt = synthetic_raw_trial(REALISTIC, subject, vision, amp)
     for damage, says in [
         (None, None),
@@ -571,7 +571,7 @@ def test_a_flipped_or_swapped_horizontal_axis_is_a_quality_failure(tmp_path, sub
 def test_the_direction_check_on_the_labs_real_trial(comtest):
     """The lab's real COM trial (1 deg, the first cycle discarded as ours are): in the
     lab's own sign convention it answers the tilt in antiphase (the check says reversed);
-    mapped onto ours (MODEL_NOTES section 1) it passes, at +33 deg.  Without a frontal
+    mapped onto ours (docs/conventions.md section 1) it passes, at +33 deg.  Without a frontal
     signal the swap test makes no decision."""
     from headsway.data.angles import LOW_HARMONICS, check_sagittal_response
     from headsway.experiment.frf import harmonic_spectra, pooled_frf

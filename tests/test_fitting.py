@@ -60,8 +60,8 @@ def test_noiseless_variant_ii_recovers_every_parameter_within_1pct(c, d):
 
 
 def test_variant_i_flags_its_degeneracy_and_recovers_the_identifiable_combinations():
-    """MODEL_NOTES Identifiability: with theta_FS = 0 only K_P (1+K_G), K_D (1+K_G),
-    K_PP, K_PD and the delay are determined."""
+    """docs/conventions.md section 3, "Identifiability": with theta_FS = 0 only
+    K_P (1+K_G), K_D (1+K_G), K_PP, K_PD and the delay are determined."""
     truth = NeckParams(8.48, 1.50, 13.58, 2.38, 0.90, 0.036)
     trial = _trial(truth, 2, seed=3, theta_fs=0.0)
     r = fit_variants(trial, BUILTIN_VARIANTS, ["i"])["i"]

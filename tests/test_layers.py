@@ -149,3 +149,29 @@ def test_the_check_finds_an_upward_import_also_inside_a_function(tmp_path):
     assert any("frf.py:1: frf (layer 1) imports report" in b for b in bad)
     (root / "new.py").write_text("")
     assert any("module 'new' is in no layer" in b for b in violations(root, rank))
+
+
+def test_the_docs_stand_alone():
+    """The repository's conventions are its own (docs/conventions.md): no file points at
+    notes outside the repository."""
+    skip = {".git", "results", ".snakemake", ".venv", ".venv-ci", "__pycache__"}
+    bad = []
+    for p in REPO.rglob("*"):
+        rel = p.relative_to(REPO)
+        if skip & set(rel.parts) or not p.is_file() or rel.parts[-1].endswith(".egg-info"):
+            continue
+        if any(part.endswith(".egg-info") for part in rel.parts):
+            continue
+        if p.suffix not in (".py", ".md", ".yaml", ".yml", ".smk", ".toml", ".rst", ".txt", ""):
+            continue
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (UnicodeDecodeError, OSError):
+            continue
+        for word in ("MODEL_NOTES", "../shared"):
+            if word in text and rel.as_posix() != "tests/test_layers.py":
+                bad.append(f"{rel}: {word}")
+    assert bad == []
+    text = (REPO / "docs" / "conventions.md").read_text()
+    for n in range(1, 10):
+        assert f"\n## {n}. " in text, n

@@ -27,7 +27,7 @@ def _zero_stimulus(n, fs):
 
 
 def test_forward_trunk_acceleration_tilts_the_passive_head_backward():
-    """MODEL_NOTES section 3: all gains zero, the trunk accelerating forward: the head
+    """docs/conventions.md section 3: all gains zero, the trunk accelerating forward: the head
     tilts backward in space, exactly as J a'' = m g h a - m h l_T dd a_TS predicts."""
     fs, n = 100.0, 51
     t = np.arange(n) / fs

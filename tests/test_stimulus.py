@@ -27,7 +27,7 @@ def test_lab_profile_scales_linearly_and_keeps_the_lab_peak_to_peak():
 
 
 def test_step_velocity_is_the_profile_slope():
-    # MODEL_NOTES section 3: v = 1.0045 / (9 states * 0.25 s) at nominal 1 deg
+    # docs/conventions.md section 3: v = 1.0045 / (9 states * 0.25 s) at nominal 1 deg
     assert lab_stimulus(1.0).step_velocity_deg_s() == pytest.approx(1.0044642857 / 2.25, rel=1e-9)
 
 
@@ -98,7 +98,7 @@ def test_invalid_feedback_is_rejected():
 
 
 def test_tilt_deadzone_on_the_prts_is_a_gain():
-    """MODEL_NOTES section 3: a_hatFS = max(0, 1 - theta/v) a_FS for the ideal PRTS,
+    """docs/conventions.md section 3: a_hatFS = max(0, 1 - theta/v) a_FS for the ideal PRTS,
     also when the onset falls between samples."""
     st = lab_stimulus(1.0)
     v = st.step_velocity_deg_s()

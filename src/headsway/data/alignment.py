@@ -3,9 +3,9 @@
 The measured platform track is cross-correlated with the ideal profile for the integer
 lag, then the onset (and the amplitude) are refined by least squares against the exact
 piecewise-linear profile shifted by a continuous onset.  Half a sample of misalignment
-moves the fitted delay, K_D and K_G by 10-20% (MODEL_NOTES "Identifiability"), so the
-onset is never rounded to the sample grid.  The fit also checks that the track really is
-the configured PRTS at the sheet's amplitude.
+moves the fitted delay, K_D and K_G by 10-20% (docs/conventions.md section 3,
+"Identifiability"), so the onset is never rounded to the sample grid.  The fit also
+checks that the track really is the configured PRTS at the sheet's amplitude.
 """
 
 from __future__ import annotations

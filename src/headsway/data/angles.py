@@ -145,7 +145,7 @@ def check_sagittal_response(
 
     At the stimulus' lowest frequencies a person on a tilting platform follows it (the
     proprioceptive reference dominates there): the legs-in-space FRF ``a_LS / a_FS`` has
-    a phase near zero in the conventions of MODEL_NOTES section 1 (both positive forward,
+    a phase near zero in the conventions of docs/conventions.md section 1 (both positive forward,
     toes down).  Each argument is ``(H, r)``, that FRF pooled over the
     :data:`LOW_HARMONICS` lowest stimulated harmonics and the radius of its 95%
     confidence disc (:func:`headsway.experiment.frf.pooled_frf`).  The margins on the

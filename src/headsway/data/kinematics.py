@@ -1,4 +1,4 @@
-"""Segment angles from markers (MODEL_NOTES section 1; sagittal plane, deg, forward +).
+"""Segment angles from markers (docs/conventions.md section 1; sagittal plane, deg, forward +).
 
 * legs  ``a_LS``: the line from the ankle axis (the lab origin, on the platform's
   rotation axis) to the hip marker (7);

@@ -58,7 +58,7 @@ class FRFSettings:
         Leading stimulus cycles left out of the spectra (the transient).
     lowpass_hz
         Zero-phase low-pass of the recorded leg and trunk sway before the model
-        differentiates it (MODEL_NOTES section 3); above the stimulated band, so it does
+        differentiates it (docs/conventions.md section 3); above the stimulated band, so it does
         not change the FRF there.
     """
 

@@ -6,7 +6,7 @@ and emits ``x`` with the value 2 mapped to -1.  The ``3**n - 1`` velocity states
 {-1, 0, +1} are antisymmetric (``x[k + L/2] = -x[k]``), so the position profile
 (running sum of the velocity) has power only at odd harmonics of ``1 / (L T_state)``.
 
-The lab's commanded profile (MODEL_NOTES section 5) is built by :func:`lab_cycle` and
+The lab's commanded profile (docs/conventions.md section 5) is built by :func:`lab_cycle` and
 :func:`PRTSStimulus.commanded_profile`.  Every frequency the FRF uses is derived from
 a :class:`PRTSStimulus`; no frequency list is hard-coded anywhere.
 """
@@ -124,7 +124,7 @@ def _states_cached(n_stages: int, feedback: tuple[int, ...], initial: tuple[int,
 def lab_cycle(
     states: np.ndarray, samples_per_state: int, rotate_samples: int, pp_deg: float
 ) -> np.ndarray:
-    """One cycle of the lab's normalised position profile (MODEL_NOTES section 5).
+    """One cycle of the lab's normalised position profile (docs/conventions.md section 5).
 
     ``xi[0] = 0``, ``xi[j]`` = sum of the first ``j`` velocity samples; scaled to 100,
     rotated left by ``rotate_samples``, shifted to start at 0, divided by its maximum and

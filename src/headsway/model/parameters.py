@@ -1,6 +1,6 @@
 """The DEC neck model: anthropometrics, parameters and model variants as plain data.
 
-Equations (MODEL_NOTES section 3, explicit signs)::
+Equations (docs/conventions.md section 3, explicit signs)::
 
     a_hatFS = integral dz(d a_FS / dt, theta_FS) dt             (6)
     e_FS    = a_FS - a_hatFS
@@ -60,7 +60,7 @@ PARAM_UNITS: dict[str, str] = {
 
 #: Identifiable combinations that replace K_P, K_D and K_G in a variant without the tilt
 #: term (theta_FS = 0, head in space): there the gravity term only scales the PD gains,
-#: ``D (1 + K_G)`` (MODEL_NOTES, Identifiability).  Name -> (gain, K_G).
+#: ``D (1 + K_G)`` (docs/conventions.md section 3, "Identifiability").  Name -> (gain, K_G).
 COMBINATIONS: dict[str, tuple[str, str]] = {
     "K_P(1+K_G)": ("K_P", "K_G"),
     "K_D(1+K_G)": ("K_D", "K_G"),

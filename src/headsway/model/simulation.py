@@ -5,7 +5,7 @@ trial's leg and trunk sway (deviations from their first low-passed sample) and t
 estimate error ``e_FS`` of the ideal stimulus (eq. 6, integrated exactly on the
 piecewise-linear profile).
 
-Frequency domain.  With ``theta_G = 0`` the model is linear (MODEL_NOTES section 3)::
+Frequency domain.  With ``theta_G = 0`` the model is linear (docs/conventions.md section 3)::
 
     den  = J s^2 + D (1 + K_G) + P - m g h,   D = e^{-s dt}(K_P + K_D s),  P = K_PP + K_PD s
     A_HS = (N_e E_FS + N_T A_TS - m h s^2 (l_L A_LS + l_T A_TS)) / den

@@ -1,9 +1,9 @@
 """Recovery audit: refit a synthetic cohort's trials at other marker-noise levels.
 
 The cohort's own fits show what the design recovers at the cohort's noise.  To show how
-identifiability degrades with noise (MODEL_NOTES, "Identifiability"), the same trials
-(same truth, same body sway, same noise *streams*) are made again with the marker noise
-and the unmodelled neck torque scaled by a factor, and run through the same chain in
+identifiability degrades with noise (docs/conventions.md section 3, "Identifiability"), the
+same trials (same truth, same body sway, same noise *streams*) are made again with the
+marker noise and the unmodelled neck torque scaled by a factor, and run through the same chain in
 memory: ingestion (:func:`headsway.data.ingest.ingest`), angles
 (:func:`headsway.data.angles.trial_angles`), the data FRF and the fits
 (:func:`headsway.model.analysis.fit_variants`).  Factor 0 is the noiseless trial of the

@@ -1,6 +1,6 @@
 """Digital twin of the tilt experiment: whole-body sway and head sway with known truth.
 
-Whole-body sway (MODEL_NOTES section 8) comes from two linear DEC modules, each
+Whole-body sway (docs/conventions.md section 8) comes from two linear DEC modules, each
 computed exactly from rest in the frequency domain:
 
 * **legs** -- a single inverted pendulum about the ankle (the body COM), DEC-controlled
@@ -11,7 +11,7 @@ computed exactly from rest in the frequency domain:
   passive ankle stiffness 0.15 m g h and damping 0.3 m g h s give a low-frequency EC
   gain near 1.2, a moderate peak near 0.5 Hz and a phase lag growing with frequency,
   as in tilt experiments.  For the ideal PRTS the dead zone is the gain
-  ``1 - k_tilt max(0, 1 - theta_FS / v)`` on the tilt (MODEL_NOTES section 3), so the
+  ``1 - k_tilt max(0, 1 - theta_FS / v)`` on the tilt (docs/conventions.md section 3), so the
   smaller stimulus gets the larger sway gain and eyes closed more than eyes open.
   The body-in-space estimate uses the physical sign ``a_B - e_FS``.
 * **trunk** -- the trunk (head-arms-trunk) as an inverted pendulum on the hip, carried
