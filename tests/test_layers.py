@@ -152,25 +152,30 @@ def test_the_check_finds_an_upward_import_also_inside_a_function(tmp_path):
 
 
 def test_the_docs_stand_alone():
-    """The repository's conventions are its own (docs/conventions.md): no file points at
-    notes outside the repository."""
+    """The repository's conventions are its own (docs/conventions.md): no file names the
+    notes the project was given, and every relative path of the docs and the code
+    (``../x``) is a file of the repository."""
     skip = {".git", "results", ".snakemake", ".venv", ".venv-ci", "__pycache__"}
+    suffixes = (".py", ".md", ".yaml", ".yml", ".smk", ".toml", ".rst", ".txt", "")
     bad = []
     for p in REPO.rglob("*"):
         rel = p.relative_to(REPO)
-        if skip & set(rel.parts) or not p.is_file() or rel.parts[-1].endswith(".egg-info"):
+        if skip & set(rel.parts) or any(x.endswith(".egg-info") for x in rel.parts):
             continue
-        if any(part.endswith(".egg-info") for part in rel.parts):
-            continue
-        if p.suffix not in (".py", ".md", ".yaml", ".yml", ".smk", ".toml", ".rst", ".txt", ""):
+        if not p.is_file() or p.suffix not in suffixes:
             continue
         try:
             text = p.read_text(encoding="utf-8")
         except (UnicodeDecodeError, OSError):
             continue
-        for word in ("MODEL_NOTES", "../shared"):
-            if word in text and rel.as_posix() != "tests/test_layers.py":
-                bad.append(f"{rel}: {word}")
+        if "MODEL_" + "NOTES" in text:  # spelt apart: this file names it to look for it
+            bad.append(f"{rel}: names the model notes")
+        if p.suffix == ".py" and rel.parts[0] not in ("src", "workflow"):
+            continue  # the tests write such paths on purpose (names that would escape)
+        for m in re.finditer(r"(?<![\w./])(?:\.\./)+[\w.-]+", text):
+            target = (p.parent / m.group(0)).resolve()
+            if not (target.is_relative_to(REPO.resolve()) and target.exists()):
+                bad.append(f"{rel}: {m.group(0)} is not a file of the repository")
     assert bad == []
     text = (REPO / "docs" / "conventions.md").read_text()
     for n in range(1, 10):

@@ -9,6 +9,7 @@ import ast
 import dataclasses
 import inspect
 import pkgutil
+import types
 import typing
 from importlib import import_module
 from pathlib import Path
@@ -41,7 +42,7 @@ def _settings_params(fn):
     out = []
     for p in inspect.signature(fn).parameters:
         h = hints.get(p)
-        if typing.get_origin(h) in (typing.Union, __import__("types").UnionType):
+        if typing.get_origin(h) in (typing.Union, types.UnionType):
             args = [a for a in typing.get_args(h) if a is not type(None)]
             h = args[0] if len(args) == 1 else None
         if isinstance(h, type) and (dataclasses.is_dataclass(h) or hasattr(h, "from_mapping")):

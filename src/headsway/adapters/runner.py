@@ -211,9 +211,9 @@ def _stage(name: str):
     # only import by name in the package, of the stage's module alone: its code is what
     # the rule's hash covers (provenance.stage_entries)
     known = sorted(m.name for m in pkgutil.iter_modules(stages.__path__) if m.name != "common")
-    if name not in known:
-        raise _Refused(f"no stage {name!r}; the stages are: {', '.join(known)}")
-    fn = getattr(importlib.import_module(f"{stages.__name__}.{name}"), name, None)
+    fn = None
+    if name in known:
+        fn = getattr(importlib.import_module(f"{stages.__name__}.{name}"), name, None)
     if not callable(fn):
         raise _Refused(f"no stage {name!r}; the stages are: {', '.join(known)}")
     return fn

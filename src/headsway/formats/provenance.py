@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import os
 from collections.abc import Iterable
 from functools import cache
 from pathlib import Path
@@ -257,20 +258,12 @@ def _files(root: Path, module: str) -> list[Path]:
         return [p]
     # a package's own files: its ``__init__`` and the data beside it (templates, style
     # sheets), not its modules or subpackages, which are modules of their own
-    pkg = p.parent
     own = [p]
-    for f in pkg.rglob("*"):
-        rel = f.relative_to(pkg).parts
-        if (
-            not f.is_file()
-            or f.suffix in (".py", ".pyc")
-            or "__pycache__" in rel
-            or any(
-                (pkg.joinpath(*rel[: k + 1]) / "__init__.py").exists() for k in range(len(rel) - 1)
-            )
-        ):
-            continue
-        own.append(f)
+    for here, dirs, names in os.walk(p.parent):
+        d = Path(here)
+        # a subpackage is not walked into: its files are its own
+        dirs[:] = [n for n in dirs if n != "__pycache__" and not (d / n / "__init__.py").exists()]
+        own += [d / n for n in names if not n.endswith((".py", ".pyc"))]
     return sorted(own)
 
 
@@ -366,7 +359,6 @@ def data_fingerprints(
     cache are read by ``threads`` threads (decompression and hashing release the GIL).  Keys of the
     result are the paths as given.
     """
-    import os
     from concurrent.futures import ThreadPoolExecutor
 
     from .files import atomic_write

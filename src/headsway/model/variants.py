@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 from .parameters import (
     BOUND_REASONS,
@@ -342,24 +343,11 @@ def variant_order(variants: Mapping[str, Variant]) -> list[str]:
         optima are not points of the outer variant.
     """
     order: list[str] = []
-    seen: set[str] = set()
-
-    def visit(name: str, stack: tuple[str, ...]) -> None:
-        if name in seen:
-            return
-        if name in stack:
-            raise ValueError(f"variants nest each other in a cycle: {' -> '.join((*stack, name))}")
-        v = variants[name]
-        if v.nests is not None:
-            if v.nests not in variants:
-                raise ValueError(f"variant {name!r} nests unknown variant {v.nests!r}")
-            _check_nesting(v, variants[v.nests])
-            visit(v.nests, (*stack, name))
-        seen.add(name)
-        order.append(name)
-
     for n in variants:
-        visit(n, ())
+        chain = nesting_chain(variants, n)
+        for outer, inner in pairwise(chain):
+            _check_nesting(variants[outer], variants[inner])
+        order += [m for m in reversed(chain) if m not in order]
     return order
 
 

@@ -8,14 +8,14 @@ from ...data.angles import angles_file
 from ...data.ingest import QualityError
 from ...experiment.stimulus import PRTSStimulus
 from ...formats.exclusion import write_exclusion
-from .common import _excluded_inputs
+from .common import excluded_inputs
 
 
 def angles(
     uniform: str, out_angles: str, *, stimulus: PRTSStimulus, amplitude_deg: float, meta: Mapping
 ) -> None:
     """Rule ``angles``: the angles table of one ingested trial (or its exclusion)."""
-    rec = _excluded_inputs(uniform)
+    rec = excluded_inputs(uniform)
     if rec is not None:
         write_exclusion(out_angles, *rec)
         return

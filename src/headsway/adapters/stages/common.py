@@ -8,7 +8,8 @@ from collections.abc import Sequence
 from ...formats.exclusion import read_exclusion
 
 
-def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
+def excluded_inputs(*paths: str) -> tuple[str, str] | None:
+    """``(stage, reason)`` of the first input that is an exclusion record, or None."""
     for p in paths:
         rec = read_exclusion(p)
         if rec is not None:
@@ -16,6 +17,6 @@ def _excluded_inputs(*paths: str) -> tuple[str, str] | None:
     return None
 
 
-def _paths(paths: str | Sequence[str]) -> list[str]:
+def path_list(paths: str | Sequence[str]) -> list[str]:
     """A list of paths from a command line's ``NAME=PATH`` words (one word: a string)."""
     return [paths] if isinstance(paths, str) else list(paths)

@@ -10,7 +10,7 @@ from ...formats.exclusion import read_exclusion
 from ...formats.frf_table import read_frf_table
 from ...formats.rows import read_table
 from ...statistics.frftables import COLUMNS
-from .common import _paths
+from .common import path_list
 
 
 def figure_frf(
@@ -25,7 +25,7 @@ def figure_frf(
     (excluded ones skipped) with the confidence bands of its means (``frf_bands``), and
     the difference bands of its paired comparisons (``frf_differences``)."""
     trials = []
-    for p in _paths(frfs):
+    for p in path_list(frfs):
         if read_exclusion(p) is not None:
             continue
         meta, segs = read_frf_table(p)

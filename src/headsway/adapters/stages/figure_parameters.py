@@ -26,11 +26,12 @@ def figure_parameters(
     (marked) beside them.  The boxes are of the fits Table 2 uses
     (:func:`headsway.statistics.tables.usable_fits`, all with ``include_unconverged``), the others
     marked as left out."""
-    vs = variants
     for variant, path in fits.items():
         rows = read_fit_table(path)
-        used, gone = (rows, []) if include_unconverged else usable_fits(rows, vs[variant], vs)
-        reported, bad = vs[variant].reported_parameters()
+        used, gone = (
+            (rows, []) if include_unconverged else usable_fits(rows, variants[variant], variants)
+        )
+        reported, bad = variants[variant].reported_parameters()
         shown = list(dict.fromkeys([*bad, *reported]))
         title = f"Cohort {cohort}, variant {variant}: parameters per condition"
         fig = parameter_figure(with_combinations(used), shown, title, bad, with_combinations(gone))

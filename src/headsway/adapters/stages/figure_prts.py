@@ -10,7 +10,7 @@ from ...figures.frf import prts_figure
 from ...figures.style import save
 from ...formats.angles_table import read_angles_table
 from ...formats.exclusion import read_exclusion
-from .common import _paths
+from .common import path_list
 
 
 def figure_prts(
@@ -18,17 +18,16 @@ def figure_prts(
 ) -> None:
     """Rule ``figure_prts``: the Fig. 5 analogue from the first trial that was not
     excluded."""
-    st = stimulus
-    for p in _paths(angles_paths):
+    for p in path_list(angles_paths):
         if read_exclusion(p) is None:
             tab = read_angles_table(p)
             break
     else:  # the stimulus alone: the report says why
-        fig = prts_figure(st, st.pp_deg, None, "Stimulus (no trial of the reference cohort "
-                          "is usable: every one is excluded)")  # fmt: skip
+        title = "Stimulus (no trial of the reference cohort is usable: every one is excluded)"
+        fig = prts_figure(stimulus, stimulus.pp_deg, None, title)
         save(fig, out_stem)
         return
-    res = FRFPlan.of_table(tab, st, frf.discard_cycles).frf(tab["head_deg"])
+    res = FRFPlan.of_table(tab, stimulus, frf.discard_cycles).frf(tab["head_deg"])
     who = " ".join(str(tab.meta.get(k, "")) for k in ("cohort", "subject", "vision"))
-    fig = prts_figure(st, tab.amplitude_deg, res, f"Stimulus and FRF method ({who.strip()})")
+    fig = prts_figure(stimulus, tab.amplitude_deg, res, f"Stimulus and FRF method ({who.strip()})")
     save(fig, out_stem)

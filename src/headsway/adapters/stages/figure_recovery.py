@@ -25,11 +25,10 @@ def figure_recovery(
     """Rule ``figure_recovery``: true against fitted parameters of every variant
     (``fits``, ``out_stems`` and ``variants`` keyed by variant) at every noise level it
     was fitted at (the cohort's own fits are level x1)."""
-    vs = variants
     true_by = {trial_key(r): r for r in with_combinations(read_truth_table(truth))}
     refit_rows = read_rows(refits)
     for variant, path in fits.items():
-        reported = [k for k in vs[variant].reported_parameters()[0] if k != "theta_G_deg"]
+        reported = [k for k in variants[variant].reported_parameters()[0] if k != "theta_G_deg"]
         levels = {1.0: read_fit_table(path)}
         for r in refit_rows:
             if r["variant"] == variant and not r.get("excluded"):

@@ -13,7 +13,7 @@ from ...model.analysis import fit_record
 from ...model.fit_settings import FitSettings
 from ...model.parameters import Anthropometrics
 from ...model.variants import Variants
-from .common import _excluded_inputs
+from .common import excluded_inputs
 
 
 def fit(
@@ -33,7 +33,7 @@ def fit(
     a nesting variant is warm-started from the nested variant's fit (``nested_json``);
     the fit predicts the trials ``partner_angles`` (the same subject and vision at the
     other amplitudes; excluded ones are skipped)."""
-    rec = _excluded_inputs(angles_path, *([nested_json] if nested_json else []))
+    rec = excluded_inputs(angles_path, *([nested_json] if nested_json else []))
     if rec is not None:
         write_exclusion(out_json, *rec)
         return

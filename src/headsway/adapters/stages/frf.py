@@ -7,13 +7,13 @@ from ...experiment.stimulus import PRTSStimulus
 from ...formats.angles_table import read_angles_table
 from ...formats.exclusion import write_exclusion
 from ...formats.frf_table import write_frf_table
-from .common import _excluded_inputs
+from .common import excluded_inputs
 
 
 def frf(angles_path: str, out_frf: str, *, stimulus: PRTSStimulus, frf: FRFSettings) -> None:
     """Rule ``frf``: FRFs of legs, trunk, head and head-to-trunk with coherence and 95%
     bounds (:func:`headsway.formats.frf_table.write_frf_table`)."""
-    rec = _excluded_inputs(angles_path)
+    rec = excluded_inputs(angles_path)
     if rec is not None:
         write_exclusion(out_frf, *rec)
         return

@@ -9,7 +9,7 @@ from ...statistics.frfbetween import between_frf_tables, final_tests
 from ...statistics.frftables import COHORT_TEST_COLUMNS, COLUMNS
 from ...statistics.frftrials import assemble
 from ...statistics.settings import FRFStatisticsSettings, StatisticsSettings
-from .frf_statistics import _frf_records
+from .frf_statistics import frf_records
 
 
 def frf_between(
@@ -25,11 +25,10 @@ def frf_between(
     """Rule ``frf_between``: ``results/statistics/frf_tests.tsv`` (every cohort's tests
     and the between-cohort ones, Holm-corrected together) and
     ``results/statistics/frf_differences.tsv`` (the between-cohort difference bands)."""
-    st = frf_statistics
     alpha = statistics.alpha
     rows = [r for p in cohort_tests for r in read_table(p, COHORT_TEST_COLUMNS)]
-    trials = {c: assemble(_frf_records(rs), st.segments) for c, rs in records.items()}
-    tests, diffs = between_frf_tables(trials, reference, st, alpha)
+    trials = {c: assemble(frf_records(rs), frf_statistics.segments) for c, rs in records.items()}
+    tests, diffs = between_frf_tables(trials, reference, frf_statistics, alpha)
     write_rows(out_tests, COLUMNS["frf_tests"], final_tests([*rows, *tests], alpha))
     comments = [] if len(records) > 1 else ["one cohort: no between-cohort comparison"]
     write_rows(out_differences, COLUMNS["frf_differences"], diffs, comments)

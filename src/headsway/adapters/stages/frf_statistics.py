@@ -12,7 +12,7 @@ from ...statistics.frftrials import assemble
 from ...statistics.settings import FRFStatisticsSettings, StatisticsSettings
 
 
-def _frf_records(records: Sequence[Mapping]) -> list[dict]:
+def frf_records(records: Sequence[Mapping]) -> list[dict]:
     """Per trial (``trial, subject, vision, amplitude_deg, path`` of its FRF table): the
     band FRFs, or ``excluded`` with the reason."""
     out = []
@@ -46,10 +46,13 @@ def frf_statistics(
     """Rule ``frf_statistics``: a cohort's model-free FRF statistics
     (:func:`headsway.statistics.frftables.cohort_frf_tables`): ``out`` maps ``frf_bands``,
     ``frf_differences``, ``frf_cohort_tests`` and ``trial_scores`` to their TSVs."""
-    st = frf_statistics
     alpha = statistics.alpha
-    own = assemble(_frf_records(records), st.segments)
-    ref = own if cohort == reference else assemble(_frf_records(reference_records), st.segments)
-    tabs = cohort_frf_tables(own, cohort, ref, reference, st, alpha)
+    own = assemble(frf_records(records), frf_statistics.segments)
+    ref = (
+        own
+        if cohort == reference
+        else assemble(frf_records(reference_records), frf_statistics.segments)
+    )
+    tabs = cohort_frf_tables(own, cohort, ref, reference, frf_statistics, alpha)
     for name, rows in tabs.items():
         write_rows(out[name], COLUMNS[name], rows)

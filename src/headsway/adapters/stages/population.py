@@ -28,7 +28,7 @@ from ...statistics.population import (
 from ...statistics.settings import PopulationSettings, StatisticsSettings
 from ...statistics.tables import usable_fits
 from ...statistics.two_stage import two_stage
-from .common import _paths
+from .common import path_list
 
 
 def population(
@@ -53,14 +53,9 @@ def population(
     likelihood enters the hierarchical model (its angles table among ``angles``); the
     two-stage reference averages the fits the statistics use
     (:func:`headsway.statistics.tables.usable_fits`)."""
-    vs = variants
-    v = vs[variant]
-    st = stimulus
-    fr = frf
-    anthro = anthropometrics
+    v = variants[variant]
     alpha = statistics.alpha
-    ps = population
-    paths = _paths(angles)
+    paths = path_list(angles)
     by_id = {Path(p).name.removesuffix(".tsv.gz"): p for p in paths}
     rows = read_fit_table(fits_tsv)
     if not rows:
@@ -70,39 +65,42 @@ def population(
         write_rows(out_subjects, SUBJECT_COLUMNS, [], note)
         write_population_model(out_model, {"hierarchical": None, "two_stage": None})
         return
-    ts = two_stage(usable_fits(rows, v, vs)[0], v, ps)
-    if variant not in ps.hierarchical_variants:
+    ts = two_stage(usable_fits(rows, v, variants)[0], v, population)
+    two = (
+        f"two-stage: {len(ts.subjects)} subjects, {population.resamples} resamples; alpha {alpha:g}"
+    )
+    if variant not in population.hierarchical_variants:
         note = [
-            f"variant {variant}; hierarchical: not run (population.hierarchical_variants); "
-            f"two-stage: {len(ts.subjects)} subjects, {ps.resamples} resamples; alpha {alpha:g}"
+            f"variant {variant}; hierarchical: not run (population.hierarchical_variants); {two}"
         ]
         write_rows(out_values, POPULATION_COLUMNS, condition_rows(ts, alpha), note)
         write_rows(out_contrasts, CONTRAST_COLUMNS, contrast_rows(ts, alpha), note)
         write_rows(out_subjects, SUBJECT_COLUMNS, [], note)
-        write_population_model(out_model, {"hierarchical": None, "two_stage": ts.to_json_dict(ps)})
+        write_population_model(
+            out_model, {"hierarchical": None, "two_stage": ts.to_json_dict(population)}
+        )
         return
     trials = []
     for r in rows:
         tid = trial_id(r["subject"], r["vision"], float(r["amplitude_deg"]), int(r["trial"]))
         if tid not in by_id:
             raise ValueError(f"{fits_tsv}: trial {tid} has no angles table among the inputs")
-        prepared = prepare_table(read_angles_table(by_id[tid]), st, fr)
+        prepared = prepare_table(read_angles_table(by_id[tid]), stimulus, frf)
         trials.append(
             PopulationTrial(
                 r["subject"],
                 r["vision"],
                 float(r["amplitude_deg"]),
-                prepared.objective(v, anthro),
+                prepared.objective(v, anthropometrics),
                 {k: float(r[k]) for k in PARAM_NAMES},
                 int(r["trial"]),
             )
         )
-    h = hierarchical(trials, v, ps)
+    h = hierarchical(trials, v, population)
     note = [
         f"variant {variant}; hierarchical: {len(h.subjects)} subjects, "
         f"{'converged' if h.converged else 'NOT converged'} after "
-        f"{h.n_relinearisations} relinearisations, dispersion {h.dispersion:.4g}; "
-        f"two-stage: {len(ts.subjects)} subjects, {ps.resamples} resamples; alpha {alpha:g}"
+        f"{h.n_relinearisations} relinearisations, dispersion {h.dispersion:.4g}; {two}"
     ]
     write_rows(
         out_values, POPULATION_COLUMNS, condition_rows(h, alpha) + condition_rows(ts, alpha), note
@@ -112,5 +110,5 @@ def population(
     write_rows(out_contrasts, CONTRAST_COLUMNS, con, note + undefined)
     write_rows(out_subjects, SUBJECT_COLUMNS, subject_rows(h, alpha), note)
     write_population_model(
-        out_model, {"hierarchical": h.to_json_dict(), "two_stage": ts.to_json_dict(ps)}
+        out_model, {"hierarchical": h.to_json_dict(), "two_stage": ts.to_json_dict(population)}
     )

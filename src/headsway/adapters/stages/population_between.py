@@ -27,10 +27,9 @@ def population_between(
     if len(models) < 2:
         write_rows(out_tsv, BETWEEN_COLUMNS, [], ["one cohort: no between-cohort comparison"])
         return
-    vs = variants
     alpha = statistics.alpha
     rows = []
-    for name in vs:
+    for name in variants:
         loaded = {c: read_population_model(by[name]) for c, by in models.items() if name in by}
         for method, cls, key in (
             ("hierarchical", Hierarchical, "hierarchical"),
@@ -38,7 +37,7 @@ def population_between(
         ):
             # a cohort without fitted trials of the variant (or not pooled) has none
             est = {
-                c: cls.from_json_dict(d[key], vs[name])
+                c: cls.from_json_dict(d[key], variants[name])
                 for c, d in loaded.items()
                 if d[key] is not None
             }

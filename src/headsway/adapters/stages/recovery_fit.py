@@ -42,7 +42,6 @@ def recovery_fit(
     ``noise_factor`` x its marker noise (:func:`headsway.twin.recovery.refit_subject`); one
     row per trial and variant, in subject order whatever ``threads`` (worker
     processes)."""
-    spec = synthetic
     factor = float(noise_factor)
     kw = dict(
         stimulus=stimulus,
@@ -53,9 +52,9 @@ def recovery_fit(
         ingest_settings=ingest,
         frf=frf,
     )
-    jobs = [(spec, s, factor, kw) for s in range(spec.n_subjects)]
+    jobs = [(synthetic, s, factor, kw) for s in range(synthetic.n_subjects)]
     # the compiled simulator is loaded once, before the workers fork
     parts = map_processes(_refit, jobs, threads, preload=time_domain_kernel)
-    mm = spec.marker_noise_mm * factor
+    mm = synthetic.marker_noise_mm * factor
     rows = [dict(r, noise_factor=factor, marker_noise_mm=mm) for part in parts for r in part]
     write_rows(out_tsv, RECOVERY_COLUMNS, rows)
