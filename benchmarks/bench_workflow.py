@@ -157,8 +157,8 @@ def startup_cost(cores: int, n: int = 100, server: bool = False) -> tuple[float,
     proc = None
     if server:
         proc = subprocess.Popen(
-            [sys.executable, "-c", "import sys; from headsway.adapters import zygote; "
-             "s = zygote.start(['fit'], 'server.log'); print(s[0], flush=True); "
+            [sys.executable, "-c", "import sys; from headsway.adapters import zygote_server; "
+             "s = zygote_server.start(['fit'], 'server.log'); print(s[0], flush=True); "
              "s[1].wait()"],
             cwd=wd, env={k: v for k, v in env.items() if k != "HEADSWAY_ZYGOTE"},
             stdout=subprocess.PIPE, text=True,

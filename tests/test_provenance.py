@@ -176,7 +176,7 @@ def _entries(name: str) -> set[tuple[str, str]]:
 
 def test_a_stage_command_reaches_the_dispatcher_and_runner_but_not_the_tools():
     mods = _leaves(code_closure(stage_entries("ingest"), SRC))
-    assert {"cli", "runner", "stages", "parallel"} <= mods
+    assert {"cli", "runner", "stages", "blas"} <= mods
     assert "tools" not in mods and "fitting" not in mods
 
 

@@ -26,10 +26,6 @@ REPO = Path(__file__).resolve().parents[1]
 ADAPTERS = REPO / "src" / "headsway" / "adapters"
 NAMES = sorted(m.name for m in pkgutil.iter_modules(stages.__path__) if m.name != "common")
 DEFAULT = hcfg.settings(hcfg.load_yaml(REPO / "config.yaml"))
-#: Where function-local imports stay, and why: the ``headsway`` command's client
-#: (``cli``, and ``zygote``'s client half) must start without importing what a stage or
-#: a subcommand imports, or the stage server would save nothing (README, Performance).
-LAZY = {"cli.py", "zygote.py"}
 
 
 def _stage(name):
@@ -140,12 +136,12 @@ def _function_imports(path: Path) -> list[int]:
 
 
 def test_stages_and_adapters_import_at_the_top_and_build_nothing():
-    """No stage calls ``build`` or reads the config itself, and the adapters import at the
-    top of their modules, but where the command's client must start light (:data:`LAZY`)."""
+    """No stage calls ``build`` or reads the config itself, and no adapter imports inside a
+    function (the command's client starts light by loading a subcommand's module by name:
+    ``tests/test_zygote.py``)."""
     for path in sorted(ADAPTERS.rglob("*.py")):
         rel = path.relative_to(ADAPTERS).as_posix()
-        if rel not in LAZY:
-            assert _function_imports(path) == [], f"{rel}: imports inside a function"
+        assert _function_imports(path) == [], f"{rel}: imports inside a function"
         if rel.startswith("stages/"):
             text = path.read_text()
             for word in ("build(", "from_plain(", "settings(config", "build_variants"):

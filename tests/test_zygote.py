@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from headsway.adapters import zygote
+from headsway.adapters import zygote, zygote_server
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux sockets")
 
@@ -29,7 +29,7 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Li
 _DOUBLE = r"""
 import os, sys, time, signal
 import headsway.adapters.runner as runner
-from headsway.adapters import zygote
+from headsway.adapters import zygote, zygote_server
 
 def main(argv):  # the words after "stage"
     what = argv[0]
@@ -49,7 +49,7 @@ def main(argv):  # the words after "stage"
     return 0
 
 runner.main = main
-sys.exit(zygote.serve(sys.argv[1], zygote.package_digest(zygote._package_dir()), []))
+sys.exit(zygote_server.serve(sys.argv[1], zygote_server.package_digest(zygote.package_dir()), []))
 """
 
 _CLIENT = (
@@ -100,7 +100,7 @@ def double(tmp_path):
     )
     _ready(name)
     yield name, tmp_path
-    zygote.stop(proc)
+    zygote_server.stop(proc)
     log.close()
 
 
@@ -138,7 +138,7 @@ def test_no_server_or_off_leaves_the_job_to_the_command(tmp_path):
 def test_another_copy_of_the_package_is_refused(double, monkeypatch):
     name, _ = double
     monkeypatch.setenv(zygote.ENV, name)
-    monkeypatch.setattr(zygote, "_package_dir", lambda: "/another/copy/headsway")
+    monkeypatch.setattr(zygote, "package_dir", lambda: "/another/copy/headsway")
     assert zygote.delegate(["stage", "echo"]) is None
 
 
@@ -216,7 +216,7 @@ def test_the_server_ends_with_its_parent(tmp_path):
 def test_a_package_changed_since_the_start_is_not_served(tmp_path):
     name = f"headsway-test-{uuid.uuid4().hex[:12]}"
     r = subprocess.run(
-        [sys.executable, "-m", "headsway.adapters.zygote", name, "0" * 64],
+        [sys.executable, "-m", "headsway.adapters.zygote_server", name, "0" * 64],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode == 1 and "not serving" in r.stdout
@@ -226,7 +226,7 @@ def test_a_package_changed_since_the_start_is_not_served(tmp_path):
 def test_a_real_stage_command_gives_the_same_status_and_log_through_the_server(tmp_path):
     """The ``headsway`` command itself (the console script, cli.main): a refused stage
     line, through a server started as the workflow starts it and without one."""
-    started = zygote.start(["frf"], tmp_path / "server.log", workdir=tmp_path)
+    started = zygote_server.start(["frf"], tmp_path / "server.log", workdir=tmp_path)
     assert started is not None
     name, proc = started
     try:
@@ -244,7 +244,7 @@ def test_a_real_stage_command_gives_the_same_status_and_log_through_the_server(t
             for value in (name, "off")
         ]
     finally:
-        zygote.stop(proc)
+        zygote_server.stop(proc)
     assert runs[0].returncode == runs[1].returncode == 2
     assert runs[0].stderr == runs[1].stderr
     assert "no stage 'no_such_stage'" in runs[0].stderr
@@ -258,7 +258,8 @@ def test_a_figure_stage_is_preloaded_warm():
     """The server of a figure stage has imported matplotlib and drawn once: its children
     fork with the fonts and the backends loaded (what a first figure costs)."""
     code = (
-        "import sys; from headsway.adapters import zygote; zygote._preload(['figure_errors']); "
+        "import sys; from headsway.adapters import zygote_server; "
+        "zygote_server._preload(['figure_errors']); "
         "import matplotlib.font_manager as fm; "
         "print('matplotlib' in sys.modules, fm.fontManager is not None, "
         "'matplotlib.backends.backend_agg' in sys.modules, "
@@ -268,9 +269,45 @@ def test_a_figure_stage_is_preloaded_warm():
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True"] * 4
     cold = subprocess.run(
-        [sys.executable, "-c", "import sys; from headsway.adapters import zygote; "
-         "zygote._preload(['frf']);"
+        [sys.executable, "-c", "import sys; from headsway.adapters import zygote_server; "
+         "zygote_server._preload(['frf']);"
          " print('matplotlib' in sys.modules)"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert cold.stdout.split() == ["False"]  # a stage that draws nothing does not pay it
+
+
+def test_the_command_client_imports_only_built_in_modules():
+    """What a ``headsway stage`` job imports before the server takes it: the dispatcher,
+    the client and their built-in modules; no stage, no tool, no numpy, not the server
+    (``socket``, ``signal`` and ``subprocess`` are its imports)."""
+    code = (
+        "import sys; before = set(sys.modules); import headsway.adapters.cli; "
+        "print(' '.join(sorted(set(sys.modules) - before)))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    loaded = set(r.stdout.split())
+    ours = {m for m in loaded if m.split(".")[0] == "headsway"}
+    assert ours == {
+        "headsway", "headsway.adapters", "headsway.adapters.cli", "headsway.adapters.zygote",
+        "headsway.numerics", "headsway.numerics.blas",
+    }  # fmt: skip
+    built_in = set(sys.builtin_module_names)
+    others = {m for m in loaded - ours if m.split(".")[0] not in built_in}
+    # beyond the interpreter's built-in modules: ``from __future__`` and the socket's
+    # C extension (lib-dynload), nothing that imports more
+    assert others <= {"__future__", "_socket"}, others
+    from headsway.adapters import cli
+
+    for name in (*cli.COMMANDS.values(), cli.TOOLS):
+        assert callable(__import__(name, fromlist=["main"]).main), name
+
+
+def test_the_server_checks_the_whole_package():
+    """The digest a server compares is of the package's folder, every subpackage in it
+    (a changed model module is another package, not only a changed adapter)."""
+    import headsway
+
+    assert Path(zygote.package_dir()) == Path(headsway.__file__).parent
+    assert (Path(zygote.package_dir()) / "model" / "parameters.py").is_file()

@@ -153,12 +153,12 @@ _STAGE_SERVER = []
 
 
 def start_stage_server():
-    """Start the run's stage server (:mod:`headsway.adapters.zygote`): the shell rules' jobs fork
+    """Start the run's stage server (:mod:`headsway.adapters.zygote_server`): the shell rules' jobs fork
     from a process that has imported what their stages import, instead of importing it
     each.  Local runs only (a cluster's job runs where its scheduler put it); the shell
     rules' stages are read from the rules themselves.  ``HEADSWAY_ZYGOTE=off`` in the
     environment keeps every job a process of its own."""
-    from headsway.adapters import zygote
+    from headsway.adapters import zygote, zygote_server
 
     if (
         workflow.non_local_exec
@@ -174,7 +174,7 @@ def start_stage_server():
     }
     if not stages:
         return
-    started = zygote.start(stages, Path(".snakemake/headsway/stage-server.log"))
+    started = zygote_server.start(stages, Path(".snakemake/headsway/stage-server.log"))
     if started is not None:
         name, proc = started
         os.environ[zygote.ENV] = name
@@ -183,10 +183,10 @@ def start_stage_server():
 
 def stop_stage_server():
     """Stop the run's stage server (the run is over)."""
-    from headsway.adapters import zygote
+    from headsway.adapters import zygote_server
 
     while _STAGE_SERVER:
-        zygote.stop(_STAGE_SERVER.pop())
+        zygote_server.stop(_STAGE_SERVER.pop())
 
 
 # The shell rules run the `headsway` command of the Python that runs this workflow: its

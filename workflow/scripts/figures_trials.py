@@ -3,7 +3,7 @@
 import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821
-from headsway.numerics.parallel import one_blas_thread  # noqa: E402
+from headsway.numerics.blas import one_blas_thread  # noqa: E402
 
 one_blas_thread()  # before numpy: the job's threads are worker processes
 

@@ -4,45 +4,54 @@
                               workflow's shell rules call, and what a job's log shows
 ``headsway prts|frf|fit``     single-trial tools (:mod:`headsway.adapters.tools`)
 
-This module only dispatches, so that a stage job imports neither the tools nor their
-options (its code hash covers this file, :mod:`headsway.adapters.runner` and its stage).
+This module only dispatches.  Each subcommand is a module named in :data:`COMMANDS`, loaded
+by name when it is chosen, as the runner loads a stage's module: a stage job imports
+neither the tools nor their options (its code hash covers this file's module-level code,
+:mod:`headsway.adapters.runner` and its stage: :func:`headsway.formats.provenance.stage_entries`),
+and a job the stage server takes (:mod:`headsway.adapters.zygote`) imports nothing else.
 ``python -m headsway`` runs it too (:mod:`headsway.__main__`).
 """
 
 from __future__ import annotations
 
+import os
 import sys
-from collections.abc import Sequence
 
-__all__ = ["main"]
+from ..numerics.blas import one_blas_thread
+from .zygote import delegate
+
+__all__ = ["COMMANDS", "TOOLS", "main"]
+
+#: The module whose ``main(args)`` runs a subcommand; any other first word is the tools'.
+COMMANDS = {"stage": f"{__package__}.runner"}
+TOOLS = f"{__package__}.tools"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: list[str] | tuple[str, ...] | None = None) -> int:
     """Run the command; return its exit status (0 done, 2 refused with one line)."""
     if argv is None and sys.argv[1:2] == ["stage"]:
-        # the workflow's stage server runs the job in a warm child (headsway.adapters.zygote);
-        # without one (None), the job runs here
-        from .zygote import delegate
-
+        # the workflow's stage server runs the job in a warm child; without one (None),
+        # the job runs here
         status = delegate(sys.argv[1:])
         if status is not None:
             _end_process(status)
-    from ..numerics.parallel import one_blas_thread
-
     # one BLAS thread before numpy loads: the tools' numbers are the workflow's, whatever
     # the machine's cores (a fit with OpenBLAS's threads differs in the last digits)
     one_blas_thread()
     args = list(sys.argv[1:] if argv is None else argv)
     if args[:1] == ["stage"]:
-        from .runner import main as stage
-
-        status = stage(args[1:])
+        status = _load(COMMANDS["stage"]).main(args[1:])
         if argv is None:
             _end_process(status)
         return status
-    from .tools import main as tools
+    return _load(TOOLS).main(args)
 
-    return tools(args)
+
+def _load(module: str):
+    """The module named ``module``: the built-in ``__import__`` (with a ``fromlist`` it
+    returns the submodule itself), since ``importlib`` would cost every job's client its
+    import before the server takes the job."""
+    return __import__(module, fromlist=["main"])
 
 
 def _end_process(status: int) -> None:
@@ -54,8 +63,6 @@ def _end_process(status: int) -> None:
     without science: 0.12 -> 0.096 s).  Standard output and error are flushed first.
     Only the command ends this way: :func:`main` called with ``argv`` returns.
     """
-    import os
-
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

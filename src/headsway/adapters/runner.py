@@ -42,7 +42,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..formats.files import check_output_path
-from ..numerics.parallel import one_blas_thread
+from ..numerics.blas import one_blas_thread
 from . import stages
 from .plain import from_plain
 

@@ -317,14 +317,15 @@ def script_entries(path: str | Path) -> set[tuple[str, str]]:
 
 def stage_entries(stage: str) -> set[tuple[str, str]]:
     """The package names a ``headsway stage STAGE`` job runs: the command's dispatcher
-    (its module-level code only: it imports the tools of the other subcommands lazily),
-    the stage server's client and child (:mod:`headsway.adapters.zygote`, the whole module: a job
-    is sent to it, or forked in it), the stage runner (:mod:`headsway.adapters.runner`, which
-    imports the stages module by name, invisibly to the analysis: hence this function)
-    and the stage's function."""
+    (its module-level code only: it loads a subcommand's module by name), the stage
+    server's client and server (:mod:`headsway.adapters.zygote` and
+    :mod:`headsway.adapters.zygote_server`, whole: a job is sent to it, or forked in it),
+    the stage runner (:mod:`headsway.adapters.runner`, which imports the stage's module by
+    name, invisibly to the analysis: hence this function) and the stage's function."""
     return {
         (f"{PACKAGE}.adapters.cli", _IMPORT),
         (f"{PACKAGE}.adapters.zygote", "*"),
+        (f"{PACKAGE}.adapters.zygote_server", "*"),
         (f"{PACKAGE}.adapters.runner", "main"),
         (f"{PACKAGE}.adapters.stages.{stage}", stage),
     }

@@ -2,8 +2,7 @@
 
 A job with ``threads: 2`` (cohort generation, recovery refits, per-trial figures) spreads
 independent items over forked worker processes.  Its numbers must not depend on the core
-count, so each process uses one BLAS thread (Snakemake sets ``OPENBLAS_NUM_THREADS`` to the
-job's threads, and two BLAS threads change some sums in their last digit).
+count, so each process uses one BLAS thread (:func:`headsway.numerics.blas.one_blas_thread`).
 """
 
 from __future__ import annotations
@@ -12,20 +11,10 @@ import os
 from collections.abc import Callable, Iterable
 from typing import TypeVar
 
-__all__ = ["BLAS_VARIABLES", "die_with_parent", "map_processes", "one_blas_thread"]
+__all__ = ["die_with_parent", "map_processes"]
 
 T = TypeVar("T")
 R = TypeVar("R")
-
-#: Environment variables that set the thread count of the BLAS libraries numpy may use.
-BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def one_blas_thread() -> None:
-    """One BLAS thread in this process and its children; call before importing numpy."""
-    for v in BLAS_VARIABLES:
-        os.environ[v] = "1"
-
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
