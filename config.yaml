@@ -1,6 +1,6 @@
 # headsway: the paper's study (Lippi, Maurer, Kammermeier) on the embedded synthetic cohort.
 # Keys and defaults: workflow/schemas/config.schema.yaml.  Point a cohort at your own data
-# with `trials: path/to/trials.tsv` (see README, "Your own data").
+# with `trials: path/to/trials.tsv` (see docs/own-data.md).
 
 cohorts:
   healthy:
@@ -70,7 +70,7 @@ frf_statistics:
   comparisons: [vision, amplitude, conditions, cohorts]
 
 # population values per condition: the trials pooled (hierarchical) beside the mean of the
-# fits (two-stage); README, "Population values"
+# fits (two-stage); docs/workflow.md, "Population values"
 population:
   hierarchical_variants: [ii]
   max_relinearisations: 20

@@ -445,7 +445,7 @@ from hypothesis import strategies as st  # noqa: E402
 def _fuzz(n: int):
     """Hypothesis settings of the command's fuzz tests: ``n`` cases, derandomized so that
     CI runs the cases seen passing (to explore others: ``derandomize=False`` and
-    ``pytest --hypothesis-seed=N``; 31 such seeds passed, README Reliability)."""
+    ``pytest --hypothesis-seed=N``; 31 such seeds passed, docs/reliability.md)."""
     return settings(
         max_examples=n,
         deadline=None,

@@ -41,4 +41,17 @@ def test_conda_env_pins_the_declared_dependencies():
 def test_the_licence_file_is_the_declared_licence():
     meta = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
     text = (REPO / "LICENSE").read_text()
-    assert meta["license"]["text"] == "MIT" and text.startswith("MIT License")
+    assert meta["license"] == "MIT" and text.startswith("MIT License")
+    assert meta["license-files"] == ["LICENSE"]
+
+
+def test_the_version_has_one_place():
+    """The distribution's version is the package's ``__version__`` (pyproject reads it)."""
+    import importlib.metadata
+
+    import headsway
+
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text())
+    assert "version" not in meta["project"] and meta["project"]["dynamic"] == ["version"]
+    assert meta["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "headsway.__version__"}
+    assert importlib.metadata.version("headsway") == headsway.__version__

@@ -1,6 +1,6 @@
 """Data integrity (issue #24): a result always comes from the data it names, and every
 input is checked before it can mislead.  One test per numbered item of the issue (the
-workflow-level ones are in ``test_workflow_integrity.py``); the README's Reliability
+workflow-level ones are in ``test_workflow_integrity.py``); docs/reliability.md's
 table names each."""
 
 from __future__ import annotations

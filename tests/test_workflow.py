@@ -427,13 +427,13 @@ def test_replaced_data_rerun_by_content_whatever_their_dates(small_run):
 
 def test_a_deleted_intermediate_is_rebuilt_by_the_documented_command(small_run):
     """#24 item 17: Snakemake does not rebuild a deleted intermediate output for a plain
-    run (its rule: the final outputs are up to date); the README's command does, and the
+    run (its rule: the final outputs are up to date); the documented command does, and the
     tables stay byte-identical."""
     wd, _, _ = small_run
     before = _tables_of(wd)
     f = wd / "results/trials/lab/angles/S01_EC_1_1.tsv.gz"
     command = f"snakemake -c2 {f.relative_to(wd)} all"
-    assert f"`{command}`" in (REPO / "README.md").read_text()  # the command the README gives
+    assert f"`{command}`" in (REPO / "docs/troubleshooting.md").read_text()  # as documented
     data = f.read_bytes()
     f.unlink()
     assert "Nothing to be done" in _smk(wd, "-n").stdout
@@ -817,6 +817,32 @@ def test_the_command_fits_a_trial_as_the_workflow_does(small_run, tmp_path):
         assert out.read_bytes() == ref.read_bytes(), variant
 
 
+def test_the_command_makes_a_trials_angles_table_as_the_workflow_does(small_run, tmp_path):
+    """``headsway angles --config config.yaml RAW`` writes the workflow's angles columns
+    and alignment for the trial, to the last bit (the header's sheet keys aside: the
+    command has the file's own); ``headsway check`` of that file says ok."""
+    from headsway.formats.angles_table import read_angles_table
+
+    wd, _, _ = small_run
+    raw = wd / "results/cohorts/healthy/raw/S02_EO_0.5_1.tsv.gz"
+    out = tmp_path / "angles.tsv.gz"
+    env = dict(os.environ, PYTHONPATH=str(wd / "src"))
+    cmd = [sys.executable, "-m", "headsway"]
+    cfg = ["--config", str(wd / "config.yaml")]
+    r = subprocess.run([*cmd, "angles", str(raw), *cfg, "-o", str(out)], capture_output=True,
+                       text=True, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    mine = read_angles_table(out)
+    ref = read_angles_table(wd / "results/trials/healthy/angles/S02_EO_0.5_1.tsv.gz")
+    assert list(mine.columns) == list(ref.columns)
+    for col in ref.columns:
+        assert np.array_equal(mine.columns[col], ref.columns[col]), col
+    for key in ("onset_s", "platform_lag_s", "fs_hz", "amplitude_deg", "subject", "vision"):
+        assert mine.meta.get(key) == ref.meta.get(key), key
+    r = subprocess.run([*cmd, "check", str(raw), *cfg], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and r.stdout.startswith(f"{raw}: ok"), r.stdout + r.stderr
+
+
 # ------------------------------------------------------------------ faults
 def _tables_of(wd: Path) -> dict[str, bytes]:
     res = wd / "results"
@@ -937,7 +963,7 @@ def test_an_empty_or_merged_cohorts_mapping_is_said_plainly(tmp_path):
 def test_an_interrupted_run_leaves_whole_outputs_and_asks_for_rerun_incomplete(tmp_path):
     """Ctrl-C (SIGINT) while fits run: every output is whole (JSON parses, gzip ends, no
     temporary file left), the running jobs' outputs are marked incomplete, a plain rerun
-    refuses and names --rerun-incomplete (README, Troubleshooting), and with it the run
+    refuses and names --rerun-incomplete (docs/troubleshooting.md), and with it the run
     completes with a clean run's tables."""
     import gzip
     import json

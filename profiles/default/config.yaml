@@ -3,6 +3,6 @@
 #
 # The default ILP scheduler starts the CBC solver for every scheduling round; with
 # hundreds of second-long jobs on a few cores that costs about a tenth of the run
-# (README, Performance).  The greedy scheduler
+# (docs/performance.md).  The greedy scheduler
 # picks by priority and threads, all this workflow needs.
 scheduler: greedy

@@ -5,7 +5,7 @@
 #
 # Put your site's account and partition in your own copy (or on the command line):
 #     default-resources: [..., "slurm_account=<account>", "slurm_partition=<partition>"]
-# (a cluster without accounts: keep slurm-no-account).  README, "On a cluster".
+# (a cluster without accounts: keep slurm-no-account).  docs/cluster.md.
 executor: slurm
 # at most this many SLURM jobs queued or running at once
 jobs: 20

@@ -1,8 +1,10 @@
 """The ``headsway`` command's tools: single-trial work from a shell.
 
-``headsway prts``  writes a PRTS stimulus profile (``time_s,angle_deg`` CSV)
-``headsway frf``   computes the band-averaged FRF of a response against a stimulus
-``headsway fit``   fits a model variant to one trial's angles table
+``headsway check``   reads raw trial files as the workflow would and says what it found
+``headsway angles``  writes a raw trial's angles table, as the workflow makes it
+``headsway prts``    writes a PRTS stimulus profile (``time_s,angle_deg`` CSV)
+``headsway frf``     computes the band-averaged FRF of a response against a stimulus
+``headsway fit``     fits a model variant to one trial's angles table
 
 Run ``headsway COMMAND --help`` for the options.  Errors print one line naming the
 problem and exit with status 2.  (``headsway stage`` runs a workflow stage:
@@ -23,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..experiment.frf import frf
 from ..experiment.stimulus import MAX_CYCLES, lab_stimulus, peterka242_stimulus
 from ..formats.angles_table import read_angles_table
@@ -34,12 +37,12 @@ from ..model.analysis import fit_record
 from ..model.fit_settings import MAX_STARTS
 from ..model.variants import nesting_chain
 from .config import load_yaml, settings
+from .raw_tools import check_trial, trial_angles_file
 
 __all__ = ["main"]
 
 
 def _stimulus(states: int, pp_deg: float, cycles: int | None):
-
     if not 0 < pp_deg <= MAX_PP_DEG:
         raise ValueError(f"--pp-deg must be in (0, {MAX_PP_DEG:g}] deg, got {pp_deg:g}")
     if states == 80:
@@ -51,7 +54,6 @@ def _stimulus(states: int, pp_deg: float, cycles: int | None):
     if cycles is not None:
         if not 1 <= cycles <= MAX_CYCLES:
             raise ValueError(f"--cycles must be 1-{MAX_CYCLES}, got {cycles}")
-
         st = replace(st, n_cycles=cycles)
     return st
 
@@ -96,7 +98,11 @@ def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
     try:
         t, v = read_two_column_csv(path)
     except _read_errors() as exc:
-        raise ValueError(f"{path}: damaged or not a CSV ({type(exc).__name__}: {exc})") from None
+        raise ValueError(
+            f"{path}: damaged or not a CSV ({type(exc).__name__}: {exc}){_raw_hint(path)}"
+        ) from None
+    except ValueError as exc:
+        raise ValueError(f"{exc}{_raw_hint(path)}") from None
     if fs is not None:
         _check_fs(fs)
         return v, fs
@@ -113,6 +119,49 @@ def _read_signal(path: str, fs: float | None) -> tuple[np.ndarray, float]:
             f"{path}: its time column gives a rate that is out of range: {exc}"
         ) from None
     return v, fs
+
+
+def _raw_hint(path: str) -> str:
+    """A hint where ``path`` is a raw trial (what ``headsway angles`` reads), else ""."""
+    if path.lower().endswith(".c3d"):
+        return f"; {path} is a raw trial (C3D): run 'headsway angles {path} -o ANGLES.tsv.gz' first"
+    try:
+        opener = gzip.open if path.endswith(".gz") else open
+        with opener(path, "rt", encoding="utf-8", errors="replace") as f:
+            head = [f.readline() for _ in range(60)]
+    except (OSError, EOFError, zlib.error):
+        return ""
+    if any(ln.startswith("time_s") and "m1_x" in ln for ln in head):
+        return (
+            f"; {path} is a raw trial (markers and platform): run "
+            f"'headsway angles {path} -o ANGLES.tsv.gz' first, then use the angles table"
+        )
+    return ""
+
+
+def _cmd_check(a: argparse.Namespace) -> None:
+    """Check every file; print each one's summary or its reason; refuse (exit 2) if any
+    file fails, after all were checked."""
+    cfg = settings(load_yaml(a.config) if a.config else {})
+    failed = []
+    for path in a.files:
+        try:
+            check_input_file(path)
+            print("\n".join(check_trial(path, cfg, a.amplitude_deg).lines()), flush=True)
+        except (ValueError, OSError) as exc:
+            print(f"{path}: refused: {exc}", flush=True)
+            failed.append(path)
+        except _read_errors() as exc:
+            print(f"{path}: refused: damaged or not a raw trial ({type(exc).__name__}: {exc})",
+                  flush=True)  # fmt: skip
+            failed.append(path)
+    if failed:
+        raise ValueError(f"{len(failed)} of {len(a.files)} file(s) refused: {', '.join(failed)}")
+
+
+def _cmd_angles(a: argparse.Namespace) -> None:
+    cfg = settings(load_yaml(a.config) if a.config else {})
+    trial_angles_file(a.file, a.output, cfg, a.amplitude_deg)
 
 
 def _cmd_frf(a: argparse.Namespace) -> None:
@@ -159,7 +208,6 @@ def _check_angles(path: str, tab) -> None:
 def _cmd_fit(a: argparse.Namespace) -> None:
     """Fit one variant (and the variants it nests, first) with the settings of a config
     file, the workflow's by default: the same record as the workflow's ``fit`` rule."""
-
     cfg = settings(load_yaml(a.config) if a.config else {})
     variants = cfg.variants
     if a.variant not in variants:
@@ -174,7 +222,10 @@ def _cmd_fit(a: argparse.Namespace) -> None:
             raise ValueError(f"--starts must be 1-{MAX_STARTS}, got {a.starts}")
         fit = replace(fit, n_starts=a.starts)
     st = cfg.stimulus if a.states is None else _stimulus(a.states, 1.0, None)
-    tab = read_angles_table(a.trial)
+    try:
+        tab = read_angles_table(a.trial)
+    except ValueError as exc:
+        raise ValueError(f"{exc}{_raw_hint(a.trial)}") from None
     _check_angles(a.trial, tab)
     partners = [read_angles_table(p) for p in a.partner or ()]
     chain = nesting_chain(variants, a.variant)
@@ -206,10 +257,33 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="headsway", description="headsway: workflow stages and single-trial tools")
+    p.add_argument("--version", action="version", version=f"headsway {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     # dispatched by headsway.adapters.cli before this parser; listed here for --help
     sub.add_parser("stage", help="run one workflow stage (see: headsway stage --help)")
+
+    config_help = (
+        "the workflow's config.yaml (or any with some of its sections): its raw_format, "
+        "ingest and stimulus settings; without it, their defaults"
+    )
+    amp_help = "the trial's stimulus amplitude (deg); default: the file's amplitude_deg header key"
+    q = sub.add_parser(
+        "check",
+        help="read raw trial files as the workflow would: markers, rate, duration, gaps, "
+        "platform amplitude, body plausibility (exit 2 if any file is refused)",
+    )
+    q.add_argument("files", nargs="+", metavar="FILE", help="raw trial (TSV, TSV.gz or C3D)")
+    q.add_argument("--config", default=None, help=config_help)
+    q.add_argument("--amplitude-deg", type=float, default=None, help=amp_help)
+    q.set_defaults(func=_cmd_check)
+
+    q = sub.add_parser("angles", help="write a raw trial's angles table, as the workflow does")
+    q.add_argument("file", metavar="FILE", help="raw trial (TSV, TSV.gz or C3D)")
+    q.add_argument("--config", default=None, help=config_help)
+    q.add_argument("--amplitude-deg", type=float, default=None, help=amp_help)
+    q.add_argument("-o", "--output", required=True, help="the angles table (.tsv or .tsv.gz)")
+    q.set_defaults(func=_cmd_angles)
 
     q = sub.add_parser("prts", help="write a PRTS stimulus profile as time_s,angle_deg CSV")
     q.add_argument(
@@ -223,7 +297,7 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--states", type=int, default=80, help="80 (lab, 20 s) or 242 (60.5 s)")
     q.add_argument("--fs", type=float, default=None, help="sampling rate (default 100 Hz)")
     q.add_argument("--cycles", type=int, default=None, help="number of cycles")
-    q.add_argument("-o", "--output", required=True)
+    q.add_argument("-o", "--output", required=True, help="the profile (CSV)")
     q.set_defaults(func=_cmd_prts)
 
     q = sub.add_parser("frf", help="band-averaged FRF of a response against a stimulus")
@@ -232,7 +306,13 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument(
         "--fs", type=float, default=None, help="sampling rate; the time columns are then ignored"
     )
-    q.add_argument("--method", choices=["onset", "lab"], default="onset")
+    q.add_argument(
+        "--method",
+        choices=["onset", "lab"],
+        default="onset",
+        help="onset: cycles cut from the stimulus onset (--onset-s); lab: the lab's fixed "
+        "windows of its commanded profile and recording",
+    )
     q.add_argument(
         "--onset-s",
         type=float,
@@ -240,10 +320,17 @@ def _parser() -> argparse.ArgumentParser:
         help="stimulus onset (onset method; default: the sample before the "
         "first non-zero stimulus sample)",
     )
-    q.add_argument("--states", type=int, default=80)
-    q.add_argument("--cycles", type=int, default=None)
+    q.add_argument(
+        "--states", type=int, default=80, help="PRTS states: 80 (lab, 20 s) or 242 (60.5 s)"
+    )
+    q.add_argument(
+        "--cycles",
+        type=int,
+        default=None,
+        help="stimulus cycles in the record (default: the stimulus' own)",
+    )
     q.add_argument("--bounds", action="store_true", help="add the 95%% confidence bounds")
-    q.add_argument("-o", "--output", required=True)
+    q.add_argument("-o", "--output", required=True, help="the FRF table (TSV)")
     q.set_defaults(func=_cmd_frf)
 
     q = sub.add_parser("fit", help="fit a model variant to one trial's angles table")
@@ -273,13 +360,13 @@ def _parser() -> argparse.ArgumentParser:
         help="angles table of the same subject's trial at another amplitude (same vision): "
         "the fit predicts it, the workflow's cross-amplitude test (repeatable)",
     )
-    q.add_argument("-o", "--output", required=True)
+    q.add_argument("-o", "--output", required=True, help="the fit record (JSON)")
     q.set_defaults(func=_cmd_fit)
     return p
 
 
 def _inputs(a: argparse.Namespace) -> list[str]:
-    one = [getattr(a, k, None) for k in ("stimulus", "response", "trial", "config")]
+    one = [getattr(a, k, None) for k in ("stimulus", "response", "trial", "file", "config")]
     return [x for x in [*one, *(getattr(a, "partner", None) or ())] if x]
 
 
@@ -287,9 +374,10 @@ def _check_files(a: argparse.Namespace) -> None:
     """The inputs are regular files (``/dev/zero`` would be read for ever) and ``-o`` is
     none of them, nor a link, a pipe or a device (:func:`headsway.formats.files.check_output_path`),
     in a folder that exists."""
-
     for i in _inputs(a):
         check_input_file(i)
+    if getattr(a, "output", None) is None:  # check: each file is checked on its own
+        return
     check_output_path(a.output, _inputs(a), "-o")
     out = Path(a.output)
     if not out.parent.is_dir():
@@ -304,7 +392,6 @@ def _read_errors() -> tuple[type[BaseException], ...]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run a tool; 0 with a valid output, or 2 with one line naming the input."""
-
     args = _parser().parse_args(argv)
     try:
         _check_files(args)

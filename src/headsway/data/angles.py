@@ -149,7 +149,7 @@ def check_sagittal_response(
     toes down).  Each argument is ``(H, r)``, that FRF pooled over the
     :data:`LOW_HARMONICS` lowest stimulated harmonics and the radius of its 95%
     confidence disc (:func:`headsway.experiment.frf.pooled_frf`).  The margins on the
-    twin and on the lab's trial are in README, "Reliability: bad input and faults tried".
+    twin and on the lab's trial are in docs/reliability.md.
 
     Two mistakes in a raw export keep every height, length and lean plausible (the
     checks of :func:`headsway.data.ingest.ingest`) and are seen only here:

@@ -1,7 +1,7 @@
 """95% intervals of every fitted parameter of a trial, calibrated on the realistic twin.
 
-At the paper's error level most fits stop at a bound of some parameter (README, "The
-digital twin"), where a local linearisation (the Jacobian's covariance) says nothing:
+At the paper's error level most fits stop at a bound of some parameter (docs/workflow.md,
+"The digital twin"), where a local linearisation (the Jacobian's covariance) says nothing:
 its errors there are tiny while the estimates are far off.  The interval used here is
 an error band measured on the twin instead.  On calibration cohorts of the realistic
 twin (other seeds than the default cohort's; ``benchmarks/bench_twin.py``) the error of

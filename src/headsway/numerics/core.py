@@ -1,8 +1,8 @@
 """Small numerical tools on numpy alone.
 
 Each workflow job is a new Python process, and importing SciPy's submodules costs more
-than most per-trial stages compute (``benchmarks/bench_workflow.py``, the README's
-performance section); these few tools keep the per-trial stages on numpy, and a workflow
+than most per-trial stages compute (``benchmarks/bench_workflow.py``,
+docs/performance.md); these few tools keep the per-trial stages on numpy, and a workflow
 test checks that no per-trial job imports SciPy, pandas or matplotlib.  Each is tested against SciPy
 (``tests/test_numerics.py``).
 """

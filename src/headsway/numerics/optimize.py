@@ -8,7 +8,7 @@ dimension-dependent coefficients of Gao and Han 2012) and gives the same iterate
 set (a variable on a bound that the gradient pushes outwards is held there).
 Both live here so that a fitting job needs no SciPy import: a workflow job is a new
 process, and SciPy's import costs about as much as a fit (measured by
-``benchmarks/bench_workflow.py``; the README gives the figures).
+``benchmarks/bench_workflow.py``; docs/performance.md gives the figures).
 """
 
 from __future__ import annotations

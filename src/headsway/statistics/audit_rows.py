@@ -90,7 +90,7 @@ def _lrt_p(v: str, variants: Mapping[str, Variant], chi2: Mapping, dofs: Mapping
     ``(chi^2_nested - chi^2) / (chi^2 / dof)`` against the chi-bar-square mixture
     (:func:`headsway.statistics.audit.chi_bar_square_p`); NaN where it does not apply.
 
-    Too liberal for theta_G at this information (README, "Statistics, audits and the
+    Too liberal for theta_G at this information (docs/workflow.md, "Statistics, audits and the
     report"), so the report shows it without letting it decide
     (:func:`headsway.report.verdict.variant_verdict`)."""
     from .audit import chi_bar_square_p

@@ -112,7 +112,7 @@ def confidence_band(
     with ``se_b = sd_b / sqrt(n)`` its own standard error, and the band is
     ``m +- C sd / sqrt(n)`` with ``C`` a quantile of ``T_b``.  The plain bootstrap-t
     (``C`` at ``1 - alpha``) covers too often with few subjects (its coverage and this
-    one's are in README, "Statistics, audits and the report"), so the level is
+    one's are in docs/workflow.md, "Statistics, audits and the report"), so the level is
     calibrated by a second
     bootstrap (Beran's prepivoting): ``inner`` resamples of each resample ``b`` give the
     rank ``r_b`` of ``T_b`` among its own resamples' maxima (for the first

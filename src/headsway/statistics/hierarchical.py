@@ -34,7 +34,7 @@ reference.
 The simple reference, the **two-stage** estimate, is :mod:`headsway.statistics.two_stage`.
 
 Validated on linear-Gaussian trials (``tests/test_population.py``) and measured on twin
-cohorts by ``benchmarks/bench_population.py`` (README, "Population values").
+cohorts by ``benchmarks/bench_population.py`` (docs/workflow.md, "Population values").
 """
 
 from __future__ import annotations

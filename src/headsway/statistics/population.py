@@ -9,7 +9,7 @@ table), the twin's measured coverage of each quantity (:data:`TWIN_COVERAGE`, wh
 report shows beside every value) and the rows of conditions, contrasts, subjects and the
 comparison between cohorts.  Validated on linear-Gaussian trials
 (``tests/test_population.py``) and on twin cohorts by ``benchmarks/bench_population.py``
-(README, "Population values").
+(docs/workflow.md, "Population values").
 """
 
 from __future__ import annotations

@@ -16,8 +16,8 @@ depend on the order or the parallelism of generation).  Per trial:
 * **head sway** from the neck model (variant ``ii`` by default), from rest, with the
   subject's own anthropometrics and an unmodelled neck torque (coloured noise acting
   through the closed loop, and optionally a slow 1/f sway drift, ``drift_nm``): the
-  realistic twin, calibrated so that the fits' mean error is the paper's (README, "The
-  digital twin");
+  realistic twin, calibrated so that the fits' mean error is the paper's
+  (docs/workflow.md, "The digital twin");
 * **markers** from each subject's own geometry (segment lengths and marker offsets
   around Table 1) at irregular time stamps, with Gaussian noise of the order of
   ultrasound systems and a few short dropouts;
