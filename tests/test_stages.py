@@ -85,6 +85,7 @@ def test_every_settings_argument_converts_from_its_plain_form(name):
     if name not in (
         "collect_recovery",
         "excluded",
+        "export",
         "figure_errors",
         "figure_frf",
         "figure_frf_between",

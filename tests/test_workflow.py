@@ -843,6 +843,137 @@ def test_the_command_makes_a_trials_angles_table_as_the_workflow_does(small_run,
     assert r.returncode == 0 and r.stdout.startswith(f"{raw}: ok"), r.stdout + r.stderr
 
 
+def test_the_matlab_export_holds_the_tables_values(small_run):
+    """``results/export/{cohort}.mat`` (scipy.io.loadmat, as MATLAB's load reads it):
+    every trial's FRF as its FRF table has it (NaN, with the reason, for an excluded
+    trial), and per variant every column of the fits, intervals, population values and
+    contrasts as the TSV tables have them."""
+    import scipy.io as sio
+
+    from headsway.formats.exclusion import read_exclusion
+    from headsway.formats.frf_table import SEGMENTS, read_frf_table
+    from headsway.formats.rows import read_columns, read_rows
+
+    wd, _, _ = small_run
+    variants = _variant_names(wd)
+    excluded = 0
+    for cohort, synthetic in (("healthy", 1), ("lab", 0)):
+        m = sio.loadmat(wd / f"results/export/{cohort}.mat", simplify_cells=True)
+        assert m["cohort"] == cohort and m["synthetic"] == synthetic
+        assert list(m["frf"]["segment"]) == list(SEGMENTS)
+        assert list(m["variants"]) == variants
+        ids = list(m["trials"]["trial_id"])
+        assert len(ids) == len(set(ids)) > 0
+        for i, t in enumerate(ids):
+            path = wd / f"results/trials/{cohort}/frf/{t}.tsv"
+            why = m["trials"]["excluded"][i]
+            if read_exclusion(path) is not None:
+                assert np.all(np.isnan(m["frf"]["H"][i])) and np.size(why), t
+                excluded += 1
+                continue
+            assert np.size(why) == 0, t
+            _, segs = read_frf_table(path)
+            for j, seg in enumerate(SEGMENTS):
+                assert np.array_equal(m["frf"]["H"][i, j], segs[seg]["H"]), (t, seg)
+                assert np.array_equal(m["frf"]["noise_sd"][i, j], segs[seg]["noise_sd"])
+                assert np.array_equal(m["frf"]["freq_hz"], segs[seg]["freq_hz"])
+        tables = {
+            "fits": f"fits/{cohort}/{{}}.tsv",
+            "intervals": f"fits/{cohort}/{{}}.ci.tsv",
+            "population": f"population/{cohort}/{{}}.tsv",
+            "population_contrasts": f"population/{cohort}/{{}}.contrasts.tsv",
+        }
+        for field, where in tables.items():
+            for v in variants:
+                path = wd / "results" / where.format(v)
+                rows, struct = read_rows(path), m[field][v]
+                assert list(struct) == read_columns(path), (field, v)
+                for col in struct:
+                    _assert_column(np.atleast_1d(struct[col]), [r[col] for r in rows],
+                                   (cohort, field, v, col))  # fmt: skip
+    assert excluded >= 2  # the lab's trial excluded in the sheet and its damaged one
+
+
+def _variant_names(wd: Path) -> list[str]:
+    from headsway.adapters.config import load_yaml, settings
+
+    return list(settings(load_yaml(wd / "config.yaml")).variants)
+
+
+def _assert_column(got, cells, where) -> None:
+    assert len(got) == len(cells), where
+    for g, c in zip(got, cells, strict=True):
+        if isinstance(g, str | np.str_) or (np.size(g) == 0):
+            assert (str(g) if np.size(g) else "") == c, where
+        elif c in ("true", "false"):
+            assert bool(g) == (c == "true"), where
+        else:
+            assert (np.isnan(g) and c in ("", "nan")) or g == float(c), where
+
+
+def _dictionary() -> tuple[dict[str, set[str]], set[str]]:
+    """docs/data-dictionary.md: the columns described per table path (a section's
+    heading names its paths; a bare file name is in the first path's folder) and the
+    recurring columns."""
+    import re
+
+    text = (REPO / "docs" / "data-dictionary.md").read_text()
+    tables: dict[str, set[str]] = {}
+    recurring: set[str] = set()
+    for part in re.split(r"\n(?=#{2,3} )", text):
+        head, _, body = part.partition("\n")
+        cols = {c for ln in body.splitlines() if ln.startswith("| `")
+                for c in re.findall(r"`([^`]+)`", ln.split("|")[1])}  # fmt: skip
+        if head.startswith("## Columns that recur"):
+            recurring = cols
+        elif head.startswith("### "):
+            paths = re.findall(r"`([^`]+)`", head)
+            folder = paths[0].rsplit("/", 1)[0]
+            for q in paths:
+                tables[q if "/" in q else f"{folder}/{q}"] = cols
+    return tables, recurring
+
+
+def test_every_column_of_every_table_is_in_the_data_dictionary(small_run):
+    """Each TSV a run writes under results/ has a section in docs/data-dictionary.md, and
+    each of its columns is described there or among the recurring columns."""
+    from headsway.formats.rows import read_columns
+
+    wd, _, _ = small_run
+    tables, recurring = _dictionary()
+    variants = _variant_names(wd)
+    res = wd / "results"
+    missing = []
+    seen = set()
+    for f in sorted(res.rglob("*.tsv")):
+        rel = f.relative_to(res).parts
+        if rel[0] == "benchmarks" or (rel[0] == "trials" and rel[2] != "frf"):
+            continue
+        if rel[0] in ("trials", "statistics", "fits", "population", "recovery", "cohorts"):
+            if len(rel) > 2:
+                rel = (rel[0], "{cohort}", *rel[2:])
+        name = rel[-1]
+        if rel[0] == "trials":
+            name = "{trial}.tsv"
+        elif rel[0] in ("fits", "population") and len(rel) == 3:
+            v, _, rest = name.partition(".")
+            name = ("{variant}." + rest) if v in variants else name
+        elif rel[0] == "recovery" and name.startswith("x"):
+            name = "x{factor}.tsv"
+        pattern = "results/" + "/".join([*rel[:-1], name])
+        if pattern in seen or read_columns(f) == []:
+            continue
+        seen.add(pattern)
+        if pattern not in tables:
+            missing.append(f"{pattern}: no section")
+            continue
+        missing += [
+            f"{pattern}: {c}" for c in read_columns(f) if c not in tables[pattern] | recurring
+        ]
+    assert missing == []
+    assert len(seen) >= 25, sorted(seen)
+
+
 # ------------------------------------------------------------------ faults
 def _tables_of(wd: Path) -> dict[str, bytes]:
     res = wd / "results"
@@ -1032,7 +1163,9 @@ def test_a_raw_format_that_does_not_fit_the_files_stops_before_any_job(tmp_path,
     assert not (wd / "results").exists()
 
 
-@pytest.mark.parametrize("fault", ["empty sheet", "a row with an extra field", "byte-order marks"])
+@pytest.mark.parametrize(
+    "fault", ["empty sheet", "a row with an extra field", "byte-order marks", "a 2 deg trial"]
+)
 def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
     """#14 item 10: an empty sheet gave a pandas traceback, a row with an extra field was
     reported as "'1' is not one of ['EO','EC']"; a spreadsheet's byte-order mark hid the
@@ -1053,6 +1186,13 @@ def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
         lines[2] += "\textra"
         sheet.write_text("\n".join(lines) + "\n")
         says = f"trials.tsv:3: {len(lines[0].split(chr(9))) + 1} fields, the header has"
+    elif fault == "a 2 deg trial":  # was: fitted, then left out of every table
+        head = lines[0].split("\t")
+        row = lines[1].split("\t")
+        row[head.index("amplitude_deg")] = "2"
+        lines[1] = "\t".join(row)
+        sheet.write_text("\n".join(lines) + "\n")
+        says = "1 trial(s) in a condition the analysis does not have (EC 0.5 deg, EC 1 deg"
     else:
         sheet.write_bytes(b"\xef\xbb\xbf" + sheet.read_bytes())
         first = sheet.parent / lines[1].split("\t")[-1]

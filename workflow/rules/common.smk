@@ -279,6 +279,19 @@ def _trials():
                 raise WorkflowError(
                     f"config key cohorts.{name}.trials ({c.sheet}): {exc}"
                 )
+            outside = hmodel.outside_conditions(
+                (r.where, r.vision, r.amplitude_deg) for r in rows if not r.exclude
+            )
+            if outside:
+                design = ", ".join(f"{v} {a:g} deg" for v, a in hmodel.CONDITIONS)
+                raise WorkflowError(
+                    f"config key cohorts.{name}.trials ({c.sheet}): {len(outside)} trial(s) "
+                    f"in a condition the analysis does not have ({design}): "
+                    + "; ".join(outside[:5])
+                    + ("; ..." if len(outside) > 5 else "")
+                    + ". They would be fitted and then left out of every table; exclude "
+                    "them in the sheet's exclude column (with a reason) to run the rest"
+                )
             for r in rows:
                 out[(name, r.trial_id)] = dict(
                     cohort=name,
@@ -495,13 +508,15 @@ def all_frfs(wildcards):
 
 
 def frf_records(cohort):
-    """A cohort's trials for the FRF statistics: identity and FRF table, sheet order."""
+    """A cohort's trials for the FRF statistics and the export: identity and FRF table,
+    sheet order."""
     return [
         dict(
             trial_id=t,
             subject=r["subject"],
             vision=r["vision"],
             amplitude_deg=r["amplitude_deg"],
+            trial=r["trial"],
             path=f"results/trials/{c}/frf/{t}.tsv",
         )
         for (c, t), r in TRIALS.items()

@@ -15,6 +15,7 @@ from .files import atomic_write
 __all__ = [
     "format_cell",
     "parse_header",
+    "read_columns",
     "read_comments",
     "read_rows",
     "read_table",
@@ -101,6 +102,13 @@ def read_comments(path: str | os.PathLike) -> list[str]:
     ]
 
 
+def read_columns(path: str | os.PathLike) -> list[str]:
+    """A row table's header row: its column names (``[]`` for an empty file)."""
+    with open(path, encoding="utf-8") as f:
+        line = next((ln for ln in f if not ln.startswith("#")), "")
+    return line.rstrip("\n").split("\t") if line.strip() else []
+
+
 def read_table(path: str | os.PathLike, columns: Sequence[str]) -> list[dict[str, str]]:
     """A row table's rows (strings, as :func:`read_rows`) after checking that its header
     is ``columns``.
@@ -110,9 +118,7 @@ def read_table(path: str | os.PathLike, columns: Sequence[str]) -> list[dict[str
     ValueError
         Naming the file, the columns found and those expected.
     """
-    with open(path, encoding="utf-8") as f:
-        line = next((ln for ln in f if not ln.startswith("#")), "")
-    head = line.rstrip("\n").split("\t") if line else []
+    head = read_columns(path)
     if tuple(head) != tuple(columns):
         raise ValueError(f"{path}: columns {head}, expected {list(columns)}")
     return read_rows(path)
