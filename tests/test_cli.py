@@ -83,6 +83,39 @@ def test_frf_lab_method_reproduces_the_lab_frf(tmp_path, comtest):
     assert np.all(np.abs(np.diff(rows[:, 4])) < 180)  # unwrapped
 
 
+def test_frf_writes_the_labs_eurobench_indicator(tmp_path, comtest):
+    """``--eurobench``: the lab's trial's FRF in the layout of the lab's own
+    pi_prts_frf.yaml (the same keys, the same text but for the digits), its values the
+    lab's within the FRF tolerance."""
+    import re
+
+    import yaml
+
+    d = comtest["dir"]
+    out = tmp_path / "pi_prts_frf.yaml"
+    args = ["frf", "--stimulus", str(d / "prtsShort_1.csv"), "--response",
+            str(d / "com_PRTS_Sample_np_PF_110208_a1_1_c_z.csv"), "--fs", "100",
+            "--method", "lab"]  # fmt: skip
+    assert main([*args, "--eurobench", str(out)]) == 0
+    lab_text = (d / "pi_prts_frf.yaml").read_text()
+    mine_text = out.read_text()
+
+    def shape(t):
+        return re.sub(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", t)
+
+    assert shape(mine_text) == shape(lab_text)
+    mine, lab = yaml.safe_load(mine_text), yaml.safe_load(lab_text)
+    assert mine.keys() == lab.keys() and mine["type"] == lab["type"] == "vector"
+    assert mine["label"] == lab["label"] == ["FRF"]
+    H = np.array([complex(v) for v in mine["value"]])
+    assert H.size == comtest["H"].size and np.max(np.abs(H - comtest["H"])) < 1e-5
+    # -o and --eurobench together; neither is refused
+    both = tmp_path / "frf.tsv"
+    assert main([*args, "-o", str(both), "--eurobench", str(tmp_path / "b.yaml")]) == 0
+    assert both.exists() and (tmp_path / "b.yaml").read_text() == mine_text
+    assert main(args) == 2
+
+
 def test_fit_writes_the_documented_json(tmp_path):
     truth = NeckParams(8.48, 1.50, 13.58, 2.38, 0.90, 0.036)
     st = lab_stimulus(0.5)

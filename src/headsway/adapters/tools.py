@@ -29,6 +29,7 @@ from .. import __version__
 from ..experiment.frf import frf
 from ..experiment.stimulus import MAX_CYCLES, lab_stimulus, peterka242_stimulus
 from ..formats.angles_table import read_angles_table
+from ..formats.eurobench import write_pi_vector
 from ..formats.files import check_input_file, check_output_path
 from ..formats.fits import write_fit_json
 from ..formats.frf_table import write_response_frf
@@ -185,7 +186,10 @@ def _cmd_frf(a: argparse.Namespace) -> None:
             raise ValueError(f"{a.stimulus}: stimulus is zero everywhere; give --onset-s")
         onset = max(nz[0] - 1, 0) / fs_x
     r = frf(x, y, fs_x, st, method=a.method, onset_s=onset)
-    write_response_frf(a.output, r, bounds=a.bounds)
+    if a.output:
+        write_response_frf(a.output, r, bounds=a.bounds)
+    if a.eurobench:
+        write_pi_vector(a.eurobench, "FRF", r.H)
 
 
 def _check_angles(path: str, tab) -> None:
@@ -330,7 +334,12 @@ def _parser() -> argparse.ArgumentParser:
         help="stimulus cycles in the record (default: the stimulus' own)",
     )
     q.add_argument("--bounds", action="store_true", help="add the 95%% confidence bounds")
-    q.add_argument("-o", "--output", required=True, help="the FRF table (TSV)")
+    q.add_argument("-o", "--output", help="the FRF table (TSV)")
+    q.add_argument(
+        "--eurobench",
+        metavar="OUT.yaml",
+        help="the FRF as a Eurobench performance indicator (the lab's pi_prts_frf.yaml layout)",
+    )
     q.set_defaults(func=_cmd_frf)
 
     q = sub.add_parser("fit", help="fit a model variant to one trial's angles table")
@@ -376,12 +385,17 @@ def _check_files(a: argparse.Namespace) -> None:
     in a folder that exists."""
     for i in _inputs(a):
         check_input_file(i)
-    if getattr(a, "output", None) is None:  # check: each file is checked on its own
-        return
-    check_output_path(a.output, _inputs(a), "-o")
-    out = Path(a.output)
-    if not out.parent.is_dir():
-        raise ValueError(f"-o {a.output}: folder {out.parent} does not exist")
+    outputs = [(o, v) for o, v in (("-o", getattr(a, "output", None)),
+               ("--eurobench", getattr(a, "eurobench", None))) if v]  # fmt: skip
+    if a.command == "frf" and not outputs:
+        raise ValueError("give -o OUT.tsv, --eurobench OUT.yaml or both")
+    for option, path in outputs:
+        check_output_path(path, _inputs(a), option)
+        out = Path(path)
+        if not out.parent.is_dir():
+            raise ValueError(f"{option} {path}: folder {out.parent} does not exist")
+    if len(outputs) == 2 and Path(outputs[0][1]).resolve() == Path(outputs[1][1]).resolve():
+        raise ValueError("-o and --eurobench name the same file")
 
 
 #: Errors of reading damaged input that Python raises as other types (named in one line).
