@@ -271,7 +271,7 @@ def test_c3d_files_are_read(tmp_path):
     c["data"]["analogs"] = rt.platform_deg[None, None, :]
     p = tmp_path / "t.c3d"
     c.write(str(p))
-    fmt = RawFormat(c3d_labels={k: f"MK{k}" for k in range(1, 10)}, c3d_platform="TILT")
+    fmt = RawFormat(markers={k: f"MK{k}" for k in range(1, 10)}, c3d_platform="TILT")
     raw = read_raw_trial(p, fmt)
     np.testing.assert_allclose(raw.markers_mm, rt.markers_mm, atol=1e-3)  # float32 storage
     uni, _ = ingest(raw)
@@ -279,7 +279,7 @@ def test_c3d_files_are_read(tmp_path):
     assert abs(res.meta["onset_s"] - rt.truth["onset_s"]) < 1e-3
     with pytest.raises(ValueError, match="marker 3"):
         labels = {k: f"MK{k}" for k in range(1, 10)} | {3: "NOPE"}
-        read_raw_trial(p, RawFormat(c3d_labels=labels, c3d_platform="TILT"))
+        read_raw_trial(p, RawFormat(markers=labels, c3d_platform="TILT"))
 
 
 # ------------------------------------------------------------------ bad input

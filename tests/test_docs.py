@@ -8,7 +8,16 @@ import re
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SKIP = {".git", "results", ".snakemake", ".venv", ".venv-ci", "__pycache__", ".test"}
+SKIP = {
+    ".git",
+    "results",
+    ".snakemake",
+    ".venv",
+    ".venv-ci",
+    "__pycache__",
+    ".test",
+    ".pytest_cache",
+}
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 
 

@@ -155,7 +155,17 @@ def test_the_docs_stand_alone():
     """The repository's conventions are its own (docs/conventions.md): no file names the
     notes the project was given, and every relative path of the docs and the code
     (``../x``) is a file of the repository."""
-    skip = {".git", "results", ".snakemake", ".venv", ".venv-ci", "__pycache__"}
+    skip = {
+        ".git",
+        "results",
+        ".snakemake",
+        ".venv",
+        ".venv-ci",
+        "__pycache__",
+        ".pytest_cache",
+        ".hypothesis",
+        ".ruff_cache",
+    }
     suffixes = (".py", ".md", ".yaml", ".yml", ".smk", ".toml", ".rst", ".txt", "")
     bad = []
     for p in REPO.rglob("*"):

@@ -495,6 +495,44 @@ def test_example_patient_config_runs(tmp_path):
     assert "Cohort psp_like" in (wd / "results/report.html").read_text()
 
 
+def test_a_cohort_whose_sheet_mixes_formats_runs(tmp_path):
+    """One subject's four trials as format v1, a Vicon Nexus CSV, a Qualisys TSV and a C3D
+    file (15 points, the platform tracked by two markers), in one sample sheet with one
+    raw_format: every trial is read, fitted and reported."""
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
+    from test_labelled import FMT, write_as
+
+    wd = _copy_repo(tmp_path / "wf")
+    sheet = generate_cohort(CohortSpec(n_subjects=1, seed=8), wd / "mixed")
+    lines = sheet.read_text().splitlines()
+    head = lines[0].split("\t")
+    kinds = {"S01_EC_1_1": ("vicon", ".csv"), "S01_EO_0.5_1": ("qualisys", ".tsv"),
+             "S01_EO_1_1": ("c3d", ".c3d")}  # fmt: skip
+    for n, ln in enumerate(lines[1:], start=1):
+        row = dict(zip(head, ln.split("\t"), strict=True))
+        stem = Path(row["path"]).name.split(".")[0]
+        if stem in kinds:
+            kind, suffix = kinds[stem]
+            new = f"raw/{stem}_{kind}{suffix}"
+            write_as(kind, sheet.parent / row["path"], sheet.parent / new)
+            row["path"] = new
+            lines[n] = "\t".join(row[h] for h in head)
+    sheet.write_text("\n".join(lines) + "\n")
+    cfg = _config(
+        cohorts={"mixed": {"trials": "mixed/trials.tsv"}},
+        reference_cohort="mixed",
+        raw_format={"markers": dict(FMT.markers), "platform_markers": list(FMT.platform_markers)},
+    )
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _smk(wd, "-c2")
+    fits = (wd / "results/fits/mixed/ii.tsv").read_text().splitlines()
+    assert len(fits) == 5, fits  # the four trials
+    assert "mixed" not in (wd / "results/excluded.tsv").read_text()
+    assert "Cohort mixed" in (wd / "results/report.html").read_text()
+
+
 @pytest.mark.parametrize(
     "mutate,match",
     [

@@ -91,7 +91,16 @@ properties:
           x: {type: string, pattern: "^[+-]?[xyz]$"}
           y: {type: string, pattern: "^[+-]?[xyz]$"}
           z: {type: string, pattern: "^[+-]?[xyz]$"}
-      c3d_labels: {type: object, additionalProperties: {type: string}, default: {}}
+      markers:
+        type: object
+        additionalProperties: {type: string}
+        default: {}
+        description: "labelled formats (Vicon CSV, Qualisys TSV, C3D): marker number 1-9 -> the file's label"
+      platform_markers:
+        type: array
+        items: {type: string}
+        default: []
+        description: "labelled formats: two or more markers on the platform; its tilt from their geometry"
       c3d_platform: {type: string}
       c3d_platform_scale: {type: number, default: 1.0}
   ingest:

@@ -1,4 +1,4 @@
-"""Raw trial files (format v1, C3D) and sample sheets.
+"""Raw trial files: format v1, and the dispatch to the labelled exports.
 
 Raw trial format v1 (one file per trial, UTF-8 TSV, optionally gzipped)::
 
@@ -14,12 +14,9 @@ the lab frame: x anterior, y left, z up, origin on the platform's rotation axis 
 mid-sagittal plane.  A missing sample is an empty field or ``NaN``.  An optional
 ``command_deg`` column (the platform's command, as logged) lets the platform's lag be
 measured.  :class:`RawFormat` renames columns, converts units and permutes or flips axes,
-so another lab's export reads without conversion.  C3D files are read with ``ezc3d``.
-
-Sample sheet (``trials.tsv``, one per cohort): columns ``subject``, ``vision`` (EO/EC),
-``amplitude_deg``, ``path`` (relative to the sheet), optional ``trial`` (integer, default
-1) and ``exclude`` (free text: the trial is listed with this reason, never dropped
-silently).
+so another lab's export reads without conversion.  Vicon Nexus CSV, Qualisys TSV and C3D
+files are read by :mod:`headsway.data.labelled` (:func:`raw_kind` tells them apart); the
+sample sheet is :mod:`headsway.formats.sheets`'.
 """
 
 from __future__ import annotations
@@ -42,7 +39,8 @@ __all__ = [
     "RawFormat",
     "RawTrial",
     "check_format",
-    "read_c3d",
+    "check_overflow",
+    "raw_kind",
     "read_raw_trial",
     "write_raw_trial",
 ]
@@ -81,8 +79,12 @@ class RawFormat:
         ``"mm"`` or ``"m"``; ``None`` takes the file's ``# units:`` key (default mm).
     axes
         Lab axis -> file axis with an optional sign, e.g. ``{"x": "-y", "y": "x", "z": "z"}``.
-    c3d_labels
-        For C3D: marker number -> point label.
+    markers
+        For the labelled formats (Vicon CSV, Qualisys TSV, C3D): marker number -> the
+        file's label (default ``m1`` ... ``m9``).
+    platform_markers
+        For the labelled formats: the labels of two or more markers on the platform, whose
+        geometry gives its tilt (:func:`headsway.data.labelled.platform_from_markers`).
     c3d_platform
         For C3D: analog channel label of the platform tilt (degrees x ``c3d_platform_scale``).
     c3d_platform_scale
@@ -92,7 +94,8 @@ class RawFormat:
     rename: Mapping[str, str] = field(default_factory=dict)
     units: str | None = None
     axes: Mapping[str, str] = field(default_factory=lambda: {"x": "x", "y": "y", "z": "z"})
-    c3d_labels: Mapping[int, str] = field(default_factory=dict)
+    markers: Mapping[int, str] = field(default_factory=dict)
+    platform_markers: tuple[str, ...] = ()
     c3d_platform: str | None = None
     c3d_platform_scale: float = 1.0
 
@@ -108,16 +111,28 @@ class RawFormat:
         unknown = sorted(set(self.rename) - set(_canonical_columns()) - {"command_deg"})
         if unknown:
             raise ValueError(f"raw format rename: unknown canonical column(s) {unknown}")
+        roles = sorted(set(self.markers) - set(MARKERS))
+        if roles:
+            raise ValueError(f"raw format markers: no marker {roles}; the roles are 1-9")
+        if len(self.platform_markers) == 1:
+            raise ValueError("raw format platform_markers: name two or more markers")
 
     @classmethod
     def from_mapping(cls, spec: Mapping | None) -> RawFormat:
         spec = dict(spec or {})
-        allowed = {"rename", "units", "axes", "c3d_labels", "c3d_platform", "c3d_platform_scale"}
+        allowed = {
+            "rename", "units", "axes", "markers", "platform_markers", "c3d_platform",
+            "c3d_platform_scale",
+        }  # fmt: skip
+        if "c3d_labels" in spec:
+            raise ValueError("raw format: c3d_labels is now called markers (any labelled format)")
         unknown = sorted(set(spec) - allowed)
         if unknown:
             raise ValueError(f"raw format: unknown key(s) {unknown}; allowed {sorted(allowed)}")
-        if "c3d_labels" in spec:
-            spec["c3d_labels"] = {int(k): str(v) for k, v in spec["c3d_labels"].items()}
+        if "markers" in spec:
+            spec["markers"] = {int(k): str(v) for k, v in spec["markers"].items()}
+        if "platform_markers" in spec:
+            spec["platform_markers"] = tuple(str(m) for m in spec["platform_markers"])
         return cls(**spec)
 
     def to_lab(self, xyz_file: np.ndarray) -> np.ndarray:
@@ -192,8 +207,8 @@ def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: in
         Naming the file and what does not match.
     """
     path = Path(path)
-    if path.suffix.lower() == ".c3d":
-        read_c3d(path, fmt)
+    if raw_kind(path) != "v1":  # a labelled export: read it whole (its labels, its units)
+        read_raw_trial(path, fmt)
         return
     lines: list[str] = []
     try:
@@ -223,8 +238,34 @@ def check_format(path: str | os.PathLike, fmt: RawFormat = RawFormat(), rows: in
         check_time_unit(str(path), np.asarray(t), whole=False)
 
 
+#: The reader of each labelled format (:mod:`headsway.data.labelled`).
+_READERS = {"c3d": "read_c3d", "vicon": "read_vicon_csv", "qualisys": "read_qualisys_tsv"}
+
+
+def raw_kind(path: str | os.PathLike) -> str:
+    """Which raw format a file is: ``c3d`` (by its suffix), ``vicon`` (a Nexus CSV: a
+    ``Trajectories`` or ``Devices`` block), ``qualisys`` (a QTM TSV: ``NO_OF_FRAMES``
+    first) or ``v1``, from its first line."""
+    path = Path(path)
+    if path.suffix.lower() == ".c3d":
+        return "c3d"
+    try:
+        with open_text(path) as f:
+            first = f.readline()
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError):
+        return "v1"  # the v1 reader says what is wrong with it
+    word = first.lstrip("\ufeff").split(",")[0].split("\t")[0].strip()
+    if word in ("Trajectories", "Devices"):
+        return "vicon"
+    if word == "NO_OF_FRAMES":
+        return "qualisys"
+    return "v1"
+
+
 def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
-    """Read a raw trial file (format v1 TSV/TSV.gz, or ``.c3d``).
+    """Read a raw trial file: format v1 (TSV/TSV.gz), or a labelled export (Vicon Nexus
+    CSV, Qualisys TSV, C3D: :mod:`headsway.data.labelled`), recognised by
+    :func:`raw_kind`.
 
     Raises
     ------
@@ -238,8 +279,11 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
-    if path.suffix.lower() == ".c3d":
-        return read_c3d(path, fmt)
+    kind = raw_kind(path)
+    if kind != "v1":
+        from . import labelled  # the labelled formats' module: it builds on this one
+
+        return getattr(labelled, _READERS[kind])(path, fmt)
     try:
         with open_text(path) as f:
             text = f.read()
@@ -284,7 +328,7 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
     with np.errstate(over="ignore"):
         scaled = markers * scale
     column = lambda mi, ai: want[f"m{MARKERS_LIST[mi]}_{AXES[ai]}"]  # noqa: E731
-    _check_overflow(path, markers, scaled, units, column, first_line=i + 2)
+    check_overflow(path, markers, scaled, units, column, first_line=i + 2)
     markers = fmt.to_lab(scaled)
     meta["units"] = units
     return RawTrial(
@@ -300,7 +344,7 @@ def read_raw_trial(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> Raw
 MARKERS_LIST = tuple(MARKERS)
 
 
-def _check_overflow(path, markers, scaled, units, column, first_line: int | None = None) -> None:
+def check_overflow(path, markers, scaled, units, column, first_line: int | None = None) -> None:
     """A coordinate that becomes infinite in mm (1e307 m) is a damaged value, never a gap
     to fill: a ValueError naming the file, line and column."""
     bad = np.isinf(scaled) & np.isfinite(markers)
@@ -348,56 +392,6 @@ def _parse_careful(rows: list[str], header: list[str], path: Path, i: int) -> np
             if not math.isfinite(data[j, c]):
                 raise ValueError(f"{path}:{i + 2 + j}: column {header[c]}: {p!r} is infinite")
     return data
-
-
-def read_c3d(path: str | os.PathLike, fmt: RawFormat = RawFormat()) -> RawTrial:
-    """Read a C3D file with ezc3d: markers by ``fmt.c3d_labels``, platform from an analog
-    channel (``fmt.c3d_platform``).  Point units follow the file's POINT:UNITS."""
-    path = Path(path)
-    try:
-        import ezc3d
-    except ImportError as exc:  # pragma: no cover - declared dependency
-        raise ValueError(f"{path}: reading C3D needs the ezc3d package") from exc
-    try:
-        c = ezc3d.c3d(str(path))
-    except Exception as exc:  # ezc3d raises plain RuntimeError/IOError for bad files
-        raise ValueError(f"{path}: not a readable C3D file: {exc}") from exc
-    labels = list(c["parameters"]["POINT"]["LABELS"]["value"])
-    pts = c["data"]["points"]  # (4, n_points, n_frames)
-    rate = float(c["parameters"]["POINT"]["RATE"]["value"][0])
-    n = pts.shape[2]
-    markers = np.full((n, len(MARKERS), 3), np.nan)
-    for mi, k in enumerate(MARKERS):
-        label = fmt.c3d_labels.get(k, f"m{k}")
-        if label not in labels:
-            raise ValueError(
-                f"{path}: marker {k} (label {label!r}) not among the C3D labels {labels}"
-            )
-        markers[:, mi, :] = pts[:3, labels.index(label), :].T
-    units_param = c["parameters"]["POINT"].get("UNITS", {"value": []})["value"]
-    unit = str(units_param[0]).strip() if len(units_param) else "mm"
-    scale = 1000.0 if unit == "m" else 1.0
-    if fmt.units is not None:
-        scale = 1000.0 if fmt.units == "m" else 1.0
-    with np.errstate(over="ignore"):
-        scaled = markers * scale
-
-    def label(mi: int, ai: int) -> str:
-        k = MARKERS_LIST[mi]
-        return f"{fmt.c3d_labels.get(k, f'm{k}')} {AXES[ai]}"
-
-    _check_overflow(path, markers, scaled, fmt.units or unit, label)
-    markers = fmt.to_lab(scaled)
-    if fmt.c3d_platform is None:
-        raise ValueError(f"{path}: set c3d_platform (the analog channel of the platform tilt)")
-    alab = list(c["parameters"]["ANALOG"]["LABELS"]["value"])
-    if fmt.c3d_platform not in alab:
-        raise ValueError(f"{path}: analog channel {fmt.c3d_platform!r} not among {alab}")
-    analog = c["data"]["analogs"][0, alab.index(fmt.c3d_platform), :]
-    per_frame = max(analog.size // n, 1)
-    platform = analog[::per_frame][:n] * fmt.c3d_platform_scale
-    t = np.arange(n) / rate
-    return RawTrial(t, platform, markers, None, {"units": "mm"}, str(path))
 
 
 def write_raw_trial(
