@@ -19,6 +19,7 @@ import pytest
 from headsway.adapters import config as hcfg
 from headsway.adapters import stages
 from headsway.adapters.plain import ConfigError, call, from_plain
+from headsway.experiment.design import Design
 from headsway.model.variants import Variants
 from headsway.twin.spec import CohortSpec
 
@@ -75,6 +76,12 @@ def test_every_settings_argument_converts_from_its_plain_form(name):
         elif cls is hcfg.Settings:
             assert p == "settings", (name, p)
             plain, want = hcfg.load_yaml(REPO / "config.yaml"), DEFAULT
+        elif cls is Design:  # a cohort's design, from its sample sheet
+            assert p == "design", (name, p)
+            plain, want = (
+                {"visions": ["EC"], "amplitudes_deg": [0.5, 1]},
+                Design(("EC",), (0.5, 1.0)),
+            )
         else:
             assert p in hcfg.SECTIONS and isinstance(getattr(DEFAULT, p), cls), (name, p, cls)
             plain, want = DEFAULT.plain(p), getattr(DEFAULT, p)

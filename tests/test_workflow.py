@@ -495,6 +495,42 @@ def test_example_patient_config_runs(tmp_path):
     assert "Cohort psp_like" in (wd / "results/report.html").read_text()
 
 
+def test_an_eyes_closed_cohort_runs_and_says_which_tests_do_not_apply(tmp_path):
+    """A recorded cohort with eyes closed only: Table 2 has its two conditions, the ANOVA
+    tests amplitude and says the vision tests do not apply, the FRF statistics say so of
+    their vision comparison, and so does the report's summary."""
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.formats.rows import read_rows
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
+
+    wd = _copy_repo(tmp_path / "wf")
+    sheet = generate_cohort(CohortSpec(n_subjects=3, seed=4), wd / "ec")
+    lines = sheet.read_text().splitlines()
+    sheet.write_text("\n".join([lines[0], *(ln for ln in lines[1:] if "\tEC\t" in ln)]) + "\n")
+    cfg = _config(cohorts={"ec": {"trials": "ec/trials.tsv"}}, reference_cohort="ec")
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _smk(wd, "-c2")
+    st = wd / "results/statistics/ec"
+    assert {(r["vision"], r["amplitude_deg"]) for r in read_rows(st / "table2.tsv")} == {
+        ("EC", "0.5"), ("EC", "1.0")}  # fmt: skip
+    anova = [r for r in read_rows(st / "anova.tsv") if r["variant"] == "ii"]
+    for r in anova:
+        if r["test"] in ("vision", "vision:amplitude", "amplitude within EO"):
+            assert r["message"].startswith("does not apply") and r["p"] == "nan", r
+        else:
+            assert r["message"] == "" and float(r["p"]) >= 0, r
+    frf = read_rows(st / "frf_cohort_tests.tsv")
+    assert {r["status"] for r in frf if r["comparison"] == "EO - EC"} == {
+        "does not apply: the design has one vision level (EC)"}  # fmt: skip
+    assert any(r["comparison"] == "1 - 0.5 deg in EC" and r["status"] == "" for r in frf)
+    page = (wd / "results/report.html").read_text()
+    assert (
+        "Design (from the sample sheet): EC at 0.5 and 1 deg. Tests that do not apply to it: "
+        "vision, vision:amplitude (the design has one vision level (EC))" in page
+    )
+
+
 def test_a_cohort_whose_sheet_mixes_formats_runs(tmp_path):
     """One subject's four trials as format v1, a Vicon Nexus CSV, a Qualisys TSV and a C3D
     file (15 points, the platform tracked by two markers), in one sample sheet with one

@@ -28,6 +28,7 @@ if _found is not None and _found.origin is not None:
 sys.path.insert(0, str(SRC.parent))
 
 from headsway.adapters import config as hcfg  # noqa: E402
+from headsway.experiment.design import Design  # noqa: E402
 from headsway.formats import provenance  # noqa: E402
 from headsway.formats.fingerprint import check_unique_recordings  # noqa: E402
 from headsway.formats.names import subject_id, trial_id  # noqa: E402
@@ -308,6 +309,20 @@ def _trials():
 
 
 TRIALS = _trials()
+
+
+def _designs():
+    """cohort -> its design's plain form: the vision levels and amplitudes of its sample
+    sheet's rows, excluded trials included (a condition all of whose trials are excluded
+    is still the design's: Table 2 says it has no fitted trials)."""
+    out = {}
+    for c in COHORTS:
+        conds = [(r["vision"], r["amplitude_deg"]) for (k, _), r in TRIALS.items() if k == c]
+        out[c] = Design.of_conditions(conds).plain()
+    return out
+
+
+DESIGNS = _designs()
 
 
 def _data_fingerprints():

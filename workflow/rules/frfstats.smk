@@ -31,6 +31,7 @@ rule frf_statistics:
         reference=config["reference_cohort"],
         frf_statistics=PLAIN["frf_statistics"],
         statistics=PLAIN["statistics"],
+        design=lambda w: DESIGNS[w.cohort],
         code=code_of("frf_statistics"),
     script:
         "../scripts/frf_statistics.py"

@@ -20,6 +20,7 @@ rule statistics:
         synthetic=lambda w: SYNTHETIC_PLAIN.get(w.cohort),
         recovery=PLAIN["recovery"],
         statistics=PLAIN["statistics"],
+        design=lambda w: DESIGNS[w.cohort],
         code=code_of("statistics"),
     script:
         "../scripts/statistics.py"

@@ -18,4 +18,5 @@ call(
     reference=p.reference,
     frf_statistics=p.frf_statistics,
     statistics=p.statistics,
+    design=p.design,
 )

@@ -22,4 +22,5 @@ call(
     intervals=p.intervals,
     recovery=p.recovery,
     statistics=p.statistics,
+    design=p.design,
 )

@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..experiment.design import VISIONS
 from .style import (
     AMP_COLOURS,
     OKABE_ITO,
@@ -114,11 +115,13 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = "", bands: Mapping
     """
     # the report's headline figure, beside the key findings on its first screen
     fig = _figure(5.6, 5.6)
-    axs = fig.subplots(3, 2, sharex=True, sharey="row")
-    visions = ("EC", "EO")
+    # a column per vision level of the cohort's design (both in the paper's)
+    visions = [v for v in VISIONS if any(t["vision"] == v for t in trials)] or list(VISIONS)
+    amps = sorted({float(t["amplitude_deg"]) for t in trials}) or [0.5, 1.0]
+    axs = fig.subplots(3, len(visions), sharex=True, sharey="row", squeeze=False)
     f_all = None
     for j, vis in enumerate(visions):
-        for amp in (0.5, 1.0):
+        for amp in amps:
             sel = [t for t in trials if t["vision"] == vis and float(t["amplitude_deg"]) == amp]
             if not sel:
                 continue

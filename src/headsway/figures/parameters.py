@@ -9,8 +9,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..experiment.design import VISIONS
 from ..formats.fits import on_bound
-from ..model.parameters import CONDITIONS, UNITS
+from ..model.parameters import UNITS
 from .style import (
     AMP_COLOURS,
     OKABE_ITO,
@@ -41,7 +42,9 @@ def parameter_figure(
     nrow = math.ceil(n / ncol)
     fig = _figure(1.9 * ncol + 0.6, 2.2 * nrow + 0.8)
     axs = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
-    order = [f"{v} {a:g}" for v, a in CONDITIONS]
+    # the conditions the fits have (the cohort's design), in Table 2 order
+    conds = {(str(r["vision"]), float(r["amplitude_deg"])) for r in [*rows, *left_out]}
+    order = [f"{v} {a:g}" for v, a in sorted(conds, key=lambda c: (VISIONS.index(c[0]), c[1]))]
 
     def frame(rs):
         return pd.DataFrame(

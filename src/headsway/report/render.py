@@ -24,6 +24,7 @@ from .format import (
     _num,
 )
 from .sentences import (
+    design_sentence,
     frf_test_sentence,
     methods,
     trial_score_sentence,
@@ -197,6 +198,7 @@ def _cohort_section(
         "n_excluded": len(ex),
         "say": say,
         "key": key,
+        "design": design_sentence(st.get("table2", []), st.get("anova", [])),
         "fig6": figures.get("fig6_head_frf"),
         "variants": variants,
         "audit": audit_table(st.get("audit", [])),

@@ -23,12 +23,36 @@ from .format import (
 from .verdict import variant_verdict
 
 __all__ = [
+    "design_sentence",
     "frf_test_sentence",
     "methods",
     "trial_score_sentence",
     "unreliable_population_sentence",
     "what_the_data_say",
 ]
+
+
+def design_sentence(table2: Sequence[Mapping], anova: Sequence[Mapping]) -> Sentence | None:
+    """The cohort's design and the tests that do not apply to it (the reference variant's
+    ANOVA rows whose message says so), or None where every test applies."""
+    ref = [r for r in anova if r["variant"] == REFERENCE_VARIANT] or list(anova)
+    why: dict[str, list[str]] = {}
+    for r in ref:
+        if r["message"].startswith("does not apply"):
+            tests = why.setdefault(r["message"].split(": ", 1)[1], [])
+            if r["test"] not in tests:
+                tests.append(r["test"])
+    if not why:
+        return None
+    conds = list(dict.fromkeys((r["vision"], _num(r["amplitude_deg"])) for r in table2))
+    visions = list(dict.fromkeys(v for v, _ in conds))
+    amps = " and ".join(f"{a:g}" for a in dict.fromkeys(a for _, a in conds))
+    parts = [f"{', '.join(tests)} ({reason})" for reason, tests in why.items()]
+    text = (
+        f"Design (from the sample sheet): {' and '.join(visions)} at {amps} deg. "
+        f"Tests that do not apply to it: {'; '.join(parts)}."
+    )
+    return Sentence("design", text, {"conditions": conds, "not_applying": why})
 
 
 def frf_test_sentence(r: Mapping, alpha: float) -> Sentence:

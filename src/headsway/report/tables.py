@@ -8,7 +8,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from ..formats.rows import read_rows
-from ..model.parameters import CONDITIONS, UNITS
+from ..model.parameters import UNITS
 from ..statistics.tables import TESTS
 from .format import (
     Table,
@@ -58,17 +58,19 @@ def table2_table(rows: Sequence[Mapping], variant: str) -> tuple[Table, list[str
     sel = [r for r in rows if r["variant"] == variant]
     params = list(dict.fromkeys(r["parameter"] for r in sel))
     cell = {(r["parameter"], r["vision"], _num(r["amplitude_deg"])): r for r in sel}
+    # the cohort's design: the conditions its table has, in Table 2 order
+    conditions = list(dict.fromkeys((r["vision"], _num(r["amplitude_deg"])) for r in sel))
     head = (
         ["parameter"]
-        + [f"{_cond(v, a)} mean" for v, a in CONDITIONS]
-        + [f"{_cond(v, a)} std" for v, a in CONDITIONS]
-        + [f"{_cond(v, a)} CV" for v, a in CONDITIONS]
-        + [f"{_cond(v, a)} on a bound" for v, a in CONDITIONS]
+        + [f"{_cond(v, a)} mean" for v, a in conditions]
+        + [f"{_cond(v, a)} std" for v, a in conditions]
+        + [f"{_cond(v, a)} CV" for v, a in conditions]
+        + [f"{_cond(v, a)} on a bound" for v, a in conditions]
     )
     body = []
     upper = []
     for k in params:
-        cs = [cell.get((k, v, a), {}) for v, a in CONDITIONS]
+        cs = [cell.get((k, v, a), {}) for v, a in conditions]
         name = f"{k} [{UNITS.get(k, '')}]"
         if cs[0].get("identifiable", "yes") != "yes":
             name = {"text": f"{name} †", "cls": "ni"}
@@ -83,11 +85,11 @@ def table2_table(rows: Sequence[Mapping], variant: str) -> tuple[Table, list[str
         if n_up:
             upper.append(f"{k}: {n_up}")
     ns = (
-        [str(cell.get((params[0], v, a), {}).get("n", "0")) for v, a in CONDITIONS]
+        [str(cell.get((params[0], v, a), {}).get("n", "0")) for v, a in conditions]
         if params
         else []
     )
-    body.append(["n trials", *ns, *([""] * 12)])
+    body.append(["n trials", *ns, *([""] * (3 * len(conditions)))])
     notes = []
     if upper:
         notes.append(

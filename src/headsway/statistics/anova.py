@@ -13,7 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["RM_EFFECTS", "AnovaResult", "Effect", "amplitude_effect", "holm", "rm_anova"]
+__all__ = [
+    "RM_EFFECTS", "AnovaResult", "Effect", "amplitude_effect", "holm", "paired_effect", "rm_anova",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,21 @@ def amplitude_effect(
 ) -> AnovaResult:
     """Amplitude effect within one vision condition (paired, F = t^2)."""
     conditions = [(vision, float(a)) for a in amplitudes]
-    cells, keep, dropped, early = _complete(rows, parameter, conditions, "both amplitudes")
+    return paired_effect(rows, parameter, conditions, "amplitude", "both amplitudes")
+
+
+def paired_effect(
+    rows: Sequence[Mapping],
+    parameter: str,
+    conditions: Sequence[tuple[str, float]],
+    name: str,
+    what: str,
+) -> AnovaResult:
+    """The effect ``name`` between two conditions within subjects (the paired t-test as
+    F = t^2 with 1 and n - 1 degrees of freedom); ``what`` names the two conditions in a
+    message."""
+    conditions = [(str(v), float(a)) for v, a in conditions]
+    cells, keep, dropped, early = _complete(rows, parameter, conditions, what)
     if early is not None:
         return early
     d = np.array([cells[s][conditions[0]] - cells[s][conditions[1]] for s in keep])
@@ -176,7 +192,7 @@ def amplitude_effect(
     F = t * t
     p = float(fdist.sf(F, 1, n - 1))
     return AnovaResult(
-        parameter, n, dropped, {"amplitude": Effect(F, 1.0, float(n - 1), p, F / (F + n - 1))}
+        parameter, n, dropped, {name: Effect(F, 1.0, float(n - 1), p, F / (F + n - 1))}
     )
 
 

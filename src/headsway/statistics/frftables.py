@@ -27,7 +27,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..model.parameters import CONDITIONS
+from ..experiment.design import PAPER_DESIGN, Design
 from .bands import (
     confidence_band,
     gain_phase_confidence,
@@ -174,14 +174,16 @@ def _band_rows(
     return rows
 
 
-def _bands(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float) -> list[dict]:
+def _bands(
+    tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float, design: Design
+) -> list[dict]:
     rows: list[dict] = []
     if tr.freq_hz.size == 0:
         return rows
     _, t = pir_grid(tr.freq_hz)
     deg = 180.0 / math.pi
     nseg = len(tr.segments)
-    for vis, amp in CONDITIONS:
+    for vis, amp in design.conditions:
         ident = {"vision": vis, "amplitude_deg": amp}
         subs, H = tr.group(vis, amp)
         try:
@@ -253,21 +255,34 @@ def _paired_groups(tr: Trials, a: tuple[str, float], b: tuple[str, float]):
     return both, Ha[ia] - Hb[ib]
 
 
-def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
+def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float, design: Design):
     """The paired tests (vision at each amplitude, amplitude in each vision) and the
     PERMANOVA across conditions, each per role (:func:`role_segments`), with the paired
-    comparisons' difference bands."""
+    comparisons' difference bands; a comparison the design has no levels for is a row
+    that says so."""
     tests, diffs = [], []
     plans = []
-    amps = sorted({a for _, a in CONDITIONS})
-    visions = sorted({v for v, _ in CONDITIONS})
-    if "vision" in st.comparisons:
-        plans += [(f"EO - EC at {a:g} deg", ("EO", a), ("EC", a)) for a in amps]
-    if "amplitude" in st.comparisons:
-        plans += [
-            (f"{amps[1]:g} - {amps[0]:g} deg in {v}", (v, amps[1]), (v, amps[0])) for v in visions
-        ]
+    amps, visions = design.amplitudes_deg, design.visions
     roles = role_segments(tr.segments)
+    if "vision" in st.comparisons:
+        why = design.does_not_apply("vision")
+        if why:
+            tests += [{"comparison": "EO - EC", "cohort": cohort, "reference": "",
+                       "design": "paired", "role": role, "status": why}
+                      for role in roles]  # fmt: skip
+        else:
+            plans += [(f"EO - EC at {a:g} deg", ("EO", a), ("EC", a)) for a in amps]
+    if "amplitude" in st.comparisons:
+        why = design.does_not_apply("amplitude")
+        if why:
+            tests += [{"comparison": "amplitude", "cohort": cohort, "reference": "",
+                       "design": "paired", "role": role, "status": why}
+                      for role in roles]  # fmt: skip
+        else:
+            plans += [
+                (f"{amps[-1]:g} - {amps[0]:g} deg in {v}", (v, amps[-1]), (v, amps[0]))
+                for v in visions
+            ]
     for label, a, b in plans:
         for role, segs in roles.items():
             sub = tr.select(segs)
@@ -307,14 +322,16 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float):
                 diffs += _difference_rows(sub, base, band, done["pir"].significant(alpha), "")
             except GroupTooSmall as exc:
                 diffs += _difference_rows(sub, base, None, None, str(exc))
-    if "conditions" in st.comparisons:
-        tests += [_permanova_within(tr.select(segs), cohort, role, st)
+    if "conditions" in st.comparisons and len(design.conditions) > 1:
+        tests += [_permanova_within(tr.select(segs), cohort, role, st, design)
                   for role, segs in roles.items()]  # fmt: skip
     return tests, diffs
 
 
-def _permanova_within(tr: Trials, cohort: str, role: str, st: FRFStatisticsSettings) -> dict:
-    label = "conditions (" + ", ".join(_cond_label(v, a) for v, a in CONDITIONS) + ")"
+def _permanova_within(
+    tr: Trials, cohort: str, role: str, st: FRFStatisticsSettings, design: Design
+) -> dict:
+    label = "conditions (" + ", ".join(_cond_label(v, a) for v, a in design.conditions) + ")"
     base = {
         "comparison": label,
         "cohort": cohort,
@@ -325,7 +342,7 @@ def _permanova_within(tr: Trials, cohort: str, role: str, st: FRFStatisticsSetti
         "segments": " ".join(tr.segments),
         "seed": st.seed,
     }
-    groups = [tr.group(v, a) for v, a in CONDITIONS]
+    groups = [tr.group(v, a) for v, a in design.conditions]
     complete = sorted(set.intersection(*(set(s) for s, _ in groups))) if groups else []
     if len(complete) < st.min_subjects:
         return {
@@ -423,15 +440,16 @@ def cohort_frf_tables(
     reference_name: str,
     settings: FRFStatisticsSettings,
     alpha: float,
+    design: Design = PAPER_DESIGN,
 ) -> dict[str, list[dict]]:
     """A cohort's ``frf_bands``, ``frf_differences`` (paired), ``frf_cohort_tests`` and
     ``trial_scores`` rows (``reference`` is the reference cohort's trials, the cohort's
-    own when it is the reference)."""
+    own when it is the reference; ``design`` the cohort's conditions)."""
     tests, diffs = ([], [])
     if trials.freq_hz.size:
-        tests, diffs = _paired(trials, cohort, settings, alpha)
+        tests, diffs = _paired(trials, cohort, settings, alpha, design)
     return {
-        "frf_bands": _bands(trials, cohort, settings, alpha),
+        "frf_bands": _bands(trials, cohort, settings, alpha, design),
         "frf_differences": diffs,
         "frf_cohort_tests": tests,
         "trial_scores": _scores(

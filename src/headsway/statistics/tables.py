@@ -31,17 +31,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+from ..experiment.design import PAPER_DESIGN, Design
 from ..formats.fits import converged, on_bound
 from ..model.parameters import (
     COMBINATIONS,
-    CONDITIONS,
     PAPER_TABLE2,
     PARAM_NAMES,
     REFERENCE_VARIANT,
     UNITS,
 )
 from ..model.variants import Variant
-from .anova import amplitude_effect, holm, rm_anova
+from .anova import AnovaResult, amplitude_effect, holm, paired_effect, rm_anova
 from .audit_rows import _audit_rows
 from .mixed import mixed_model
 from .recovery_audit import dispersion, table2_check
@@ -123,13 +123,13 @@ def _floats(rows: Sequence[Mapping]) -> list[dict]:
     return out
 
 
-def _table2_rows(variant: Variant, rows: list[dict]) -> list[dict]:
+def _table2_rows(variant: Variant, rows: list[dict], design: Design = PAPER_DESIGN) -> list[dict]:
     reported, bad = variant.reported_parameters()
     free = list(variant.free)
     names = [*free, *(k for k in reported if k not in free)]
     data = with_combinations(rows) if any(k in COMBINATIONS for k in names) else rows
     out = []
-    for d in dispersion(data, names, CONDITIONS):
+    for d in dispersion(data, names, design.conditions):
         cell = [
             r for r in rows if r["vision"] == d.vision and r["amplitude_deg"] == d.amplitude_deg
         ]
@@ -194,12 +194,43 @@ def _paper_layout(rows: list[dict]) -> list[dict]:
     return list(out.values())
 
 
+def _tests(data: list[dict], reported: Sequence[str], design: Design) -> dict:
+    """Per test of :data:`TESTS` (``two-way``: the three effects of the two-way ANOVA) the
+    parameters' results.  A test the design has no levels for is a result whose message
+    says so; with one vision level the amplitude effect is the paired one within it, and
+    with one amplitude the vision effect the paired one at it."""
+    amps, vis = design.amplitudes_deg, design.visions
+    out: dict[str, list[AnovaResult]] = {}
+    for test in TESTS:
+        why = design.does_not_apply(test)
+        if why:
+            out[test] = [AnovaResult(k, 0, message=why) for k in reported]
+    if len(vis) == 2 and len(amps) == 2:
+        out["two-way"] = [rm_anova(data, k, vis, amps) for k in reported]
+    elif len(vis) == 1 and len(amps) == 2:
+        out["amplitude"] = [
+            paired_effect(data, k, [(vis[0], a) for a in amps], "amplitude", "both amplitudes")
+            for k in reported
+        ]
+    elif len(vis) == 2 and len(amps) == 1:
+        out["vision"] = [
+            paired_effect(data, k, [(v, amps[0]) for v in vis], "vision", "both visions")
+            for k in reported
+        ]
+    for v in vis:
+        test = f"amplitude within {v}"
+        if test not in out:
+            out[test] = [amplitude_effect(data, k, v, amps) for k in reported]
+    return out
+
+
 def _anova_rows(
     variant: Variant,
     rows: list[dict],
     log: bool = False,
     parameters: Sequence[str] | None = None,
     name: str | None = None,
+    design: Design = PAPER_DESIGN,
 ) -> list[dict]:
     reported = list(parameters) if parameters is not None else variant.reported_parameters()[0]
     data = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
@@ -210,17 +241,13 @@ def _anova_rows(
             {**r, **{k: math.log(float(r[k])) if float(r[k]) > 0 else math.nan for k in reported}}
             for r in data
         ]
-    results = {
-        "two-way": [rm_anova(data, k) for k in reported],
-        "amplitude within EC": [amplitude_effect(data, k, "EC") for k in reported],
-        "amplitude within EO": [amplitude_effect(data, k, "EO") for k in reported],
-    }
+    results = _tests(data, reported, design)
     out = []
     for test in TESTS:
         src, eff = (
             ("two-way", test) if not test.startswith("amplitude within") else (test, "amplitude")
         )
-        res = results[src]
+        res = results[test] if test in results else results[src]
         ps = [r.effects[eff].p if eff in r.effects else math.nan for r in res]
         adj = holm(ps)
         for k, r, pa in zip(reported, res, adj, strict=True):
@@ -279,6 +306,7 @@ def cohort_tables(
     intervals: Mapping[str, Sequence[Mapping]] | None = None,
     recovery_settings: RecoverySettings = RecoverySettings(),
     statistics_settings: StatisticsSettings = StatisticsSettings(),
+    design: Design = PAPER_DESIGN,
 ) -> dict[str, list[dict]]:
     """Every statistics table of one cohort.
 
@@ -293,6 +321,9 @@ def cohort_tables(
     refits
         Recovery refits at other noise levels (rows of :func:`headsway.twin.recovery.refit_subject`
         with ``noise_factor`` and ``marker_noise_mm``; excluded trials carry ``excluded``).
+    design
+        The cohort's conditions (from its sample sheet): Table 2 has a row per condition of
+        the design, and a test it has no levels for says so.
     """
     fl = {v: _floats(r) for v, r in fits.items()}
     out: dict[str, list[dict]] = {k: [] for k in COHORT_TABLES}
@@ -303,9 +334,9 @@ def cohort_tables(
         else:
             used[v], gone = usable_fits(rows, variants[v], variants)
             out["left_out"].extend(gone)
-        out["table2"].extend(_table2_rows(variants[v], used[v]))
-        out["anova"].extend(_anova_rows(variants[v], used[v]))
-        out["anova_log"].extend(_anova_rows(variants[v], used[v], log=True))
+        out["table2"].extend(_table2_rows(variants[v], used[v], design))
+        out["anova"].extend(_anova_rows(variants[v], used[v], design=design))
+        out["anova_log"].extend(_anova_rows(variants[v], used[v], log=True, design=design))
     out["table2_paper"] = _paper_layout(out["table2"])
     out["audit"] = _audit_rows(fl, variants)
     for v, rows in fl.items():
@@ -314,7 +345,7 @@ def cohort_tables(
         tr = _floats(truth)
         made = variants.get(REFERENCE_VARIANT) or next(iter(variants.values()))
         out["truth_anova"] = _anova_rows(
-            made, tr, parameters=made.reported_parameters()[0], name="truth"
+            made, tr, parameters=made.reported_parameters()[0], name="truth", design=design
         )
         levels: dict[tuple[float, float, str], list[dict]] = {}
         for v, rows in fl.items():

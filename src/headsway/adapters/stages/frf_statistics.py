@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from ...experiment.design import PAPER_DESIGN, Design
 from ...formats.exclusion import read_exclusion
 from ...formats.frf_table import read_frf_table
 from ...formats.rows import write_rows
@@ -42,6 +43,7 @@ def frf_statistics(
     reference: str,
     frf_statistics: FRFStatisticsSettings,
     statistics: StatisticsSettings,
+    design: Design = PAPER_DESIGN,
 ) -> None:
     """Rule ``frf_statistics``: a cohort's model-free FRF statistics
     (:func:`headsway.statistics.frftables.cohort_frf_tables`): ``out`` maps ``frf_bands``,
@@ -53,6 +55,6 @@ def frf_statistics(
         if cohort == reference
         else assemble(frf_records(reference_records), frf_statistics.segments)
     )
-    tabs = cohort_frf_tables(own, cohort, ref, reference, frf_statistics, alpha)
+    tabs = cohort_frf_tables(own, cohort, ref, reference, frf_statistics, alpha, design)
     for name, rows in tabs.items():
         write_rows(out[name], COLUMNS[name], rows)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+from ...experiment.design import PAPER_DESIGN, Design
 from ...formats.fits import read_fit_table
 from ...formats.rows import read_rows, write_rows
 from ...formats.sheets import read_truth_table
@@ -25,6 +26,7 @@ def statistics(
     intervals: Mapping[str, str] | None = None,
     recovery: RecoverySettings,
     statistics: StatisticsSettings,
+    design: Design = PAPER_DESIGN,
 ) -> None:
     """Rule ``statistics``: the statistics tables of one cohort
     (:func:`headsway.statistics.tables.cohort_tables`) as ``{out_dir}/{table}.tsv``."""
@@ -40,6 +42,7 @@ def statistics(
         intervals={v: read_rows(p) for v, p in (intervals or {}).items()},
         recovery_settings=recovery,
         statistics_settings=statistics,
+        design=design,
     )
     for name, rows in tabs.items():
         write_rows(Path(out_dir) / f"{name}.tsv", COLUMNS[name], rows)
