@@ -210,14 +210,3 @@ def test_a_stimulus_that_cannot_be_made_stops_at_start_up(stimulus, match):
     key when the settings are built, not a crash inside a job (nor an endless loop)."""
     with pytest.raises(hcfg.ConfigError, match=rf"config key stimulus: .*{match}"):
         hcfg.settings({"stimulus": stimulus})
-
-
-def test_a_trial_outside_the_design_is_named():
-    """A sheet's trial at 2 deg (or at 1.0000001 deg) would be fitted and then left out of
-    every table: the workflow refuses it naming the row (test_workflow runs that)."""
-    from headsway.model.parameters import outside_conditions
-
-    trials = [("s.tsv:2", "EC", 0.5), ("s.tsv:3", "EO", 1.0), ("s.tsv:4", "EC", 2.0),
-              ("s.tsv:5", "EO", 1.0000001)]  # fmt: skip
-    assert outside_conditions(trials) == ["s.tsv:4: EC at 2.0 deg", "s.tsv:5: EO at 1.0000001 deg"]
-    assert outside_conditions(trials[:2]) == []

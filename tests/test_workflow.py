@@ -495,6 +495,38 @@ def test_example_patient_config_runs(tmp_path):
     assert "Cohort psp_like" in (wd / "results/report.html").read_text()
 
 
+def test_a_twin_at_three_amplitudes_runs_end_to_end(tmp_path):
+    """A synthetic cohort at 0.5, 1 and 2 deg with eyes closed and open: Table 2 has its six
+    conditions, the ANOVA tests amplitude with three levels and every pair of them within
+    each vision, the FRF statistics compare every pair, and the report's Table 2 and the
+    headline figure's caption show the six conditions."""
+    from headsway.formats.rows import read_rows
+
+    wd = _copy_repo(tmp_path / "wf")
+    spec = {"n_subjects": 3, "seed": 5, "amplitudes_deg": [0.5, 1, 2]}
+    cfg = _config(cohorts={"three": {"synthetic": spec}}, reference_cohort="three")
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _smk(wd, "-c2")
+    st = wd / "results/statistics/three"
+    six = {(v, a) for v in ("EC", "EO") for a in ("0.5", "1.0", "2.0")}
+    t2 = [r for r in read_rows(st / "table2.tsv") if r["variant"] == "ii"]
+    assert {(r["vision"], r["amplitude_deg"]) for r in t2} == six
+    anova = [r for r in read_rows(st / "anova.tsv") if r["variant"] == "ii"]
+    tested = [r for r in anova if r["test"] == "amplitude" and r["message"] == ""]
+    assert tested and all(r["df_num"] == "2.0" for r in tested)  # three levels
+    pairs = {r["test"] for r in anova if r["test"].startswith("amplitude ") and " - " in r["test"]}
+    assert pairs == {f"amplitude {hi} - {lo} deg within {v}" for v in ("EC", "EO")
+                     for lo, hi in (("0.5", "1"), ("0.5", "2"), ("1", "2"))}  # fmt: skip
+    frf = {r["comparison"] for r in read_rows(st / "frf_cohort_tests.tsv")}
+    assert {"EO - EC at 2 deg", "2 - 0.5 deg in EC", "2 - 1 deg in EO"} <= frf
+    page = (wd / "results/report.html").read_text()
+    for v in ("EC", "EO"):
+        for a in ("0.5", "1", "2"):
+            assert f"<th>{v} {a}° mean</th>" in page, (v, a)
+    assert "0.5 deg blue, 1 deg vermillion, 2 deg bluish green" in page
+    assert (wd / "results/figures/three/parameters_ii.png").stat().st_size > 0
+
+
 def test_an_eyes_closed_cohort_runs_and_says_which_tests_do_not_apply(tmp_path):
     """A recorded cohort with eyes closed only: Table 2 has its two conditions, the ANOVA
     tests amplitude and says the vision tests do not apply, the FRF statistics say so of
@@ -1237,9 +1269,7 @@ def test_a_raw_format_that_does_not_fit_the_files_stops_before_any_job(tmp_path,
     assert not (wd / "results").exists()
 
 
-@pytest.mark.parametrize(
-    "fault", ["empty sheet", "a row with an extra field", "byte-order marks", "a 2 deg trial"]
-)
+@pytest.mark.parametrize("fault", ["empty sheet", "a row with an extra field", "byte-order marks"])
 def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
     """#14 item 10: an empty sheet gave a pandas traceback, a row with an extra field was
     reported as "'1' is not one of ['EO','EC']"; a spreadsheet's byte-order mark hid the
@@ -1260,13 +1290,6 @@ def test_sample_sheet_faults_are_named_and_a_bom_is_accepted(tmp_path, fault):
         lines[2] += "\textra"
         sheet.write_text("\n".join(lines) + "\n")
         says = f"trials.tsv:3: {len(lines[0].split(chr(9))) + 1} fields, the header has"
-    elif fault == "a 2 deg trial":  # was: fitted, then left out of every table
-        head = lines[0].split("\t")
-        row = lines[1].split("\t")
-        row[head.index("amplitude_deg")] = "2"
-        lines[1] = "\t".join(row)
-        sheet.write_text("\n".join(lines) + "\n")
-        says = "1 trial(s) in a condition the analysis does not have (EC 0.5 deg, EC 1 deg"
     else:
         sheet.write_bytes(b"\xef\xbb\xbf" + sheet.read_bytes())
         first = sheet.parent / lines[1].split("\t")[-1]

@@ -280,19 +280,6 @@ def _trials():
                 raise WorkflowError(
                     f"config key cohorts.{name}.trials ({c.sheet}): {exc}"
                 )
-            outside = hmodel.outside_conditions(
-                (r.where, r.vision, r.amplitude_deg) for r in rows if not r.exclude
-            )
-            if outside:
-                design = ", ".join(f"{v} {a:g} deg" for v, a in hmodel.CONDITIONS)
-                raise WorkflowError(
-                    f"config key cohorts.{name}.trials ({c.sheet}): {len(outside)} trial(s) "
-                    f"in a condition the analysis does not have ({design}): "
-                    + "; ".join(outside[:5])
-                    + ("; ..." if len(outside) > 5 else "")
-                    + ". They would be fitted and then left out of every table; exclude "
-                    "them in the sheet's exclude column (with a reason) to run the rest"
-                )
             for r in rows:
                 out[(name, r.trial_id)] = dict(
                     cohort=name,

@@ -10,7 +10,6 @@ import numpy as np
 
 from ..experiment.design import VISIONS
 from .style import (
-    AMP_COLOURS,
     OKABE_ITO,
     _figure,
     _log,
@@ -18,6 +17,7 @@ from .style import (
     _on_branch,
     _phase_branches,
     _unwrap_deg,
+    amp_colour,
 )
 
 __all__ = ["cohort_frf_figure", "difference_band_figure", "prts_figure", "trial_fit_figure"]
@@ -125,7 +125,7 @@ def cohort_frf_figure(trials: Sequence[Mapping], title: str = "", bands: Mapping
             sel = [t for t in trials if t["vision"] == vis and float(t["amplitude_deg"]) == amp]
             if not sel:
                 continue
-            col = AMP_COLOURS[amp]
+            col = amp_colour(amp)
             f = np.asarray(sel[0]["freq_hz"])
             f_all = f
             H = np.array([t["H"] for t in sel])

@@ -13,10 +13,10 @@ from ..experiment.design import VISIONS
 from ..formats.fits import on_bound
 from ..model.parameters import UNITS
 from .style import (
-    AMP_COLOURS,
     OKABE_ITO,
     _figure,
     _marks_legend,
+    amp_colour,
 )
 
 __all__ = ["paired_error_figure", "parameter_figure", "recovery_figure"]
@@ -56,7 +56,7 @@ def parameter_figure(
             columns=["condition", "at_bound", *parameters],
         )
 
-    colours = [AMP_COLOURS[float(c.split()[1])] for c in order]
+    colours = [amp_colour(float(c.split()[1])) for c in order]
     _parameter_panels(axs, frame(rows), frame(left_out), parameters, order, colours,
                       not_identifiable)  # fmt: skip
     for a in axs[n:]:

@@ -8,11 +8,11 @@ from collections.abc import Mapping, Sequence
 
 from ..model.parameters import UNITS
 from .style import (
-    AMP_COLOURS,
     OKABE_ITO,
     _log,
     _message_figure,
     _panel_grid,
+    amp_colour,
 )
 
 __all__ = ["population_contrast_figure", "population_figure"]
@@ -36,7 +36,7 @@ def population_figure(rows: Sequence[Mapping], title: str = ""):
                 continue
             y = conds.index((r["vision"], float(r["amplitude_deg"])))
             dy, fill = styles[r["method"]]
-            c = AMP_COLOURS.get(float(r["amplitude_deg"]), OKABE_ITO[2])
+            c = amp_colour(float(r["amplitude_deg"]))
             est, lo, hi = (float(r[k]) for k in ("estimate", "ci_low", "ci_high"))
             if not math.isfinite(est):
                 continue

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..formats.files import atomic_write
 
-__all__ = ["AMP_COLOURS", "OKABE_ITO", "save", "warm"]
+__all__ = ["AMP_COLOURS", "COLOUR_NAMES", "OKABE_ITO", "amp_colour", "save", "warm"]
 
 
 #: Okabe & Ito (2008) colour-blind-safe palette.
@@ -30,6 +30,22 @@ OKABE_ITO = (
 
 
 AMP_COLOURS = {0.5: OKABE_ITO[0], 1.0: OKABE_ITO[1]}
+#: The colours' names, for captions.
+_NAMES = ("blue", "vermillion", "bluish green", "reddish purple", "orange", "sky blue", "yellow",
+          "black")  # fmt: skip
+COLOUR_NAMES = dict(zip(OKABE_ITO, _NAMES, strict=True))
+
+
+def amp_colour(amplitude_deg: float) -> str:
+    """The colour of an amplitude: the paper's two as :data:`AMP_COLOURS`, larger ones the
+    next Okabe-Ito colours by octave (2 deg bluish green, 4 deg reddish purple, ...),
+    others sky blue."""
+    a = float(amplitude_deg)
+    if a in AMP_COLOURS:
+        return AMP_COLOURS[a]
+    if a > 1.0:
+        return OKABE_ITO[min(1 + max(round(math.log2(a)), 1), len(OKABE_ITO) - 1)]
+    return OKABE_ITO[5]
 
 
 def _figure(w_in: float, h_in: float, constrained: bool = True):

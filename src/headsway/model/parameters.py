@@ -32,7 +32,6 @@ __all__ = [
     "UNITS",
     "Anthropometrics",
     "NeckParams",
-    "outside_conditions",
 ]
 
 #: Parameter names at the edges, in table order.
@@ -44,23 +43,6 @@ FITTED_PARAMS: tuple[str, ...] = PARAM_NAMES[:6]
 #: The experiment's conditions (vision, nominal peak-to-peak amplitude in deg), in the
 #: paper's Table 2 column order.
 CONDITIONS: tuple[tuple[str, float], ...] = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
-
-
-def outside_conditions(trials) -> list[str]:
-    """The trials whose condition is not one of :data:`CONDITIONS`, each as
-    ``"<where>: <vision> at <amplitude> deg"``; ``trials`` are ``(where, vision,
-    amplitude_deg)``.
-
-    The statistics, the figures and the report are of the paper's design; a trial in
-    another condition (another amplitude, ``1.0000001`` too: conditions match exactly)
-    would be fitted and then left out of every table, so the workflow refuses it before
-    any job (an excluded trial is listed, not analysed, and passes)."""
-    known = set(CONDITIONS)
-    return [
-        f"{where}: {vision} at {float(amp)!r} deg"
-        for where, vision, amp in trials
-        if (vision, float(amp)) not in known
-    ]
 
 
 #: The paper's final model, the variant the others are compared with.

@@ -12,6 +12,7 @@ import platform
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from ..figures.style import COLOUR_NAMES, amp_colour
 from ..formats.files import atomic_write
 from ..formats.provenance import package_hash
 from ..formats.rows import read_comments, read_rows
@@ -199,6 +200,10 @@ def _cohort_section(
         "say": say,
         "key": key,
         "design": design_sentence(st.get("table2", []), st.get("anova", [])),
+        "amp_legend": ", ".join(
+            f"{a:g} deg {COLOUR_NAMES[amp_colour(a)]}"
+            for a in sorted({_num(r["amplitude_deg"]) for r in st.get("table2", [])} or {0.5, 1.0})
+        ),
         "fig6": figures.get("fig6_head_frf"),
         "variants": variants,
         "audit": audit_table(st.get("audit", [])),

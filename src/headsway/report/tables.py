@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 
 from ..formats.rows import read_rows
 from ..model.parameters import UNITS
-from ..statistics.tables import TESTS
+from ..statistics.anova_rows import TESTS
 from .format import (
     Table,
     _cond,
@@ -129,6 +129,7 @@ def anova_table(rows: Sequence[Mapping], variant: str, alpha: float) -> Table:
         )
         return {"text": text, "cls": "sig" if _num(r["p_holm"]) < alpha else ""}
 
+    tests = list(dict.fromkeys(r["test"] for r in sel)) or list(TESTS)  # the design's
     body = []
     for k in params:
         first = by.get((k, "vision"), {})
@@ -138,9 +139,9 @@ def anova_table(rows: Sequence[Mapping], variant: str, alpha: float) -> Table:
                 (note + "; " if note else "") + "dropped (a condition missing): " + first["dropped"]
             )
         body.append(
-            [k, first.get("n_subjects", "")] + [cell(by.get((k, t))) for t in TESTS] + [note]
+            [k, first.get("n_subjects", "")] + [cell(by.get((k, t))) for t in tests] + [note]
         )
-    return Table(["parameter", "subjects", *TESTS, "note"], body, "anova")
+    return Table(["parameter", "subjects", *tests, "note"], body, "anova")
 
 
 def audit_table(rows: Sequence[Mapping]) -> Table:

@@ -14,8 +14,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
-    "RM_EFFECTS", "AnovaResult", "Effect", "amplitude_effect", "holm", "paired_effect", "rm_anova",
-]  # fmt: skip
+    "RM_EFFECTS",
+    "AnovaResult",
+    "Effect",
+    "amplitude_effect",
+    "holm",
+    "oneway_rm",
+    "paired_effect",
+    "rm_anova",
+]
 
 
 @dataclass(frozen=True)
@@ -92,7 +99,8 @@ def rm_anova(
     visions = list(dict.fromkeys(visions))
     amplitudes = list(dict.fromkeys(float(a) for a in amplitudes))
     conditions = [(v, a) for v in visions for a in amplitudes]
-    cells, keep, dropped, early = _complete(rows, parameter, conditions, "all four conditions")
+    what = "all four conditions" if len(conditions) == 4 else f"all {len(conditions)} conditions"
+    cells, keep, dropped, early = _complete(rows, parameter, conditions, what)
     if early is not None:
         return early
     vals = np.array([[cells[s][c] for c in conditions] for s in keep])
@@ -193,6 +201,38 @@ def paired_effect(
     p = float(fdist.sf(F, 1, n - 1))
     return AnovaResult(
         parameter, n, dropped, {name: Effect(F, 1.0, float(n - 1), p, F / (F + n - 1))}
+    )
+
+
+def oneway_rm(
+    rows: Sequence[Mapping],
+    parameter: str,
+    conditions: Sequence[tuple[str, float]],
+    name: str,
+    what: str,
+) -> AnovaResult:
+    """One-way repeated-measures ANOVA of the effect ``name`` over ``conditions`` (k
+    levels within subjects)::
+
+        SS_A  = n sum_j (m_j - m)^2                df k - 1
+        SS_AS = sum_sj (y_sj - m_j - m_s + m)^2    df (k - 1)(n - 1)
+
+    (with two levels, F is the paired test's t^2)."""
+    conditions = [(str(v), float(a)) for v, a in conditions]
+    cells, keep, dropped, early = _complete(rows, parameter, conditions, what)
+    if early is not None:
+        return early
+    y = np.array([[cells[s][c] for c in conditions] for s in keep])
+    if np.ptp(y) == 0:
+        return AnovaResult(
+            parameter, len(keep), dropped, message=f"{parameter} is constant across trials: no test"
+        )
+    n, k = y.shape
+    m, m_j, m_s = y.mean(), y.mean(axis=0)[None, :], y.mean(axis=1)[:, None]
+    ss = n * float(((m_j - m) ** 2).sum())
+    ss_err = float(((y - m_j - m_s + m) ** 2).sum())
+    return AnovaResult(
+        parameter, n, dropped, {name: _rm_effect(ss, k - 1.0, ss_err, (k - 1.0) * (n - 1.0))}
     )
 
 

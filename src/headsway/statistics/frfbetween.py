@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..experiment.design import VISIONS
 from ..model.parameters import CONDITIONS
 from .bands import (
     difference_band_unpaired,
@@ -135,10 +136,13 @@ def between_frf_tables(
         return tests, diffs
     ref = cohorts[reference]
     roles = role_segments(ref.segments)
+    # the paper's conditions and any other a cohort has (its design), in Table 2 order
+    seen = {(str(r["vision"]), float(r["amplitude_deg"])) for t in cohorts.values() for r in t.rows}
+    conditions = sorted(set(CONDITIONS) | seen, key=lambda c: (VISIONS.index(c[0]), c[1]))
     for name, tr in cohorts.items():
         if name == reference:
             continue
-        for vis, amp in CONDITIONS:
+        for vis, amp in conditions:
             label = f"{name} - {reference} in {_cond_label(vis, amp)}"
             for role, segs in roles.items():
                 base = {
@@ -166,7 +170,7 @@ def between_frf_tables(
                 diffs += d_rows
     if len(cohorts) >= 3:
         names = list(cohorts)
-        for vis, amp in CONDITIONS:
+        for vis, amp in conditions:
             label = f"cohorts ({', '.join(names)}) in {_cond_label(vis, amp)}"
             for role, segs in roles.items():
                 tests.append(_permanova_between(cohorts, names, (vis, amp), label, role, segs,

@@ -279,9 +279,12 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float, de
                        "design": "paired", "role": role, "status": why}
                       for role in roles]  # fmt: skip
         else:
+            # every pair of amplitudes within each vision level (the paper's: one pair)
             plans += [
-                (f"{amps[-1]:g} - {amps[0]:g} deg in {v}", (v, amps[-1]), (v, amps[0]))
+                (f"{hi:g} - {lo:g} deg in {v}", (v, hi), (v, lo))
                 for v in visions
+                for i, lo in enumerate(amps)
+                for hi in amps[i + 1 :]
             ]
     for label, a, b in plans:
         for role, segs in roles.items():

@@ -41,7 +41,8 @@ from ..model.parameters import (
     UNITS,
 )
 from ..model.variants import Variant
-from .anova import AnovaResult, amplitude_effect, holm, paired_effect, rm_anova
+from .anova import holm
+from .anova_rows import TESTS, _anova_rows, design_tests
 from .audit_rows import _audit_rows
 from .mixed import mixed_model
 from .recovery_audit import dispersion, table2_check
@@ -49,7 +50,10 @@ from .recovery_rows import _interval_rows, _recovery_rows
 from .settings import RecoverySettings, StatisticsSettings
 from .trials import trial_key, with_combinations
 
-__all__ = ["COHORT_TABLES", "COLUMNS", "TESTS", "between_cohorts", "cohort_tables", "usable_fits"]
+__all__ = [
+    "COHORT_TABLES", "COLUMNS", "TESTS", "between_cohorts", "cohort_tables", "design_tests",
+    "usable_fits",
+]  # fmt: skip
 
 #: Columns of every table, in order.
 COLUMNS: dict[str, tuple[str, ...]] = {
@@ -103,11 +107,8 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     ),
 }  # fmt: skip
 
-TESTS = ("vision", "amplitude", "vision:amplitude", "amplitude within EC", "amplitude within EO")
 #: The tables of one cohort (``results/statistics/{cohort}/{table}.tsv``).
 COHORT_TABLES = tuple(k for k in COLUMNS if k != "between")
-#: Gains, whose ANOVA is also done on their logarithms.
-GAINS = ("K_P", "K_D", "K_PP", "K_PD", "K_G", *COMBINATIONS)
 
 
 def _floats(rows: Sequence[Mapping]) -> list[dict]:
@@ -192,83 +193,6 @@ def _paper_layout(rows: list[dict]) -> list[dict]:
         c = f"{r['vision']} {r['amplitude_deg']:g}"
         d[f"{c} mean"], d[f"{c} std"] = r["mean"], r["std"]
     return list(out.values())
-
-
-def _tests(data: list[dict], reported: Sequence[str], design: Design) -> dict:
-    """Per test of :data:`TESTS` (``two-way``: the three effects of the two-way ANOVA) the
-    parameters' results.  A test the design has no levels for is a result whose message
-    says so; with one vision level the amplitude effect is the paired one within it, and
-    with one amplitude the vision effect the paired one at it."""
-    amps, vis = design.amplitudes_deg, design.visions
-    out: dict[str, list[AnovaResult]] = {}
-    for test in TESTS:
-        why = design.does_not_apply(test)
-        if why:
-            out[test] = [AnovaResult(k, 0, message=why) for k in reported]
-    if len(vis) == 2 and len(amps) == 2:
-        out["two-way"] = [rm_anova(data, k, vis, amps) for k in reported]
-    elif len(vis) == 1 and len(amps) == 2:
-        out["amplitude"] = [
-            paired_effect(data, k, [(vis[0], a) for a in amps], "amplitude", "both amplitudes")
-            for k in reported
-        ]
-    elif len(vis) == 2 and len(amps) == 1:
-        out["vision"] = [
-            paired_effect(data, k, [(v, amps[0]) for v in vis], "vision", "both visions")
-            for k in reported
-        ]
-    for v in vis:
-        test = f"amplitude within {v}"
-        if test not in out:
-            out[test] = [amplitude_effect(data, k, v, amps) for k in reported]
-    return out
-
-
-def _anova_rows(
-    variant: Variant,
-    rows: list[dict],
-    log: bool = False,
-    parameters: Sequence[str] | None = None,
-    name: str | None = None,
-    design: Design = PAPER_DESIGN,
-) -> list[dict]:
-    reported = list(parameters) if parameters is not None else variant.reported_parameters()[0]
-    data = with_combinations(rows) if any(k in COMBINATIONS for k in reported) else rows
-    if log:
-        # log of the gains; a gain at 0 (a bound) has no log: that trial is left out of it
-        reported = [k for k in reported if k in GAINS]
-        data = [
-            {**r, **{k: math.log(float(r[k])) if float(r[k]) > 0 else math.nan for k in reported}}
-            for r in data
-        ]
-    results = _tests(data, reported, design)
-    out = []
-    for test in TESTS:
-        src, eff = (
-            ("two-way", test) if not test.startswith("amplitude within") else (test, "amplitude")
-        )
-        res = results[test] if test in results else results[src]
-        ps = [r.effects[eff].p if eff in r.effects else math.nan for r in res]
-        adj = holm(ps)
-        for k, r, pa in zip(reported, res, adj, strict=True):
-            e = r.effects.get(eff)
-            out.append(
-                {
-                    "variant": name or variant.name,
-                    "parameter": k,
-                    "test": test,
-                    "n_subjects": r.n_subjects,
-                    "F": e.F if e else math.nan,
-                    "df_num": e.df_num if e else math.nan,
-                    "df_den": e.df_den if e else math.nan,
-                    "p": e.p if e else math.nan,
-                    "p_holm": pa,
-                    "partial_eta2": e.partial_eta2 if e else math.nan,
-                    "dropped": " ".join(r.dropped),
-                    "message": r.message,
-                }
-            )
-    return out
 
 
 def _against_truth(c, true_mean: float, n_se: float) -> dict:

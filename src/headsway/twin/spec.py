@@ -8,7 +8,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 from ..model.parameters import FITTED_PARAMS
-from ..model.parameters import PAPER_TABLE2 as TABLE2
 from .spread import SPREADS
 
 __all__ = ["CLEAN", "MAX_SUBJECTS", "MAX_TRIALS", "PRESETS", "CohortSpec"]
@@ -19,6 +18,8 @@ MAX_SUBJECTS = 100_000
 
 
 MAX_TRIALS = 100
+#: The largest stimulus amplitude a synthetic cohort is made at (deg, peak to peak).
+MAX_AMPLITUDE_DEG = 4.0
 
 
 @dataclass(frozen=True)
@@ -131,8 +132,11 @@ class CohortSpec:
             if v not in ("EO", "EC"):
                 raise ValueError(f"synthetic visions must be EO or EC, got {v!r}")
         for a in self.amplitudes_deg:
-            if (self.visions[0], float(a)) not in TABLE2:
-                raise ValueError(f"synthetic amplitude {a} deg: Table 2 has only 0.5 and 1 deg")
+            if not 0 < float(a) <= MAX_AMPLITUDE_DEG:
+                raise ValueError(
+                    f"synthetic amplitude {a} deg: must be in (0, {MAX_AMPLITUDE_DEG:g}] deg "
+                    "(Table 2 has 0.5 and 1 deg; the twin continues its trend to others)"
+                )
         if not 0 <= self.subject_share < 1:
             raise ValueError("synthetic subject_share must be in [0, 1)")
         if self.time_jitter_s >= 0.5 / self.raw_fs_hz:

@@ -101,9 +101,21 @@ SPREADS: dict[str, dict[tuple[str, float], dict[str, float]]] = {
 
 
 def _cell(spread: str, condition: tuple[str, float], parameter: str) -> tuple[float, float]:
-    """Table 2's mean of a parameter in a condition and the twin's true std there."""
-    m = TABLE2[condition][parameter][0]
-    return m, m * SPREADS[spread][condition][parameter]
+    """Table 2's mean of a parameter in a condition and the twin's true std there.
+
+    At an amplitude Table 2 does not have, the mean continues the paper's trend from 0.5
+    to 1 deg in the same vision (log-linear in log amplitude: ``m(a) = m(0.5) (m(1) /
+    m(0.5))^log2(a / 0.5)``) and the spread is the nearest amplitude's (its coefficient of
+    variation): a twin's assumption, not the paper's data."""
+    if condition in TABLE2:
+        m = TABLE2[condition][parameter][0]
+        return m, m * SPREADS[spread][condition][parameter]
+    vision, amp = condition[0], float(condition[1])
+    lo, hi = (vision, 0.5), (vision, 1.0)
+    m_lo, m_hi = TABLE2[lo][parameter][0], TABLE2[hi][parameter][0]
+    m = m_lo * (m_hi / m_lo) ** math.log2(amp / 0.5)
+    nearest = min((lo, hi), key=lambda c: abs(math.log(amp / c[1])))
+    return m, m * SPREADS[spread][nearest][parameter]
 
 
 def _pooled(parameter: str, spread: str) -> tuple[float, float]:
