@@ -158,8 +158,8 @@ def test_package_hash_covers_every_file(tmp_path):
             {"ingest", "raw", "report", "figures", "cohort"},
             {"fitting", "simulation", "parameters"},
         ),
-        ("report", {"figures", "recovery", "alignment"}, {"report", "parameters", "tables"}),
-        ("figure_frf", {"fitting", "ingest"}, {"figures", "parameters"}),
+        ("report", {"recovery", "alignment"}, {"report", "parameters", "tables"}),
+        ("figure_frf", {"fitting", "ingest"}, {"figures", "design"}),
     ],
 )
 def test_each_stage_reaches_what_it_needs_and_not_more(script, absent, present):
@@ -172,6 +172,14 @@ def _entries(name: str) -> set[tuple[str, str]]:
     """What a rule's job runs: its script's imports, or a ``headsway stage`` command's."""
     path = REPO / "workflow" / "scripts" / f"{name}.py"
     return script_entries(path) if path.exists() else stage_entries(name)
+
+
+def test_the_report_reaches_the_figures_colours_but_no_figures_code():
+    """The report names the amplitudes' colours in a caption (figures.style, so a new
+    colour reruns it), and draws nothing (a change to a figure does not)."""
+    mods = code_closure(_entries("report"), SRC)
+    assert "headsway.figures.style" in mods
+    assert not {f"headsway.figures.{m}" for m in ("frf", "parameters", "population")} & mods
 
 
 def test_a_stage_command_reaches_the_dispatcher_and_runner_but_not_the_tools():
