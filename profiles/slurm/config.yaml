@@ -40,6 +40,7 @@ set-resources:
   frf_between: {mem_mb: 300, runtime: 1, cpus_per_task: 1}
   figure_parameters: {mem_mb: 400, runtime: 1, cpus_per_task: 1}
   figures_trials: {mem_mb: 500, runtime: 1, cpus_per_task: 2}
+  export: {mem_mb: 400, runtime: 1, cpus_per_task: 1}
 # Groups: a SLURM job must last long enough to be worth its scheduling.  A trial's chain
 # (ingest -> angles -> frf -> its four fits, ~3 s) is one group; `group-components` puts
 # that many trials in one SLURM job (76 trials -> 8 jobs).  The cohort-level summaries
@@ -68,6 +69,7 @@ groups:
   figure_recovery: summary
   figures_trials: summary
   report: summary
+  export: summary
 group-components:
   trial: 10
   summary: 100
