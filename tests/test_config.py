@@ -210,3 +210,30 @@ def test_a_stimulus_that_cannot_be_made_stops_at_start_up(stimulus, match):
     key when the settings are built, not a crash inside a job (nor an endless loop)."""
     with pytest.raises(hcfg.ConfigError, match=rf"config key stimulus: .*{match}"):
         hcfg.settings({"stimulus": stimulus})
+
+
+def test_a_cohort_reads_its_files_in_its_own_format(tmp_path):
+    """A recorded cohort's raw_format keys go over the run's; a synthetic cohort's files are
+    the project's own format whatever the run's says; a wrong key is named."""
+    from headsway.adapters.config import cohorts
+    from headsway.adapters.plain import ConfigError
+    from headsway.data.raw import RawFormat
+
+    (tmp_path / "a.tsv").write_text("subject\tvision\tamplitude_deg\tpath\n")
+    run = RawFormat(units="m", axes={"x": "y", "y": "-x", "z": "z"})
+    cs = cohorts(
+        {
+            "a": {"trials": "a.tsv", "raw_format": {"axes": {"x": "x", "y": "y", "z": "z"}}},
+            "b": {"trials": "a.tsv"},
+            "twin": {"synthetic": {"n_subjects": 1}},
+        },
+        base=tmp_path,
+    )
+    a = cs["a"].format_of(run)
+    assert dict(a.axes) == {"x": "x", "y": "y", "z": "z"} and a.units == "m"
+    assert cs["b"].format_of(run) == run
+    assert cs["twin"].format_of(run) == RawFormat()
+    with pytest.raises(ConfigError, match=r"cohorts\.a\.raw_format: unknown entr.*unit\b"):
+        cohorts({"a": {"trials": "a.tsv", "raw_format": {"unit": "m"}}}, base=tmp_path)
+    with pytest.raises(ConfigError, match=r"cohorts\.t\.raw_format: a synthetic cohort"):
+        cohorts({"t": {"synthetic": {"n_subjects": 1}, "raw_format": {}}}, base=tmp_path)

@@ -563,6 +563,43 @@ def test_an_eyes_closed_cohort_runs_and_says_which_tests_do_not_apply(tmp_path):
     )
 
 
+def test_each_cohort_is_read_in_its_own_format(tmp_path):
+    """A multi-site run: site_b's files in other axes and in metres (the run's raw_format),
+    site_a's in the project's frame (its own raw_format over the run's), and a synthetic
+    cohort, whose files are the project's own whatever the run's raw_format says (it was
+    read with the run's raw_format). Every trial of every cohort is fitted."""
+    sys.path.insert(0, str(REPO / "src"))
+    from headsway.data.raw import read_raw_trial, write_raw_trial
+    from headsway.twin.cohort import generate_cohort
+    from headsway.twin.spec import CohortSpec
+
+    wd = _copy_repo(tmp_path / "wf")
+    generate_cohort(CohortSpec(n_subjects=1, seed=6), wd / "site_a")
+    sheet_b = generate_cohort(CohortSpec(n_subjects=1, seed=7), wd / "site_b")
+    for f in (sheet_b.parent / "raw").iterdir():
+        r = read_raw_trial(f)
+        m = r.markers_mm / 1000.0  # file x = -lab y, file y = lab x, in metres
+        other = np.stack([-m[..., 1], m[..., 0], m[..., 2]], axis=-1)
+        write_raw_trial(f, r.t_s, r.platform_deg, other, {**r.meta, "units": "m"},
+                        command_deg=r.command_deg, decimals=8)  # fmt: skip
+    lab_frame = {"axes": {"x": "x", "y": "y", "z": "z"}, "units": "mm"}
+    cfg = _config(
+        cohorts={
+            "healthy": {"synthetic": {"n_subjects": 1, "seed": 5}},
+            "site_a": {"trials": "site_a/trials.tsv", "raw_format": lab_frame},
+            "site_b": {"trials": "site_b/trials.tsv"},
+        },
+        raw_format={"axes": {"x": "y", "y": "-x", "z": "z"}, "units": "m"},
+    )
+    (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _smk(wd, "-c2")
+    for c in ("healthy", "site_a", "site_b"):
+        fits = (wd / f"results/fits/{c}/ii.tsv").read_text().splitlines()
+        assert len(fits) == 5, (c, fits)
+    excluded = (wd / "results/excluded.tsv").read_text().splitlines()
+    assert len(excluded) == 1, excluded  # the header alone
+
+
 def test_a_cohort_whose_sheet_mixes_formats_runs(tmp_path):
     """One subject's four trials as format v1, a Vicon Nexus CSV, a Qualisys TSV and a C3D
     file (15 points, the platform tracked by two markers), in one sample sheet with one

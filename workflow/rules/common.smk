@@ -131,6 +131,12 @@ if config["reference_cohort"] not in COHORTS:
 #: Every settings section as plain data, every key filled in from the package's
 #: settings classes: what the rules pass to their jobs (and what reruns them).
 PLAIN = {name: SETTINGS.plain(name) for name in (*hcfg.SECTIONS, "variants")}
+#: cohort -> how its raw files are read (a synthetic cohort's: the project's own format;
+#: a recorded one's: raw_format with its own keys over it), as plain data for its jobs
+RAW_FORMATS = {
+    name: hcfg.section("raw_format", c.format_of(SETTINGS.raw_format))
+    for name, c in COHORTS.items()
+}
 #: The run's whole configuration as the jobs see it (the report shows and hashes it).
 RUN_CONFIG = {
     "cohorts": config["cohorts"],
@@ -376,10 +382,11 @@ def _check_first_raw_files():
         if first is None or not Path(first["path"]).exists():
             continue  # Snakemake names a missing input itself
         try:
-            check_format(first["path"], SETTINGS.raw_format)
+            check_format(first["path"], c.format_of(SETTINGS.raw_format))
         except ValueError as exc:
+            key = f"cohorts.{name}.raw_format" if c.raw_format else "raw_format"
             raise WorkflowError(
-                f"config key raw_format, checked on the first file of cohort {name} "
+                f"config key {key}, checked on the first file of cohort {name} "
                 f"({c.sheet}): {exc}"
             )
 

@@ -16,7 +16,7 @@ rule ingest:
     params:
         args=lambda w: stage_args(
             raw_path=trial_row(w)["path"],
-            raw_format=PLAIN["raw_format"],
+            raw_format=RAW_FORMATS[w.cohort],
             ingest=PLAIN["ingest"],
             meta=trial_meta(w),
             exclude=trial_row(w)["exclude"],

@@ -15,6 +15,9 @@ properties:
         trials:
           type: string
           description: path of the cohort's trials.tsv (relative to the working directory)
+        raw_format:
+          type: object
+          description: "a recorded cohort's own raw_format keys, over the top-level raw_format (its site's export)"
         synthetic:
           type: object
           description: settings of headsway.twin.spec.CohortSpec

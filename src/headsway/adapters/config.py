@@ -348,6 +348,19 @@ class CohortConfig:
     name: str
     sheet: Path | None  # external cohort's sample sheet
     synthetic: Mapping | None  # generator settings
+    raw_format: Mapping | None = None  # a recorded cohort's own raw_format keys
+
+    def format_of(self, run: RawFormat) -> RawFormat:
+        """How this cohort's raw files are read: a synthetic cohort's are the project's
+        own format (the run's ``raw_format`` describes another lab's files, not the
+        twin's); a recorded cohort's are the run's ``raw_format`` with the cohort's own
+        keys over it (a multi-site study: each site's export)."""
+        if self.synthetic is not None:
+            return RawFormat()
+        if not self.raw_format:
+            return run
+        own = {**section("raw_format", run), **self.raw_format}
+        return build(RawFormat, own, f"cohorts.{self.name}.raw_format")
 
 
 def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortConfig]:
@@ -372,13 +385,21 @@ def cohorts(spec: Mapping | None, base: Path = Path(".")) -> dict[str, CohortCon
         c = dict(c or {})
         if ("trials" in c) == ("synthetic" in c):
             raise ConfigError(f"config key {key}: give exactly one of 'trials' or 'synthetic'")
+        if "raw_format" in c and "trials" not in c:
+            raise ConfigError(
+                f"config key {key}.raw_format: a synthetic cohort's files are the project's "
+                "own format; raw_format belongs to a cohort with a sample sheet"
+            )
         if "trials" in c:
             p = (base / c["trials"]).resolve()
             if not p.exists():
                 raise ConfigError(
                     f"config key {key}.trials: sample sheet {c['trials']!r} does not exist"
                 )
-            out[name] = CohortConfig(name, p, None)
+            own = dict(c.get("raw_format") or {})
+            cohort = CohortConfig(name, p, None, own or None)
+            cohort.format_of(RawFormat())  # its keys checked (ConfigError naming them)
+            out[name] = cohort
         else:
             try:
                 CohortSpec.from_mapping(c["synthetic"] or {})
