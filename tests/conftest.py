@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 
 DATA = Path(__file__).parent / "data"
+#: Folders of a checkout that are not its files: runs, environments, caches.
+NOT_SOURCES = frozenset({".git", "results", ".snakemake", ".venv", ".venv-ci", "__pycache__",
+                         ".pytest_cache", ".hypothesis", ".ruff_cache"})  # fmt: skip
 sys.path.insert(0, str(Path(__file__).parent))
 
 

@@ -7,17 +7,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from conftest import NOT_SOURCES
+
 REPO = Path(__file__).resolve().parents[1]
-SKIP = {
-    ".git",
-    "results",
-    ".snakemake",
-    ".venv",
-    ".venv-ci",
-    "__pycache__",
-    ".test",
-    ".pytest_cache",
-}
+SKIP = NOT_SOURCES | {".test"}
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 
 

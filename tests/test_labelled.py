@@ -39,18 +39,24 @@ def tilt_points(tilt_deg: np.ndarray) -> np.ndarray:
     return np.stack([xs, np.zeros_like(xs), zs], axis=-1)
 
 
+def _on_grid(t, t_raw, markers_mm, platform_deg):
+    """Markers and platform interpolated onto the times ``t`` (gaps bridged)."""
+    mk = np.empty((t.size, *markers_mm.shape[1:]))
+    for i in range(markers_mm.shape[1]):
+        for a in range(3):
+            ok = np.isfinite(markers_mm[:, i, a])
+            mk[:, i, a] = np.interp(t, t_raw[ok], markers_mm[ok, i, a])
+    ok = np.isfinite(platform_deg)
+    return mk, np.interp(t, t_raw[ok], platform_deg[ok])
+
+
 @pytest.fixture(scope="module")
 def trial(tmp_path_factory):
     """A trial on a 200 Hz grid, at the precision format v1 keeps, with a few gaps."""
     rt = synthetic_raw_trial(CohortSpec(n_subjects=1, seed=21), 0, "EC", AMP)
     t = np.arange(int(rt.t_raw_s[-1] * FS)) / FS
-    mk = np.empty((t.size, 9, 3))
-    for i in range(9):
-        for a in range(3):
-            ok = np.isfinite(rt.markers_mm[:, i, a])
-            mk[:, i, a] = np.interp(t, rt.t_raw_s[ok], rt.markers_mm[ok, i, a])
-    ok = np.isfinite(rt.platform_deg)
-    tilt = np.round(np.interp(t, rt.t_raw_s[ok], rt.platform_deg[ok]), 5)
+    mk, tilt = _on_grid(t, rt.t_raw_s, rt.markers_mm, rt.platform_deg)
+    tilt = np.round(tilt, 5)
     tilt[t < 0.5] = 0.0  # at rest before the stimulus (its onset is past 1 s)
     mk = np.round(mk, 4)
     mk[3000:3005, 1] = np.nan  # a gap of 25 ms in marker 2
@@ -226,13 +232,7 @@ def write_as(kind: str, raw_path, out_path, fs: float = FS) -> None:
     ``fs`` on a regular grid, its platform as two tracked markers (:data:`FMT`)."""
     rt = read_raw_trial(raw_path)
     t = np.arange(int((rt.t_s[-1] - rt.t_s[0]) * fs)) / fs + rt.t_s[0]
-    mk = np.empty((t.size, 9, 3))
-    for i in range(9):
-        for a in range(3):
-            ok = np.isfinite(rt.markers_mm[:, i, a])
-            mk[:, i, a] = np.interp(t, rt.t_s[ok], rt.markers_mm[ok, i, a])
-    ok = np.isfinite(rt.platform_deg)
-    tilt = np.interp(t, rt.t_s[ok], rt.platform_deg[ok])
+    mk, tilt = _on_grid(t, rt.t_s, rt.markers_mm, rt.platform_deg)
     names, pts = _points({"t": t, "markers": mk, "tilt": tilt})
     {"vicon": write_vicon_csv, "qualisys": write_qualisys_tsv, "c3d": write_c3d}[kind](
         out_path, names, pts, fs

@@ -9,6 +9,8 @@ import ast
 import re
 from pathlib import Path
 
+from conftest import NOT_SOURCES
+
 REPO = Path(__file__).resolve().parents[1]
 PKG = REPO / "src" / "headsway"
 #: the package's own entry files, above every layer
@@ -155,17 +157,7 @@ def test_the_docs_stand_alone():
     """The repository's conventions are its own (docs/conventions.md): no file names the
     notes the project was given, and every relative path of the docs and the code
     (``../x``) is a file of the repository."""
-    skip = {
-        ".git",
-        "results",
-        ".snakemake",
-        ".venv",
-        ".venv-ci",
-        "__pycache__",
-        ".pytest_cache",
-        ".hypothesis",
-        ".ruff_cache",
-    }
+    skip = NOT_SOURCES
     suffixes = (".py", ".md", ".yaml", ".yml", ".smk", ".toml", ".rst", ".txt", "")
     bad = []
     for p in REPO.rglob("*"):

@@ -133,10 +133,8 @@ if config["reference_cohort"] not in COHORTS:
 PLAIN = {name: SETTINGS.plain(name) for name in (*hcfg.SECTIONS, "variants")}
 #: cohort -> how its raw files are read (a synthetic cohort's: the project's own format;
 #: a recorded one's: raw_format with its own keys over it), as plain data for its jobs
-RAW_FORMATS = {
-    name: hcfg.section("raw_format", c.format_of(SETTINGS.raw_format))
-    for name, c in COHORTS.items()
-}
+FORMATS = {name: c.format_of(SETTINGS.raw_format) for name, c in COHORTS.items()}
+RAW_FORMATS = {name: hcfg.section("raw_format", f) for name, f in FORMATS.items()}
 #: The run's whole configuration as the jobs see it (the report shows and hashes it).
 RUN_CONFIG = {
     "cohorts": config["cohorts"],
@@ -382,7 +380,7 @@ def _check_first_raw_files():
         if first is None or not Path(first["path"]).exists():
             continue  # Snakemake names a missing input itself
         try:
-            check_format(first["path"], c.format_of(SETTINGS.raw_format))
+            check_format(first["path"], FORMATS[name])
         except ValueError as exc:
             key = f"cohorts.{name}.raw_format" if c.raw_format else "raw_format"
             raise WorkflowError(

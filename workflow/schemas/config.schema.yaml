@@ -26,7 +26,7 @@ properties:
             n_subjects: {type: integer, minimum: 1}
             seed: {type: integer}
             visions: {type: array, items: {enum: [EO, EC]}, minItems: 1}
-            amplitudes_deg: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 4}, minItems: 1, uniqueItems: true}
+            amplitudes_deg: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, uniqueItems: true, description: "the largest: headsway.twin.spec.MAX_AMPLITUDE_DEG"}
             trials: {type: integer, minimum: 1}
             subject_share: {type: number, minimum: 0, exclusiveMaximum: 1}
             differences:

@@ -13,6 +13,7 @@ keys, the workflow's the sample sheet's).
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import tempfile
@@ -22,13 +23,12 @@ from pathlib import Path
 
 from ..data.angles import AnglesResult, angles_file
 from ..data.ingest import QualityError, ingest_file
-from ..data.raw import MARKERS, RawFormat, read_raw_trial
+from ..data.raw import MARKERS, RawFormat
+from ..formats.files import open_text
+from ..formats.rows import parse_header
 from .config import Settings
 
 __all__ = ["TrialCheck", "check_trial", "trial_angles_file"]
-
-#: Header keys of a raw file that name its trial (copied into the angles table).
-IDENTITY = ("subject", "vision")
 
 
 @dataclass(frozen=True)
@@ -106,14 +106,16 @@ def _run(path: str, out_angles: str, cfg: Settings, amplitude_deg: float | None)
     """The workflow's ingest and angles of one raw file; (amplitude, quality record,
     angles).  A quality failure is raised (the workflow would exclude the trial)."""
     fmt: RawFormat = cfg.raw_format
-    header = read_raw_trial(path, fmt).meta
-    amp = _amplitude(path, header, amplitude_deg)
-    meta = {k: str(header[k]) for k in IDENTITY if header.get(k) not in (None, "")}
     with tempfile.TemporaryDirectory(prefix="headsway-") as tmp:
         uniform, quality = Path(tmp) / "uniform.tsv.gz", Path(tmp) / "quality.json"
-        ingest_file(path, str(uniform), str(quality), fmt, cfg.ingest, extra_meta=meta)
+        ingest_file(path, str(uniform), str(quality), fmt, cfg.ingest)
+        # the ingested file keeps the raw file's header keys (its amplitude, its identity,
+        # which the angles table copies): the raw file is read once
+        with open_text(uniform) as f:
+            head = list(itertools.takewhile(lambda ln: ln.startswith("#"), f))
+        amp = _amplitude(path, parse_header([ln.rstrip("\n") for ln in head])[0], amplitude_deg)
         try:
-            res = angles_file(str(uniform), out_angles, cfg.stimulus, amp, extra_meta=meta)
+            res = angles_file(str(uniform), out_angles, cfg.stimulus, amp)
         except ValueError as exc:  # it names the ingested file: say the user's
             raise type(exc)(str(exc).replace(str(uniform), path)) from None
         record = json.loads(quality.read_text())

@@ -21,6 +21,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from ..experiment.design import PAPER_DESIGN
+
 __all__ = [
     "COMBINATIONS",
     "CONDITIONS",
@@ -40,9 +42,9 @@ PARAM_NAMES: tuple[str, ...] = ("K_P", "K_D", "K_PP", "K_PD", "K_G", "delay_s", 
 #: The six parameters every variant of the paper fits (theta_G only in variant iii).
 FITTED_PARAMS: tuple[str, ...] = PARAM_NAMES[:6]
 
-#: The experiment's conditions (vision, nominal peak-to-peak amplitude in deg), in the
-#: paper's Table 2 column order.
-CONDITIONS: tuple[tuple[str, float], ...] = (("EC", 0.5), ("EC", 1.0), ("EO", 0.5), ("EO", 1.0))
+#: The paper's conditions (vision, nominal peak-to-peak amplitude in deg), in its Table 2
+#: column order: those of :data:`headsway.experiment.design.PAPER_DESIGN`.
+CONDITIONS: tuple[tuple[str, float], ...] = PAPER_DESIGN.conditions
 
 
 #: The paper's final model, the variant the others are compared with.

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+from ..experiment.design import Design
 from ..model.parameters import REFERENCE_VARIANT
 from .format import (
     ROLE_WORDS,
@@ -45,11 +46,9 @@ def design_sentence(table2: Sequence[Mapping], anova: Sequence[Mapping]) -> Sent
     if not why:
         return None
     conds = list(dict.fromkeys((r["vision"], _num(r["amplitude_deg"])) for r in table2))
-    visions = list(dict.fromkeys(v for v, _ in conds))
-    amps = " and ".join(f"{a:g}" for a in dict.fromkeys(a for _, a in conds))
     parts = [f"{', '.join(tests)} ({reason})" for reason, tests in why.items()]
     text = (
-        f"Design (from the sample sheet): {' and '.join(visions)} at {amps} deg. "
+        f"Design (from the sample sheet): {Design.of_conditions(conds).describe()}. "
         f"Tests that do not apply to it: {'; '.join(parts)}."
     )
     return Sentence("design", text, {"conditions": conds, "not_applying": why})

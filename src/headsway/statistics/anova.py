@@ -81,6 +81,20 @@ def _complete(rows, parameter, conditions, what: str):
     return cells, keep, dropped, early
 
 
+def _within(rows, parameter, conditions, what: str):
+    """The subjects' values (subject x condition) of the subjects with every condition and
+    those dropped, or the result that stands for the test (too few subjects, a constant)."""
+    cells, keep, dropped, early = _complete(rows, parameter, conditions, what)
+    if early is not None:
+        return early
+    y = np.array([[cells[s][c] for c in conditions] for s in keep])
+    if np.ptp(y) == 0:
+        return AnovaResult(
+            parameter, len(keep), dropped, message=f"{parameter} is constant across trials: no test"
+        )
+    return y, dropped
+
+
 def rm_anova(
     rows: Sequence[Mapping],
     parameter: str,
@@ -100,19 +114,15 @@ def rm_anova(
     amplitudes = list(dict.fromkeys(float(a) for a in amplitudes))
     conditions = [(v, a) for v in visions for a in amplitudes]
     what = "all four conditions" if len(conditions) == 4 else f"all {len(conditions)} conditions"
-    cells, keep, dropped, early = _complete(rows, parameter, conditions, what)
-    if early is not None:
-        return early
-    vals = np.array([[cells[s][c] for c in conditions] for s in keep])
-    if np.ptp(vals) == 0:
-        return AnovaResult(
-            parameter, len(keep), dropped, message=f"{parameter} is constant across trials: no test"
-        )
-    y = vals.reshape(len(keep), len(visions), len(amplitudes))
+    got = _within(rows, parameter, conditions, what)
+    if isinstance(got, AnovaResult):
+        return got
+    vals, dropped = got
+    y = vals.reshape(len(vals), len(visions), len(amplitudes))
     effects = {
         name: _rm_effect(*ss) for name, ss in zip(RM_EFFECTS, _rm_sums_of_squares(y), strict=True)
     }
-    return AnovaResult(parameter, len(keep), dropped, effects)
+    return AnovaResult(parameter, len(vals), dropped, effects)
 
 
 #: The effects of :func:`rm_anova`, in the order of statsmodels' ``AnovaRM`` table.
@@ -218,15 +228,10 @@ def oneway_rm(
         SS_AS = sum_sj (y_sj - m_j - m_s + m)^2    df (k - 1)(n - 1)
 
     (with two levels, F is the paired test's t^2)."""
-    conditions = [(str(v), float(a)) for v, a in conditions]
-    cells, keep, dropped, early = _complete(rows, parameter, conditions, what)
-    if early is not None:
-        return early
-    y = np.array([[cells[s][c] for c in conditions] for s in keep])
-    if np.ptp(y) == 0:
-        return AnovaResult(
-            parameter, len(keep), dropped, message=f"{parameter} is constant across trials: no test"
-        )
+    got = _within(rows, parameter, [(str(v), float(a)) for v, a in conditions], what)
+    if isinstance(got, AnovaResult):
+        return got
+    y, dropped = got
     n, k = y.shape
     m, m_j, m_s = y.mean(), y.mean(axis=0)[None, :], y.mean(axis=1)[:, None]
     ss = n * float(((m_j - m) ** 2).sum())

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from ..experiment.design import PAPER_DESIGN, Design
+from ..experiment.design import PAPER_DESIGN, VISIONS, Design
 from ..model.parameters import COMBINATIONS
 from ..model.variants import Variant
 from .anova import AnovaResult, amplitude_effect, holm, oneway_rm, paired_effect, rm_anova
@@ -43,8 +43,8 @@ def design_tests(design: Design) -> list[str]:
 def _family(test: str) -> str:
     """The Holm family of a test: its own (across parameters), or, for the pairwise
     amplitude contrasts, all pairs within that vision level."""
-    return f"pairs within {test.rsplit(' ', 1)[1]}" if test.endswith(tuple(
-        f"deg within {v}" for v in ("EC", "EO"))) else test  # fmt: skip
+    pairwise = test.endswith(tuple(f"deg within {v}" for v in VISIONS))
+    return f"pairs within {test.rsplit(' ', 1)[1]}" if pairwise else test
 
 
 def _tests(data: list[dict], reported: Sequence[str], design: Design) -> dict:

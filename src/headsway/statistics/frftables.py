@@ -264,22 +264,16 @@ def _paired(tr: Trials, cohort: str, st: FRFStatisticsSettings, alpha: float, de
     plans = []
     amps, visions = design.amplitudes_deg, design.visions
     roles = role_segments(tr.segments)
-    if "vision" in st.comparisons:
-        why = design.does_not_apply("vision")
+    for factor, name in (("vision", "EO - EC"), ("amplitude", "amplitude")):
+        if factor not in st.comparisons:
+            continue
+        why = design.does_not_apply(factor)
         if why:
-            tests += [{"comparison": "EO - EC", "cohort": cohort, "reference": "",
-                       "design": "paired", "role": role, "status": why}
-                      for role in roles]  # fmt: skip
-        else:
+            tests += [{"comparison": name, "cohort": cohort, "reference": "", "design": "paired",
+                       "role": role, "status": why} for role in roles]  # fmt: skip
+        elif factor == "vision":
             plans += [(f"EO - EC at {a:g} deg", ("EO", a), ("EC", a)) for a in amps]
-    if "amplitude" in st.comparisons:
-        why = design.does_not_apply("amplitude")
-        if why:
-            tests += [{"comparison": "amplitude", "cohort": cohort, "reference": "",
-                       "design": "paired", "role": role, "status": why}
-                      for role in roles]  # fmt: skip
-        else:
-            # every pair of amplitudes within each vision level (the paper's: one pair)
+        else:  # every pair of amplitudes within each vision level (the paper's: one pair)
             plans += [
                 (f"{hi:g} - {lo:g} deg in {v}", (v, hi), (v, lo))
                 for v in visions

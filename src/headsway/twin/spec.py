@@ -7,6 +7,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
+from ..experiment.design import PAPER_DESIGN
 from ..model.parameters import FITTED_PARAMS
 from .spread import SPREADS
 
@@ -86,8 +87,8 @@ class CohortSpec:
 
     n_subjects: int = 19
     seed: int = 2024
-    visions: tuple[str, ...] = ("EC", "EO")
-    amplitudes_deg: tuple[float, ...] = (0.5, 1.0)
+    visions: tuple[str, ...] = PAPER_DESIGN.visions
+    amplitudes_deg: tuple[float, ...] = PAPER_DESIGN.amplitudes_deg
     trials: int = 1
     subject_share: float = 0.5
     differences: Mapping[str, float] = field(default_factory=dict)
