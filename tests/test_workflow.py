@@ -1151,6 +1151,15 @@ def _clean_run_and_a_copy(tmp_path: Path, n_subjects: int) -> tuple[Path, Path]:
     return out[0], out[1]
 
 
+def _files_under(folder: Path) -> set[str]:
+    """Every path under ``folder`` now; Snakemake may be removing a failed job's output
+    folder meanwhile, so a folder vanishing under the walk is not an error (``os.walk``
+    skips what it cannot list, where ``Path.rglob`` raises)."""
+    return {
+        os.path.join(top, name) for top, dirs, files in os.walk(folder) for name in dirs + files
+    }
+
+
 @pytest.mark.slow
 def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tmp_path):
     """The OOM killer's case: SIGKILL to the parent of a fork-pool job
@@ -1193,14 +1202,12 @@ def test_a_killed_pool_job_leaves_no_worker_and_no_file_and_a_rerun_completes(tm
         assert time.monotonic() - t1 < 2.0, f"workers {pids} outlived their job"
         time.sleep(0.02)
     cohort = wd / "results/cohorts/healthy"
-    before = sorted(cohort.rglob("*")) if cohort.exists() else []
+    before = _files_under(cohort)
     time.sleep(3.0)  # a surviving worker would have written its next trial by now
-    after = sorted(cohort.rglob("*")) if cohort.exists() else []
+    after = _files_under(cohort)
     # Snakemake removes the failed job's outputs meanwhile (a race: before or after the
     # first look); nothing may be added
-    assert not set(after) - set(before), (
-        f"files appeared after the kill: {set(after) - set(before)}"
-    )
+    assert not after - before, f"files appeared after the kill: {after - before}"
     run.communicate(timeout=300)
     assert run.returncode != 0
     _smk(wd, "-c2")
