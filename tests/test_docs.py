@@ -74,7 +74,7 @@ def test_the_readme_is_a_quickstart_that_leads_to_every_page():
     linked = set(LINK.findall(readme))
     pages = {f"docs/{p.name}" for p in (REPO / "docs").glob("*.md")}
     assert pages <= linked, pages - linked
-    for heading in ("Prerequisites", "Set up and run", "Your own data"):
+    for heading in ("Prerequisites", "Set up and run", "Your own data", "On a cluster"):
         assert f"\n## {heading}\n" in readme, heading
     assert "snakemake --report" in readme
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from headsway.formats.provenance import (
+    ClosureCache,
     code_closure,
     code_hash,
     package_hash,
@@ -92,6 +93,38 @@ def test_closure_follows_function_bodies_module_level_and_subpackages(tmp_path):
     assert "heavy" not in _names(code_closure([("headsway.stages", "C")], root))
     # the whole module: every function
     assert {"heavy", "lazy", "sub"} <= set(_names(code_closure([("headsway.stages", "*")], root)))
+
+
+def test_the_closure_cache_answers_from_its_file_until_a_module_changes(tmp_path):
+    import json
+    import os
+
+    root = _package(tmp_path)
+    path = tmp_path / "state" / "closures.json"
+    entries = [("headsway.stages", "b")]
+    first = ClosureCache(path, root)
+    assert first.closure(entries) == code_closure(entries, root)
+    first.save()
+    # the next start answers from the file, without the analysis: a planted answer shows it
+    kept = json.loads(path.read_text())
+    (key,) = kept["closures"]
+    kept["closures"][key] = ["planted"]
+    path.write_text(json.dumps(kept))
+    assert ClosureCache(path, root).closure(entries) == {"planted"}
+    # a module's new content (heavy imported at module level by low): analysed again
+    low = root / "low.py"
+    low.write_text("from .base import X\nfrom .heavy import h\n\ndef g():\n    return X\n")
+    os.utime(low, ns=(low.stat().st_atime_ns, low.stat().st_mtime_ns + 10**9))
+    again = ClosureCache(path, root)
+    assert "headsway.heavy" in again.closure(entries) == code_closure(entries, root)
+    again.save()
+    assert json.loads(path.read_text())["source_digest"] == again.digest != kept["source_digest"]
+    # a file that is not the cache's: ignored and replaced
+    path.write_text("{not json")
+    broken = ClosureCache(path, root)
+    assert broken.closure(entries) == code_closure(entries, root)
+    broken.save()
+    assert json.loads(path.read_text())["source_digest"] == again.digest
 
 
 def test_hash_changes_with_exactly_the_closures_files(tmp_path):

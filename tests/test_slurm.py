@@ -1,6 +1,7 @@
 """The workflow on a real single-node SLURM cluster (tests/slurm/cluster.py), with the
 project's profile (profiles/slurm): the small config (.test/config.yaml) must give the
-same tables as a local ``-c2`` run, in fewer SLURM jobs than Snakemake jobs.
+same tables as a local ``-c2`` run, in fewer than half as many SLURM jobs as Snakemake
+jobs, and within 1.5 times the local run's wall time.
 
 Skipped where SLURM or the executor plugin is not installed, unless
 ``HEADSWAY_REQUIRE_SLURM=1`` (CI sets it), which turns the skip into a failure.
@@ -74,7 +75,9 @@ def test_the_small_config_runs_on_slurm_as_it_does_locally(tmp_path):
             pytest.fail(f"HEADSWAY_REQUIRE_SLURM=1 but {why}")
         pytest.skip(why)
     local = _copy(tmp_path / "local")
+    t0 = time.perf_counter()
     r = _smk(local, "-c2", env=dict(os.environ))
+    local_wall = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
     dry = _smk(local, "-n", "-F", env=dict(os.environ))
     n_smk = int(re.search(r"^total\s+(\d+)", dry.stdout, re.M).group(1))
@@ -82,7 +85,9 @@ def test_the_small_config_runs_on_slurm_as_it_does_locally(tmp_path):
     remote = _copy(tmp_path / "slurm")
     with cluster(tmp_path / "cluster") as env:
         t0 = time.perf_counter()
-        r = _smk(remote, "--profile", "profiles/slurm", env=env)
+        r = _smk(
+            remote, "--profile", "profiles/slurm", "--headsway-slurm-keep-successful-logs", env=env
+        )
         wall = time.perf_counter() - t0
         assert r.returncode == 0, f"{r.stdout[-3000:]}\n{r.stderr[-5000:]}"
         ids = set(re.findall(r"SLURM jobid (\d+)", r.stdout + r.stderr))
@@ -90,9 +95,22 @@ def test_the_small_config_runs_on_slurm_as_it_does_locally(tmp_path):
             ["squeue", "-h", "-t", "all", "-o", "%i %T"], capture_output=True, text=True, env=env
         ).stdout.split()
     n_slurm = len(ids)
-    print(f"\nSLURM: {n_slurm} SLURM jobs for {n_smk} Snakemake jobs, {wall:.0f} s wall")
+    print(
+        f"\nSLURM: {n_slurm} SLURM jobs for {n_smk} Snakemake jobs, {wall:.0f} s wall "
+        f"(local -c2: {local_wall:.0f} s, {wall / local_wall:.2f}x)"
+    )
     assert (remote / ".test/results/report.html").stat().st_size > 10_000
-    assert 0 < n_slurm < n_smk, (n_slurm, n_smk, q)
+    # a SLURM job is worth its scheduling: fewer than half as many as Snakemake's jobs
+    assert 0 < 2 * n_slurm < n_smk, (n_slurm, n_smk, q)
+    # and the run costs its science, not its starts (issue 26: within 1.5x of local; a
+    # group's member costs at most 0.3 CPU s besides its science, where the official
+    # plugin's srun and Snakemake a member cost 2.7 s)
+    assert wall <= 1.5 * local_wall, (wall, local_wall)
+    from slurm_breakdown import analyse
+
+    b = analyse(remote / ".test")
+    assert b.members == n_smk - 1, (b.members, n_smk)  # every job but the target rule
+    assert b.cpu_overhead_s <= 0.3, b.cpu_overhead_s
     a, b = _tables(local), _tables(remote)
     assert set(a) == set(b) and len(a) > 10
     different = sorted(k for k in a if a[k] != b[k])

@@ -157,15 +157,17 @@ def compile_package():
 _STAGE_SERVER = []
 
 
-def start_stage_server():
+def start_stage_server(on_node=()):
     """Start the run's stage server (:mod:`headsway.adapters.zygote_server`): the shell rules' jobs fork
     from a process that has imported what their stages import, instead of importing it
-    each.  Local runs only (a cluster's job runs where its scheduler put it); the shell
-    rules' stages are read from the rules themselves.  ``HEADSWAY_ZYGOTE=off`` in the
+    each.  Local runs (``onstart``), and the Snakemake that runs a SLURM group job's
+    members on the job's node (``on_node``: the members' rules, which the executor
+    ``headsway-slurm`` names in ``HEADSWAY_NODE_SERVER``); never for a job a scheduler
+    places.  The shell rules' stages are read from the rules themselves.  ``HEADSWAY_ZYGOTE=off`` in the
     environment keeps every job a process of its own."""
     from headsway.adapters import zygote, zygote_server
 
-    if (
+    if not on_node and (
         workflow.non_local_exec
         or workflow.touch
         or workflow.remote_exec
@@ -175,7 +177,9 @@ def start_stage_server():
     stages = {
         m.group(1)
         for r in workflow.rules
-        if r.shellcmd and (m := re.match(r"\s*headsway stage (\w+)", r.shellcmd))
+        if r.shellcmd
+        and (not on_node or r.name in on_node)
+        and (m := re.match(r"\s*headsway stage (\w+)", r.shellcmd))
     }
     if not stages:
         return
@@ -184,6 +188,14 @@ def start_stage_server():
         name, proc = started
         os.environ[zygote.ENV] = name
         _STAGE_SERVER.append(proc)
+
+
+def start_node_stage_server():
+    """In a SLURM job's Snakemake (hooks off, so no ``onstart``) that runs the job's
+    members itself on the job's node: a server for them, which ends with this process."""
+    rules = os.environ.get("HEADSWAY_NODE_SERVER", "")
+    if workflow.remote_exec and rules:
+        start_stage_server(on_node=set(rules.split(",")))
 
 
 def stop_stage_server():
@@ -215,6 +227,17 @@ def stage_args(**kwargs):
 
 
 _CODE = {}
+# every Snakemake of a run (a cluster job's too) reads the Snakefile: the code closures
+# are analysed once per version of the package's code, and kept
+_CLOSURES = provenance.ClosureCache(Path(".snakemake/headsway/code-closures.json"), SRC)
+
+
+def save_code_closures():
+    """Keep the code closures analysed while reading the Snakefile (after its rules)."""
+    try:
+        _CLOSURES.save()
+    except OSError:
+        pass  # a folder that cannot be written: analysed again next time
 
 
 def code_of(script):
@@ -224,7 +247,7 @@ def code_of(script):
     rule, and a change elsewhere does not."""
     if script not in _CODE:
         path = SCRIPTS / f"{script}.py"
-        mods = provenance.code_closure(provenance.script_entries(path), SRC)
+        mods = _CLOSURES.closure(provenance.script_entries(path))
         _CODE[script] = provenance.code_hash(mods, SRC, extra=[path])
     return _CODE[script]
 
@@ -235,7 +258,7 @@ def stage_code(stage):
     :func:`code_of`."""
     key = ("stage", stage)
     if key not in _CODE:
-        mods = provenance.code_closure(provenance.stage_entries(stage), SRC)
+        mods = _CLOSURES.closure(provenance.stage_entries(stage))
         _CODE[key] = provenance.code_hash(mods, SRC)
     return _CODE[key]
 

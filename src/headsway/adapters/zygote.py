@@ -15,9 +15,11 @@ descriptors).
   command runs the stage itself: the server only saves time.  What a job computes,
   writes and logs is the same either way (``tests/test_workflow.py`` compares the tables
   of two runs).
-* The workflow starts one server per run (``onstart``; local execution only, since on a
-  cluster a job must run where the scheduler put it) and stops it at the end; the server
-  also ends when the Snakemake process that started it is gone.
+* The workflow starts one server per run (``onstart``) and stops it at the end; the
+  server also ends when the Snakemake process that started it is gone.  Not for jobs a
+  scheduler places (a job must run where it was put); but on SLURM, the Snakemake of a
+  group job that runs its members on its own node (the executor ``headsway-slurm``)
+  starts one there for them, named also by the SLURM job.
 * The socket is a Linux abstract one (no file left behind), named by the user, the working
   directory and the package's content, and the server answers only its own user (the
   peer's credentials).  It refuses to start when the package on disk is not the one it

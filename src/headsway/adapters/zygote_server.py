@@ -56,11 +56,12 @@ def package_digest(folder: str | os.PathLike) -> str:
 
 
 def server_name(workdir: str | os.PathLike, folder: str | os.PathLike, digest: str) -> str:
-    """The abstract socket's name: this user's, for one working directory, one Python
-    and one version of the package."""
+    """The abstract socket's name: this user's, for one working directory, one Python,
+    one version of the package and one SLURM job (two jobs of a run on one node each
+    serve their own, within their own allocation)."""
     key = "\n".join(
         [str(os.path.abspath(workdir)), str(os.path.abspath(folder)), digest,
-         sys.prefix, sys.version]
+         sys.prefix, sys.version, os.environ.get("SLURM_JOB_ID", "")]
     )  # fmt: skip
     return f"headsway-stage-{os.getuid()}-{hashlib.sha256(key.encode()).hexdigest()[:24]}"
 

@@ -250,6 +250,66 @@ def code_closure(entries: Iterable[tuple[str, str]], root: str | Path | None = N
     return modules
 
 
+def source_digest(root: str | Path | None = None) -> str:
+    """SHA-256 over the path and content of every module (``.py`` file) of the package:
+    what every :func:`code_closure` depends on (reading the files costs milliseconds,
+    analysing them a second)."""
+    root = Path(root).resolve() if root else _ROOT
+    h = hashlib.sha256()
+    for f in sorted(p for p in root.rglob("*.py") if "__pycache__" not in p.parts):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0")
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+class ClosureCache:
+    """:func:`code_closure` with its answers kept in a JSON file, valid while the
+    package's modules keep their contents (:func:`source_digest`): a workflow's start
+    analyses the package once per version of its code, not once per start (every
+    Snakemake of a cluster job reads the Snakefile again).
+
+    ``closure(entries)`` answers as :func:`code_closure`; ``save()`` writes the file
+    (atomically) when an answer was new.  A file that cannot be read, or one of other
+    code, is ignored and replaced."""
+
+    def __init__(self, path: str | Path, root: str | Path | None = None):
+        import json
+
+        self.path = Path(path)
+        self.root = Path(root).resolve() if root else _ROOT
+        self.digest = source_digest(self.root)
+        self._answers: dict[str, list[str]] = {}
+        self._new = False
+        try:
+            kept = json.loads(self.path.read_text(encoding="utf-8"))
+            if kept.get("source_digest") == self.digest:
+                self._answers = dict(kept["closures"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass
+
+    def closure(self, entries: Iterable[tuple[str, str]]) -> set[str]:
+        import json
+
+        entries = sorted(set(entries))
+        key = json.dumps(entries)
+        if key not in self._answers:
+            self._answers[key] = sorted(code_closure(entries, self.root))
+            self._new = True
+        return set(self._answers[key])
+
+    def save(self) -> None:
+        import json
+
+        from .files import atomic_write
+
+        if not self._new:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(self.path) as f:
+            json.dump({"source_digest": self.digest, "closures": self._answers}, f, sort_keys=True)
+        self._new = False
+
+
 def _files(root: Path, module: str) -> list[Path]:
     p = _module_path(root, module)
     if p is None:
