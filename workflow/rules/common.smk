@@ -192,7 +192,8 @@ def start_stage_server(on_node=()):
 
 def start_node_stage_server():
     """In a SLURM job's Snakemake (hooks off, so no ``onstart``) that runs the job's
-    members itself on the job's node: a server for them, which ends with this process."""
+    members itself on the job's node: a server for them, which ends with this process.
+    """
     rules = os.environ.get("HEADSWAY_NODE_SERVER", "")
     if workflow.remote_exec and rules:
         start_stage_server(on_node=set(rules.split(",")))
@@ -331,7 +332,9 @@ def _designs():
     is still the design's: Table 2 says it has no fitted trials)."""
     out = {}
     for c in COHORTS:
-        conds = [(r["vision"], r["amplitude_deg"]) for (k, _), r in TRIALS.items() if k == c]
+        conds = [
+            (r["vision"], r["amplitude_deg"]) for (k, _), r in TRIALS.items() if k == c
+        ]
         out[c] = Design.of_conditions(conds).plain()
     return out
 
