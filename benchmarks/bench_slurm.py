@@ -52,6 +52,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
 sys.path.insert(0, str(REPO / "tests" / "slurm"))
 
+from bench_workflow import _copy as copy_repository  # noqa: E402
 from bench_workflow import compare_tables  # noqa: E402
 from slurm_breakdown import report  # noqa: E402
 
@@ -89,14 +90,7 @@ class SlurmJob:
 
 def _copy(dst: Path, n_subjects: int) -> Path:
     dst.mkdir(parents=True)
-    for item in ("Snakefile", "workflow", "src", "envs", "config", "profiles"):
-        s = REPO / item
-        if s.is_dir():
-            shutil.copytree(
-                s, dst / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
-            )
-        else:
-            shutil.copy2(s, dst / item)
+    copy_repository(dst)
     cfg = yaml.safe_load((REPO / "config.yaml").read_text())
     cfg["cohorts"] = {"healthy": {"synthetic": {"n_subjects": n_subjects, "seed": 2024}}}
     (dst / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))  # its order

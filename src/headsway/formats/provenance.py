@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
 import os
 from collections.abc import Iterable
 from functools import cache
@@ -273,8 +274,6 @@ class ClosureCache:
     code, is ignored and replaced."""
 
     def __init__(self, path: str | Path, root: str | Path | None = None):
-        import json
-
         self.path = Path(path)
         self.root = Path(root).resolve() if root else _ROOT
         self.digest = source_digest(self.root)
@@ -288,8 +287,6 @@ class ClosureCache:
             pass
 
     def closure(self, entries: Iterable[tuple[str, str]]) -> set[str]:
-        import json
-
         entries = sorted(set(entries))
         key = json.dumps(entries)
         if key not in self._answers:
@@ -298,8 +295,6 @@ class ClosureCache:
         return set(self._answers[key])
 
     def save(self) -> None:
-        import json
-
         from .files import atomic_write
 
         if not self._new:
